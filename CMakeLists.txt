@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.25)
+project(cloudgi VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(CLOUDGI_WERROR "Treat warnings as errors (CI)" OFF)
+option(CLOUDGI_BUILD_TESTS "Build tests" ON)
+option(CLOUDGI_BUILD_BENCH "Build benchmarks" ON)
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(absl CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(Vulkan REQUIRED)
+find_package(glslang CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(glm CONFIG REQUIRED)
+# OpenImageIO's CMake config points at a missing opencv include dir on Debian 12.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+
+# Warnings for our own code only; generated protobuf code gets none of these.
+add_library(cloudgi_warnings INTERFACE)
+target_compile_options(cloudgi_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       -Wno-unused-parameter -Wno-missing-field-initializers)
+if(CLOUDGI_WERROR)
+  target_compile_options(cloudgi_warnings INTERFACE -Werror)
+endif()
+
+# Baker version: part of every action key, so changing the bake invalidates caches.
+set(CLOUDGI_BAKER_VERSION "0.1.0-foundation")
+
+include(cmake/Shaders.cmake)
+
+add_subdirectory(proto)
+add_subdirectory(common)
+add_subdirectory(shaders)
+add_subdirectory(server/gpu)
+add_subdirectory(server/bake)
+add_subdirectory(server/store)
+add_subdirectory(server/service)
+add_subdirectory(server/worker)
+add_subdirectory(server)
+add_subdirectory(client)
+add_subdirectory(examples)
+
+if(CLOUDGI_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(CLOUDGI_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,12 @@
+# Shared plain-C++ code: status macros, digests, scene structs, blob formats, glTF import,
+# scene diff, image I/O. No protobuf here.
+add_library(cloudgi_common STATIC
+  digest.cc
+  image_io.cc
+  lightmap.cc
+  mesh_blob.cc
+)
+target_include_directories(cloudgi_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cloudgi_common
+  PUBLIC absl::status absl::statusor absl::strings glm::glm
+  PRIVATE cloudgi_warnings OpenSSL::Crypto PkgConfig::OIIO stb)

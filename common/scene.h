@@ -1,0 +1,92 @@
+// The scene as the baker sees it: plain structs, no protobuf (design §2).
+// Units: metres, linear RGB, glTF photometric units (candela for point/spot, lux for the sun).
+#ifndef CLOUDGI_COMMON_SCENE_H_
+#define CLOUDGI_COMMON_SCENE_H_
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "common/digest.h"
+
+namespace cloudgi {
+
+enum class AlphaMode { kOpaque = 0, kMask = 1, kBlend = 2 };
+
+struct Material {
+  std::string id;
+  glm::vec4 base_color_factor{1.0f};  // linear RGBA
+  Digest base_color_texture;          // encoded PNG/JPEG (sRGB); empty = none
+  int base_color_texcoord = 0;        // 0 = TEXCOORD_0, 1 = TEXCOORD_1
+  glm::vec3 emissive_factor{0.0f};    // linear RGB
+  Digest emissive_texture;            // sRGB
+  int emissive_texcoord = 0;
+  float emissive_strength = 1.0f;     // KHR_materials_emissive_strength multiplier
+  AlphaMode alpha_mode = AlphaMode::kOpaque;
+  float alpha_cutoff = 0.5f;
+  bool double_sided = false;
+};
+
+struct Model {
+  std::string id;                         // stable editor id (glTF node path)
+  std::string name;                       // for messages: the glTF mesh name
+  Digest mesh;                            // mesh blob (common/mesh_blob.h)
+  std::vector<std::string> material_ids;  // one per mesh primitive; "" = default material
+  glm::mat4 world{1.0f};                  // object -> world, metres
+  int lightmap_size = 0;                  // per-model override (node extras), 0 = settings
+  float texel_density = 0.0f;             // per-model override, texels/m, 0 = settings
+  bool casts_shadows = true;
+  bool receives_gi = true;
+};
+
+enum class LightType { kPoint = 0, kSpot = 1, kDirectional = 2 };
+
+struct Light {
+  std::string id;
+  LightType type = LightType::kPoint;
+  glm::vec3 color{1.0f};        // linear RGB
+  float intensity = 1.0f;       // point/spot: cd; directional: lux (illuminance at normal incidence)
+  float range = 0.0f;           // metres; 0 = unbounded (glTF: undefined)
+  float inner_cone_angle = 0.0f;              // radians
+  float outer_cone_angle = 0.7853981634f;     // radians (glTF default pi/4)
+  float source_size = 0.0f;     // radius (m) for point/spot; angular diameter (rad) for the sun
+  bool casts_shadows = true;
+  glm::vec3 position{0.0f};     // world space
+  glm::vec3 direction{0.0f, 0.0f, -1.0f};  // world space, unit: the way the light travels
+};
+
+struct Environment {
+  glm::vec3 sky_radiance{0.0f};  // linear RGB, cd/m^2
+};
+
+struct Scene {
+  std::map<std::string, Model> models;
+  std::map<std::string, Material> materials;
+  std::map<std::string, Light> lights;
+  Environment environment;
+};
+
+// Defaults live here so the client, the service and the baker agree on them.
+struct BakeSettings {
+  static constexpr float kDefaultTexelDensity = 16.0f;  // texels per metre
+  static constexpr int kDefaultMinSize = 16;
+  static constexpr int kDefaultMaxSize = 1024;
+  static constexpr int kMaxSizeLimit = 8192;  // hard cap a request may ask for
+  static constexpr int kDefaultSupersample = 1;
+
+  float texel_density = kDefaultTexelDensity;
+  int resolution = 0;  // > 0: every model gets resolution x resolution
+  int min_size = kDefaultMinSize;
+  int max_size = kDefaultMaxSize;
+  int supersample = kDefaultSupersample;  // samples per texel per axis
+  int bounces = 0;
+  bool exact = false;
+};
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_COMMON_SCENE_H_

@@ -1,0 +1,62 @@
+// The baker's entry point: plain structs in, lightmaps out (design §4). No protobuf, no gRPC.
+#ifndef CLOUDGI_SERVER_BAKE_BAKE_H_
+#define CLOUDGI_SERVER_BAKE_BAKE_H_
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/image_io.h"
+#include "common/lightmap.h"
+#include "common/mesh_blob.h"
+#include "common/scene.h"
+
+namespace cloudgi {
+
+struct BakeInput {
+  Scene scene;
+  std::map<std::string, MeshData> meshes;   // by mesh digest hash
+  std::map<std::string, Image8> textures;   // decoded, by texture digest hash
+  BakeSettings settings;
+};
+
+struct BakeWarning {
+  std::string entity_id;  // model/material/light id the warning is about
+  std::string message;
+};
+
+struct BakeOutput {
+  std::vector<Lightmap> lightmaps;  // one per model, in scene.models order
+  std::vector<BakeWarning> warnings;
+  int64_t texels = 0;
+};
+
+struct BakeProgress {
+  std::string stage;     // "gbuffer", "direct", "gutter", ...
+  double fraction = 0;   // 0..1 of the whole bake
+  std::string message;   // e.g. the model being baked
+};
+using BakeProgressFn = std::function<void(const BakeProgress&)>;
+
+// Bakes every model of `input.scene`. Returns INVALID_ARGUMENT naming the entity for bad scene
+// data, UNAVAILABLE when no Vulkan device can be opened. Deterministic: the same input gives
+// bit-identical lightmaps.
+absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress);
+
+// Lightmap side length for a model (square lightmaps). The one place the rule lives:
+//   settings.resolution > 0            -> resolution
+//   model.lightmap_size > 0            -> that size
+//   else density = model.texel_density or settings.texel_density (texels/m), and
+//        size = ceil(sqrt(world area / UV utilisation) * density), where UV utilisation is the
+//        fraction of [0,1]^2 the TEXCOORD_1 triangles cover. The covered texels are then
+//        utilisation * size^2 = area * density^2, i.e. ~density texels per metre on the surface.
+//        (Design §2 writes area * utilisation; dividing is what keeps the density honest.)
+//   rounded up to a multiple of 4, clamped to [min_size, max_size].
+int LightmapSizeFor(const Model& model, const MeshData& mesh, const BakeSettings& settings);
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_BAKE_H_

@@ -1,0 +1,32 @@
+// An in-process CloudGI server: the same services as the daemon over a local store, reached
+// through an in-process gRPC channel. Bakes still run in a cloudgi-worker child (design §1).
+#ifndef CLOUDGI_SERVER_SERVICE_EMBEDDED_H_
+#define CLOUDGI_SERVER_SERVICE_EMBEDDED_H_
+
+#include <memory>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/statusor.h"
+
+namespace cloudgi {
+
+struct ServerOptions {
+  std::string store_dir;    // created if missing
+  std::string worker_path;  // cloudgi-worker binary; empty = next to the running executable
+  int max_concurrent_bakes = 1;
+  int64_t worker_address_space_bytes = 16ll << 30;  // RLIMIT_AS for a bake child
+  int worker_wall_seconds = 3600;                   // kill a bake child after this
+};
+
+class EmbeddedServer {
+ public:
+  static absl::StatusOr<std::unique_ptr<EmbeddedServer>> Start(const ServerOptions& options);
+  virtual ~EmbeddedServer() = default;
+  virtual std::shared_ptr<grpc::Channel> Channel() = 0;
+};
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_SERVICE_EMBEDDED_H_

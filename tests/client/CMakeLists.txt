@@ -1,0 +1,1 @@
+# Tests: see tests/CMakeLists.txt for cloudgi_test().

@@ -2,6 +2,12 @@
 # scene diff, image I/O. No protobuf here.
 add_library(cloudgi_common STATIC
   digest.cc
+  gltf_accessors.cc
+  gltf_import.cc
+  gltf_load.cc
+  gltf_materials.cc
+  gltf_mesh.cc
+  gltf_values.cc
   image_io.cc
   lightmap.cc
   mesh_blob.cc
@@ -9,4 +15,5 @@ add_library(cloudgi_common STATIC
 target_include_directories(cloudgi_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_common
   PUBLIC absl::status absl::statusor absl::strings glm::glm
-  PRIVATE cloudgi_warnings OpenSSL::Crypto PkgConfig::OIIO stb)
+  PRIVATE cloudgi_warnings OpenSSL::Crypto PkgConfig::OIIO stb TinyGLTF::TinyGLTF
+          nlohmann_json::nlohmann_json)

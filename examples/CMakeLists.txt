@@ -1,1 +1,4 @@
-# Filled in by the foundation work.
+# Example scenes. make_cornell_box regenerates examples/cornell_box/cornell_box.gltf (committed).
+add_executable(make_cornell_box cornell_box/make_cornell_box.cc)
+target_link_libraries(make_cornell_box PRIVATE cloudgi_warnings glm::glm nlohmann_json::nlohmann_json
+                      absl::strings)

@@ -1,1 +1,10 @@
-# Filled in by the foundation work.
+# GLSL -> SPIR-V at build time, embedded as cloudgi::spv::kSpv_<file>_<ext> (cmake/Shaders.cmake).
+cloudgi_add_shaders(cloudgi_shaders
+  gbuffer.vert
+  gbuffer.frag
+  direct.comp
+  downsample.comp
+  gutter_seed.comp
+  gutter_jfa.comp
+  gutter_resolve.comp
+)

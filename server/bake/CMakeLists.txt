@@ -1,1 +1,14 @@
-# Filled in by the foundation work.
+# The baker (design §4): plain structs in, lightmaps out; passes record commands on cloudgi_gpu.
+add_library(cloudgi_bake STATIC
+  bake.cc
+  direct_light_pass.cc
+  gbuffer_pass.cc
+  gutter_pass.cc
+  lights.cc
+  uv_analysis.cc
+  validate.cc
+)
+target_include_directories(cloudgi_bake PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cloudgi_bake
+  PUBLIC cloudgi_common absl::status absl::statusor glm::glm
+  PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_warnings absl::strings)

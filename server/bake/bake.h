@@ -18,8 +18,8 @@ namespace cloudgi {
 
 struct BakeInput {
   Scene scene;
-  std::map<std::string, MeshData> meshes;   // by mesh digest hash
-  std::map<std::string, Image8> textures;   // decoded, by texture digest hash
+  std::map<std::string, MeshData> meshes;  // by mesh digest hash
+  std::map<std::string, Image8> textures;  // decoded, by texture digest hash
   BakeSettings settings;
 };
 
@@ -35,9 +35,9 @@ struct BakeOutput {
 };
 
 struct BakeProgress {
-  std::string stage;     // "gbuffer", "direct", "gutter", ...
-  double fraction = 0;   // 0..1 of the whole bake
-  std::string message;   // e.g. the model being baked
+  std::string stage;    // "gbuffer", "direct", "gutter", ...
+  double fraction = 0;  // 0..1 of the whole bake
+  std::string message;  // e.g. the model being baked
 };
 using BakeProgressFn = std::function<void(const BakeProgress&)>;
 

@@ -1,0 +1,147 @@
+// Bake(): validation, then per model (in scene order) G-buffer -> direct light -> [downsample]
+// -> gutter -> readback, on one Vulkan context per call.
+#include "server/bake/bake.h"
+
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "common/status_macros.h"
+#include "server/bake/direct_light_pass.h"
+#include "server/bake/gbuffer_pass.h"
+#include "server/bake/gutter_pass.h"
+#include "server/bake/lights.h"
+#include "server/bake/uv_analysis.h"
+#include "server/bake/validate.h"
+#include "server/gpu/commands.h"
+
+namespace cloudgi {
+namespace {
+
+struct Passes {
+  GBufferPass gbuffer;
+  DirectLightPass direct;
+  DownsamplePass downsample;
+  GutterPass gutter;
+  TextureCache textures;
+};
+
+absl::StatusOr<Passes> CreatePasses(const gpu::Context& ctx) {
+  ASSIGN_OR_RETURN(GBufferPass gbuffer, GBufferPass::Create(ctx));
+  ASSIGN_OR_RETURN(DirectLightPass direct, DirectLightPass::Create(ctx));
+  ASSIGN_OR_RETURN(DownsamplePass downsample, DownsamplePass::Create(ctx));
+  ASSIGN_OR_RETURN(GutterPass gutter, GutterPass::Create(ctx));
+  ASSIGN_OR_RETURN(TextureCache textures, TextureCache::Create(ctx));
+  return Passes{std::move(gbuffer), std::move(direct), std::move(downsample), std::move(gutter),
+                std::move(textures)};
+}
+
+// Reports one model's stages as fractions of the whole bake.
+struct Reporter {
+  const BakeProgressFn& fn;
+  size_t index;
+  size_t count;
+  const std::string& model_id;
+  void operator()(const char* stage, double local) const {
+    if (fn)
+      fn({stage, (static_cast<double>(index) + local) / static_cast<double>(count), model_id});
+  }
+};
+
+// RGBA32F texels -> half-float Lightmap; counts texels with a channel beyond the half range.
+Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<float>& rgba,
+                    int64_t* clamped) {
+  Lightmap lm{model_id, size, size, std::vector<uint16_t>(static_cast<size_t>(size) * size * 3)};
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const float* p = &rgba[(static_cast<size_t>(y) * size + x) * 4];
+      const glm::vec3 v(p[0], p[1], p[2]);
+      if (!(std::isfinite(v.r) && std::isfinite(v.g) && std::isfinite(v.b)) ||
+          glm::any(glm::greaterThan(v, glm::vec3(kMaxHalf)))) {
+        ++*clamped;
+      }
+      lm.Set(x, y, v);
+    }
+  }
+  return lm;
+}
+
+absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
+                                   const Model& model, int size, const Reporter& report,
+                                   std::vector<BakeWarning>* warnings) {
+  const MeshData& mesh = input.meshes.at(model.mesh.hash);
+  const std::string what = absl::StrCat("model '", model.id, "'");
+  std::vector<const Material*> materials;
+  for (const std::string& id : model.material_ids) {
+    materials.push_back(id.empty() ? nullptr : &input.scene.materials.at(id));
+  }
+  const int factor = input.settings.supersample;
+  const uint32_t samples = static_cast<uint32_t>(size * factor);
+  const uint32_t texels = static_cast<uint32_t>(size);
+  const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  const VkFormat format = GBuffer::kFormat;
+
+  report("gbuffer", 0.0);
+  ASSIGN_OR_RETURN(GBuffer gbuffer, GBuffer::Create(ctx, samples, samples));
+  RETURN_IF_ERROR(
+      passes.gbuffer.Run(ctx, model, mesh, materials, input.textures, passes.textures, gbuffer));
+  report("direct", 0.3);
+  ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, samples, samples, format, usage));
+  const std::vector<GpuLight> lights =
+      LightsFor(input.scene, WorldBounds(mesh.positions, model.world));
+  RETURN_IF_ERROR(passes.direct.Run(ctx, what, gbuffer, lights, radiance));
+  gpu::Image downsampled;
+  const gpu::Image* lit = &radiance;
+  if (factor > 1) {
+    ASSIGN_OR_RETURN(downsampled, gpu::Image::Create(ctx, texels, texels, format, usage));
+    RETURN_IF_ERROR(passes.downsample.Run(ctx, what, radiance, factor, downsampled));
+    lit = &downsampled;
+  }
+  report("gutter", 0.7);
+  ASSIGN_OR_RETURN(gpu::Image result, gpu::Image::Create(ctx, texels, texels, format, usage));
+  RETURN_IF_ERROR(passes.gutter.Run(ctx, what, *lit, result));
+  report("readback", 0.9);
+  std::vector<float> rgba(static_cast<size_t>(texels) * texels * 4);
+  RETURN_IF_ERROR(gpu::DownloadImage(ctx, result, VK_IMAGE_LAYOUT_GENERAL,
+                                     VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, rgba.data(),
+                                     rgba.size() * sizeof(float)));
+  int64_t clamped = 0;
+  Lightmap lm = ToLightmap(model.id, size, rgba, &clamped);
+  if (clamped > 0) {
+    warnings->push_back({model.id, absl::StrCat(clamped, " texels exceeded the half-float range (",
+                                                kMaxHalf, " cd/m^2) and were clamped")});
+  }
+  return lm;
+}
+
+}  // namespace
+
+absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress) {
+  RETURN_IF_ERROR(ValidateBakeInput(input));
+  ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
+  if (progress) progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
+  ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
+
+  BakeOutput out;
+  if (input.settings.bounces > 0) {
+    out.warnings.push_back({"", absl::StrCat("bounces = ", input.settings.bounces,
+                                             " requested, but this baker computes direct light "
+                                             "only; indirect light is not baked")});
+  }
+  const size_t count = input.scene.models.size();
+  size_t index = 0;
+  for (const auto& [id, model] : input.scene.models) {
+    const MeshData& mesh = input.meshes.at(model.mesh.hash);
+    const int size = LightmapSizeFor(model, mesh, input.settings);
+    for (BakeWarning& w : CheckLightmapUvs(model, mesh, size)) out.warnings.push_back(std::move(w));
+    const Reporter report{progress, index++, count, id};
+    ASSIGN_OR_RETURN(Lightmap lm,
+                     BakeModel(ctx, passes, input, model, size, report, &out.warnings));
+    out.texels += static_cast<int64_t>(lm.width) * lm.height;
+    out.lightmaps.push_back(std::move(lm));
+  }
+  if (progress) progress({"done", 1.0, absl::StrCat(count, " lightmaps")});
+  return out;
+}
+
+}  // namespace cloudgi

@@ -1,0 +1,57 @@
+// Direct light without shadows (issue 2): point, spot and directional lights, Lambert, glTF
+// range window and spot falloff, evaluated per G-buffer sample into a radiance image (E/pi).
+#ifndef CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_
+#define CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "server/bake/gbuffer_pass.h"
+#include "server/bake/lights.h"
+#include "server/gpu/context.h"
+#include "server/gpu/pipeline.h"
+#include "server/gpu/resources.h"
+
+namespace cloudgi {
+
+class DirectLightPass {
+ public:
+  // Lights per dispatch: each invocation loops over one batch, far below lavapipe's silent
+  // 65,535-iteration cut per invocation.
+  static constexpr uint32_t kLightsPerBatch = 1024;
+
+  static absl::StatusOr<DirectLightPass> Create(const gpu::Context& ctx);
+
+  // Writes radiance (rgb cd/m^2, w = coverage) for every sample of `gbuffer` into `radiance`
+  // (RGBA32F, same size, any layout before; GENERAL after). `what` names the model in errors.
+  absl::Status Run(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
+                   const std::vector<GpuLight>& lights, const gpu::Image& radiance) const;
+
+ private:
+  gpu::DescriptorSetLayout layout_;
+  gpu::ShaderModule shader_;
+  gpu::ComputePipeline pipeline_;
+};
+
+// Averages super-sample blocks (factor x factor) of covered samples into texels.
+class DownsamplePass {
+ public:
+  static absl::StatusOr<DownsamplePass> Create(const gpu::Context& ctx);
+  // `samples` in GENERAL; `texels` (RGBA32F, samples' size / factor) any layout before,
+  // GENERAL after.
+  absl::Status Run(const gpu::Context& ctx, absl::string_view what, const gpu::Image& samples,
+                   int factor, const gpu::Image& texels) const;
+
+ private:
+  gpu::DescriptorSetLayout layout_;
+  gpu::ShaderModule shader_;
+  gpu::ComputePipeline pipeline_;
+};
+
+// Workgroups (8x8 invocations each) covering width x height.
+inline uint32_t Groups(uint32_t n) { return (n + 7) / 8; }
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_

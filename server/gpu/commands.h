@@ -1,0 +1,39 @@
+// Command-recording helpers (barriers) and one-shot image transfers through a staging buffer.
+#ifndef CLOUDGI_SERVER_GPU_COMMANDS_H_
+#define CLOUDGI_SERVER_GPU_COMMANDS_H_
+
+#include <vulkan/vulkan.h>
+
+#include <cstddef>
+
+#include "absl/status/status.h"
+#include "server/gpu/context.h"
+#include "server/gpu/resources.h"
+
+namespace cloudgi::gpu {
+
+// A layout transition of the whole colour image, with the given synchronisation scopes
+// (synchronization2 is core in 1.3, so stages and accesses are VkPipelineStageFlags2 values).
+void ImageBarrier(VkCommandBuffer cmd, const Image& image, VkImageLayout old_layout,
+                  VkImageLayout new_layout, VkPipelineStageFlags2 src_stage,
+                  VkAccessFlags2 src_access, VkPipelineStageFlags2 dst_stage,
+                  VkAccessFlags2 dst_access);
+
+// UNDEFINED -> GENERAL (contents discarded) before compute-shader storage reads and writes.
+void DiscardToGeneral(VkCommandBuffer cmd, const Image& image);
+
+// Makes compute-shader writes visible to later compute-shader reads and writes.
+void ComputeToComputeBarrier(VkCommandBuffer cmd);
+
+// Uploads tightly packed texels into `image` (whole image, any previous contents discarded)
+// and leaves it in SHADER_READ_ONLY_OPTIMAL for fragment shaders.
+absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes);
+
+// Copies the whole image, currently in `layout` after writes by `src_stage`, into `out` as
+// tightly packed texels; the image is left in `layout`.
+absl::Status DownloadImage(const Context& ctx, const Image& image, VkImageLayout layout,
+                           VkPipelineStageFlags2 src_stage, void* out, size_t bytes);
+
+}  // namespace cloudgi::gpu
+
+#endif  // CLOUDGI_SERVER_GPU_COMMANDS_H_

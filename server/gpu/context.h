@@ -1,0 +1,78 @@
+// The Vulkan instance, the chosen physical device, its logical device, one queue and a command
+// pool (design §7). The only owner of those handles; every other gpu object borrows the device
+// and must be destroyed before its Context.
+#ifndef CLOUDGI_SERVER_GPU_CONTEXT_H_
+#define CLOUDGI_SERVER_GPU_CONTEXT_H_
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+
+namespace cloudgi::gpu {
+
+// What device choice needs to know about one physical device (kept separate from Vulkan so the
+// rule can be tested without a driver).
+struct DeviceCandidate {
+  std::string name;
+  VkPhysicalDeviceType type = VK_PHYSICAL_DEVICE_TYPE_OTHER;
+  bool usable =
+      false;  // Vulkan 1.3 + dynamic rendering + synchronization2 + graphics/compute queue
+};
+
+// Picks a device index: `override_spec` (CLOUDGI_VK_DEVICE: a decimal index or a substring of
+// the device name) wins when non-empty; otherwise the first usable device of the best type,
+// discrete > integrated > virtual > CPU > other. UNAVAILABLE when nothing fits, including an
+// override that names no usable device (design §3: no Vulkan device is UNAVAILABLE).
+absl::StatusOr<int> ChooseDevice(const std::vector<DeviceCandidate>& devices,
+                                 absl::string_view override_spec);
+
+class Context {
+ public:
+  // Opens the device chosen by ChooseDevice with the CLOUDGI_VK_DEVICE environment variable.
+  // UNAVAILABLE when there is no Vulkan driver or no usable device.
+  static absl::StatusOr<Context> Create();
+
+  Context(Context&& other) noexcept;
+  Context& operator=(Context&& other) noexcept;
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+  ~Context();
+
+  VkDevice device() const { return device_; }
+  VkPhysicalDevice physical_device() const { return physical_; }
+  const VkPhysicalDeviceProperties& properties() const { return properties_; }
+  std::string device_name() const { return properties_.deviceName; }
+
+  // A memory type index allowed by `type_bits` having all of `required`; `preferred` flags are
+  // tried first (required | preferred), then `required` alone.
+  absl::StatusOr<uint32_t> FindMemoryType(uint32_t type_bits, VkMemoryPropertyFlags required,
+                                          VkMemoryPropertyFlags preferred = 0) const;
+
+  // Records commands with `record` into a fresh primary command buffer, submits it and waits for
+  // it to finish (a one-shot submission with a fence). `what` names the work in errors.
+  absl::Status Submit(absl::string_view what,
+                      const std::function<void(VkCommandBuffer)>& record) const;
+
+ private:
+  Context() = default;
+  void Reset();
+
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  uint32_t queue_family_ = 0;
+  VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  VkPhysicalDeviceProperties properties_{};
+  VkPhysicalDeviceMemoryProperties memory_{};
+};
+
+}  // namespace cloudgi::gpu
+
+#endif  // CLOUDGI_SERVER_GPU_CONTEXT_H_

@@ -1,0 +1,184 @@
+#include "server/gpu/resources.h"
+
+#include <cstring>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "common/check.h"
+#include "common/status_macros.h"
+#include "server/gpu/vk_status.h"
+
+namespace cloudgi::gpu {
+
+absl::StatusOr<Buffer> Buffer::Create(const Context& ctx, VkDeviceSize size,
+                                      VkBufferUsageFlags usage) {
+  if (size == 0) return absl::InvalidArgumentError("a Vulkan buffer needs a size > 0");
+  Buffer b;
+  b.device_ = ctx.device();
+  b.size_ = size;
+  VkBufferCreateInfo info{};
+  info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+  info.size = size;
+  info.usage = usage;
+  info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  const std::string what = absl::StrCat("buffer of ", size, " bytes");
+  RETURN_IF_VK_ERROR(vkCreateBuffer(b.device_, &info, nullptr, &b.buffer_),
+                     absl::StrCat("vkCreateBuffer (", what, ")"));
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(b.device_, b.buffer_, &req);
+  ASSIGN_OR_RETURN(
+      const uint32_t type,
+      ctx.FindMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
+                                                 VK_MEMORY_PROPERTY_HOST_COHERENT_BIT));
+  VkMemoryAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
+  alloc.allocationSize = req.size;
+  alloc.memoryTypeIndex = type;
+  RETURN_IF_VK_ERROR(vkAllocateMemory(b.device_, &alloc, nullptr, &b.memory_),
+                     absl::StrCat("vkAllocateMemory (", what, ")"));
+  RETURN_IF_VK_ERROR(vkBindBufferMemory(b.device_, b.buffer_, b.memory_, 0), "vkBindBufferMemory");
+  RETURN_IF_VK_ERROR(vkMapMemory(b.device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_),
+                     absl::StrCat("vkMapMemory (", what, ")"));
+  return b;
+}
+
+Buffer& Buffer::operator=(Buffer&& other) noexcept {
+  if (this == &other) return *this;
+  Reset();
+  device_ = std::exchange(other.device_, VK_NULL_HANDLE);
+  buffer_ = std::exchange(other.buffer_, VK_NULL_HANDLE);
+  memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  size_ = std::exchange(other.size_, 0);
+  mapped_ = std::exchange(other.mapped_, nullptr);
+  return *this;
+}
+
+void Buffer::Reset() {
+  if (device_ == VK_NULL_HANDLE) return;
+  if (buffer_ != VK_NULL_HANDLE) vkDestroyBuffer(device_, buffer_, nullptr);
+  if (memory_ != VK_NULL_HANDLE) vkFreeMemory(device_, memory_, nullptr);  // unmaps too
+  device_ = VK_NULL_HANDLE;
+  buffer_ = VK_NULL_HANDLE;
+  memory_ = VK_NULL_HANDLE;
+  mapped_ = nullptr;
+}
+
+void Buffer::Upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset) {
+  if (bytes == 0) return;
+  CHECK(mapped_ != nullptr && offset + bytes <= size_);
+  std::memcpy(static_cast<char*>(mapped_) + offset, data, bytes);
+}
+
+void Buffer::Download(void* data, VkDeviceSize bytes, VkDeviceSize offset) const {
+  if (bytes == 0) return;
+  CHECK(mapped_ != nullptr && offset + bytes <= size_);
+  std::memcpy(data, static_cast<const char*>(mapped_) + offset, bytes);
+}
+
+absl::StatusOr<Image> Image::Create(const Context& ctx, uint32_t width, uint32_t height,
+                                    VkFormat format, VkImageUsageFlags usage) {
+  if (width == 0 || height == 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("a Vulkan image needs a size > 0, got ", width, "x", height));
+  }
+  Image img;
+  img.device_ = ctx.device();
+  img.format_ = format;
+  img.width_ = width;
+  img.height_ = height;
+  const std::string what = absl::StrCat(width, "x", height, " image (format ", format, ")");
+  VkImageCreateInfo info{};
+  info.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO;
+  info.imageType = VK_IMAGE_TYPE_2D;
+  info.format = format;
+  info.extent = {width, height, 1};
+  info.mipLevels = 1;
+  info.arrayLayers = 1;
+  info.samples = VK_SAMPLE_COUNT_1_BIT;
+  info.tiling = VK_IMAGE_TILING_OPTIMAL;
+  info.usage = usage;
+  info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  info.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  RETURN_IF_VK_ERROR(vkCreateImage(img.device_, &info, nullptr, &img.image_),
+                     absl::StrCat("vkCreateImage (", what, ")"));
+  VkMemoryRequirements req;
+  vkGetImageMemoryRequirements(img.device_, img.image_, &req);
+  ASSIGN_OR_RETURN(const uint32_t type,
+                   ctx.FindMemoryType(req.memoryTypeBits, 0, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT));
+  VkMemoryAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
+  alloc.allocationSize = req.size;
+  alloc.memoryTypeIndex = type;
+  RETURN_IF_VK_ERROR(vkAllocateMemory(img.device_, &alloc, nullptr, &img.memory_),
+                     absl::StrCat("vkAllocateMemory (", what, ")"));
+  RETURN_IF_VK_ERROR(vkBindImageMemory(img.device_, img.image_, img.memory_, 0),
+                     "vkBindImageMemory");
+  VkImageViewCreateInfo view{};
+  view.sType = VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO;
+  view.image = img.image_;
+  view.viewType = VK_IMAGE_VIEW_TYPE_2D;
+  view.format = format;
+  view.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  RETURN_IF_VK_ERROR(vkCreateImageView(img.device_, &view, nullptr, &img.view_),
+                     absl::StrCat("vkCreateImageView (", what, ")"));
+  return img;
+}
+
+Image& Image::operator=(Image&& other) noexcept {
+  if (this == &other) return *this;
+  Reset();
+  device_ = std::exchange(other.device_, VK_NULL_HANDLE);
+  image_ = std::exchange(other.image_, VK_NULL_HANDLE);
+  view_ = std::exchange(other.view_, VK_NULL_HANDLE);
+  memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  format_ = other.format_;
+  width_ = other.width_;
+  height_ = other.height_;
+  return *this;
+}
+
+void Image::Reset() {
+  if (device_ == VK_NULL_HANDLE) return;
+  if (view_ != VK_NULL_HANDLE) vkDestroyImageView(device_, view_, nullptr);
+  if (image_ != VK_NULL_HANDLE) vkDestroyImage(device_, image_, nullptr);
+  if (memory_ != VK_NULL_HANDLE) vkFreeMemory(device_, memory_, nullptr);
+  device_ = VK_NULL_HANDLE;
+  view_ = VK_NULL_HANDLE;
+  image_ = VK_NULL_HANDLE;
+  memory_ = VK_NULL_HANDLE;
+}
+
+absl::StatusOr<Sampler> Sampler::Create(const Context& ctx, VkFilter filter,
+                                        VkSamplerAddressMode address_mode) {
+  Sampler s;
+  s.device_ = ctx.device();
+  VkSamplerCreateInfo info{};
+  info.sType = VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO;
+  info.magFilter = filter;
+  info.minFilter = filter;
+  info.mipmapMode = VK_SAMPLER_MIPMAP_MODE_NEAREST;
+  info.addressModeU = address_mode;
+  info.addressModeV = address_mode;
+  info.addressModeW = address_mode;
+  info.maxLod = 0.0f;
+  RETURN_IF_VK_ERROR(vkCreateSampler(s.device_, &info, nullptr, &s.sampler_), "vkCreateSampler");
+  return s;
+}
+
+Sampler& Sampler::operator=(Sampler&& other) noexcept {
+  if (this == &other) return *this;
+  Reset();
+  device_ = std::exchange(other.device_, VK_NULL_HANDLE);
+  sampler_ = std::exchange(other.sampler_, VK_NULL_HANDLE);
+  return *this;
+}
+
+void Sampler::Reset() {
+  if (device_ != VK_NULL_HANDLE && sampler_ != VK_NULL_HANDLE) {
+    vkDestroySampler(device_, sampler_, nullptr);
+  }
+  device_ = VK_NULL_HANDLE;
+  sampler_ = VK_NULL_HANDLE;
+}
+
+}  // namespace cloudgi::gpu

@@ -1,0 +1,94 @@
+// Memory-backed Vulkan resources: buffers, 2D images (with a view) and samplers. Move-only;
+// created by Create(), freed by the destructor; they borrow the Context's device.
+#ifndef CLOUDGI_SERVER_GPU_RESOURCES_H_
+#define CLOUDGI_SERVER_GPU_RESOURCES_H_
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+
+#include "absl/status/statusor.h"
+#include "server/gpu/context.h"
+
+namespace cloudgi::gpu {
+
+// A host-visible, host-coherent buffer, persistently mapped (fine for lavapipe and for the
+// small per-model data of the foundation; staging to device-local memory can come later).
+class Buffer {
+ public:
+  static absl::StatusOr<Buffer> Create(const Context& ctx, VkDeviceSize size,
+                                       VkBufferUsageFlags usage);
+  Buffer() = default;
+  Buffer(Buffer&& other) noexcept { *this = std::move(other); }
+  Buffer& operator=(Buffer&& other) noexcept;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  ~Buffer() { Reset(); }
+
+  VkBuffer handle() const { return buffer_; }
+  VkDeviceSize size() const { return size_; }
+  // Copies bytes in / out of the mapping; ranges past the end are programmer bugs (CHECK).
+  void Upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset = 0);
+  void Download(void* data, VkDeviceSize bytes, VkDeviceSize offset = 0) const;
+
+ private:
+  void Reset();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkBuffer buffer_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkDeviceSize size_ = 0;
+  void* mapped_ = nullptr;
+};
+
+// A single-mip, single-layer 2D image in device-local memory (where the device has it) with a
+// colour view. Starts in VK_IMAGE_LAYOUT_UNDEFINED.
+class Image {
+ public:
+  static absl::StatusOr<Image> Create(const Context& ctx, uint32_t width, uint32_t height,
+                                      VkFormat format, VkImageUsageFlags usage);
+  Image() = default;
+  Image(Image&& other) noexcept { *this = std::move(other); }
+  Image& operator=(Image&& other) noexcept;
+  Image(const Image&) = delete;
+  Image& operator=(const Image&) = delete;
+  ~Image() { Reset(); }
+
+  VkImage handle() const { return image_; }
+  VkImageView view() const { return view_; }
+  VkFormat format() const { return format_; }
+  uint32_t width() const { return width_; }
+  uint32_t height() const { return height_; }
+
+ private:
+  void Reset();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkImage image_ = VK_NULL_HANDLE;
+  VkImageView view_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkFormat format_ = VK_FORMAT_UNDEFINED;
+  uint32_t width_ = 0;
+  uint32_t height_ = 0;
+};
+
+class Sampler {
+ public:
+  static absl::StatusOr<Sampler> Create(const Context& ctx, VkFilter filter,
+                                        VkSamplerAddressMode address_mode);
+  Sampler() = default;
+  Sampler(Sampler&& other) noexcept { *this = std::move(other); }
+  Sampler& operator=(Sampler&& other) noexcept;
+  Sampler(const Sampler&) = delete;
+  Sampler& operator=(const Sampler&) = delete;
+  ~Sampler() { Reset(); }
+
+  VkSampler handle() const { return sampler_; }
+
+ private:
+  void Reset();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkSampler sampler_ = VK_NULL_HANDLE;
+};
+
+}  // namespace cloudgi::gpu
+
+#endif  // CLOUDGI_SERVER_GPU_RESOURCES_H_

@@ -1,0 +1,201 @@
+// CPU-only baker tests: lightmap size rule, UV overlap detection, light culling, input
+// validation (which runs before any Vulkan work) and device choice.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "server/bake/bake.h"
+#include "server/bake/lights.h"
+#include "server/bake/uv_analysis.h"
+#include "server/gpu/context.h"
+#include "tests/bake/test_scenes.h"
+
+namespace cloudgi {
+namespace {
+
+using testing::AddLight;
+using testing::AddModel;
+using ::testing::HasSubstr;
+using testing::Quad;
+
+TEST(LightmapSizeTest, ResolutionOverrideWins) {
+  BakeSettings s;
+  s.resolution = 50;
+  Model m;
+  m.lightmap_size = 64;
+  EXPECT_EQ(LightmapSizeFor(m, Quad(10), s), 50);
+}
+
+TEST(LightmapSizeTest, PerModelSizeOverride) {
+  Model m;
+  m.lightmap_size = 64;
+  EXPECT_EQ(LightmapSizeFor(m, Quad(10), BakeSettings{}), 64);
+}
+
+TEST(LightmapSizeTest, DensityRule) {
+  Model m;
+  BakeSettings s;  // 16 texels/m
+  // 10 m x 10 m, full UV square: sqrt(100 / 1) * 16 = 160.
+  EXPECT_EQ(LightmapSizeFor(m, Quad(10), s), 160);
+  // A quarter of the UV square: sqrt(100 / 0.25) * 16 = 320, so the island still gets 160^2.
+  EXPECT_EQ(LightmapSizeFor(m, Quad(10, 0.0f, 0.5f), s), 320);
+  // The world transform counts: scale 2 doubles the side.
+  m.world = glm::scale(glm::mat4(1.0f), glm::vec3(2, 1, 2));
+  EXPECT_EQ(LightmapSizeFor(m, Quad(10), s), 320);
+}
+
+TEST(LightmapSizeTest, PerModelDensityAndMultipleOfFour) {
+  Model m;
+  m.texel_density = 5;  // 10 m * 5 = 50 -> 52
+  EXPECT_EQ(LightmapSizeFor(m, Quad(10), BakeSettings{}), 52);
+  BakeSettings s;
+  s.min_size = 4;
+  s.texel_density = 21;  // 1 m * 21 -> 24
+  EXPECT_EQ(LightmapSizeFor(Model{}, Quad(1), s), 24);
+}
+
+TEST(LightmapSizeTest, Clamps) {
+  BakeSettings s;
+  EXPECT_EQ(LightmapSizeFor(Model{}, Quad(0.01f), s), BakeSettings::kDefaultMinSize);
+  EXPECT_EQ(LightmapSizeFor(Model{}, Quad(1000), s), BakeSettings::kDefaultMaxSize);
+  s.max_size = 100;
+  EXPECT_EQ(LightmapSizeFor(Model{}, Quad(1000), s), 100);
+}
+
+TEST(UvOverlapTest, CleanQuadHasNoWarnings) {
+  Model m;
+  m.id = "floor";
+  m.name = "FloorMesh";
+  EXPECT_EQ(FindUvOverlap(Quad(1), 64).texels, 0);  // the diagonal is shared, not overlapped
+  EXPECT_TRUE(CheckLightmapUvs(m, Quad(1), 64).empty());
+}
+
+TEST(UvOverlapTest, OverlappingIslandsWarn) {
+  MeshData mesh = Quad(1, 0.0f, 0.5f);
+  const MeshData second = Quad(1, 0.25f, 0.75f);  // overlaps [0.25, 0.5]^2 of the first
+  for (uint32_t i : second.indices) mesh.indices.push_back(i + 4);
+  mesh.positions.insert(mesh.positions.end(), second.positions.begin(), second.positions.end());
+  mesh.normals.insert(mesh.normals.end(), second.normals.begin(), second.normals.end());
+  mesh.uv1.insert(mesh.uv1.end(), second.uv1.begin(), second.uv1.end());
+  mesh.primitives = {{0, 12}};
+  const UvOverlap overlap = FindUvOverlap(mesh, 64);
+  EXPECT_EQ(overlap.texels, 16 * 16);  // texel centres in [0.25, 0.5]^2 of a 64^2 map
+  EXPECT_LT(overlap.first_triangle, 2u);
+  EXPECT_GE(overlap.second_triangle, 2u);
+  Model m;
+  m.id = "box";
+  m.name = "BoxMesh";
+  const std::vector<BakeWarning> w = CheckLightmapUvs(m, mesh, 64);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].entity_id, "box");
+  EXPECT_THAT(w[0].message, HasSubstr("mesh 'BoxMesh': 256 texels covered by overlapping"));
+}
+
+TEST(UvOverlapTest, OutsideUnitSquareWarns) {
+  Model m;
+  m.id = "wall";
+  const std::vector<BakeWarning> w = CheckLightmapUvs(m, Quad(1, -0.5f, 0.5f), 32);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_THAT(w[0].message, HasSubstr("outside [0,1]"));
+}
+
+TEST(LightsTest, RangeCullsAgainstWorldBounds) {
+  BakeInput in;
+  Light& near = AddLight(in, "near", LightType::kPoint);
+  near.position = {0, 2, 0};
+  near.range = 3;
+  Light& far = AddLight(in, "far", LightType::kPoint);
+  far.position = {0, 10, 0};
+  far.range = 3;
+  AddLight(in, "sun", LightType::kDirectional);
+  const Bounds b = WorldBounds(Quad(2).positions, glm::mat4(1.0f));
+  const std::vector<GpuLight> lights = LightsFor(in.scene, b);
+  ASSERT_EQ(lights.size(), 2u);  // "far", "near", "sun" in id order; "far" culled
+  EXPECT_EQ(lights[0].position_type.w, 0.0f);
+  EXPECT_EQ(lights[1].position_type.w, 2.0f);
+}
+
+BakeInput OneQuad() {
+  BakeInput in;
+  AddModel(in, "floor", Quad(4));
+  return in;
+}
+
+TEST(ValidateTest, MissingMeshNamesModel) {
+  BakeInput in = OneQuad();
+  in.meshes.clear();
+  const auto out = Bake(in, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), HasSubstr("model 'floor'"));
+}
+
+TEST(ValidateTest, MissingTexcoord1NamesModelAndMesh) {
+  BakeInput in;
+  MeshData mesh = Quad(4);
+  mesh.uv1.clear();
+  AddModel(in, "floor", mesh);
+  const auto out = Bake(in, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), HasSubstr("model 'floor'"));
+  EXPECT_THAT(out.status().message(), HasSubstr("TEXCOORD_1"));
+}
+
+TEST(ValidateTest, UnknownMaterialNamesModel) {
+  BakeInput in = OneQuad();
+  in.scene.models["floor"].material_ids = {"nope"};
+  const auto out = Bake(in, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), HasSubstr("model 'floor'"));
+  EXPECT_THAT(out.status().message(), HasSubstr("'nope'"));
+}
+
+TEST(ValidateTest, BadLightsAndSettings) {
+  BakeInput in = OneQuad();
+  Light& l = AddLight(in, "lamp", LightType::kSpot);
+  l.intensity = std::nanf("");
+  auto out = Bake(in, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), HasSubstr("light 'lamp': intensity"));
+  l.intensity = 1;
+  l.inner_cone_angle = 1.0f;
+  l.outer_cone_angle = 0.5f;
+  out = Bake(in, nullptr);
+  EXPECT_THAT(out.status().message(), HasSubstr("light 'lamp': cone angles"));
+  l.inner_cone_angle = 0.0f;
+  in.settings.max_size = 1 << 20;
+  out = Bake(in, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), HasSubstr("max_size"));
+}
+
+TEST(ValidateTest, MissingTexture) {
+  BakeInput in = OneQuad();
+  Material& mat = in.scene.materials["red"];
+  mat.id = "red";
+  mat.base_color_texture = DigestOf("not uploaded");
+  mat.base_color_texcoord = 1;
+  in.scene.models["floor"].material_ids = {"red"};
+  const auto out = Bake(in, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(out.status().message(), HasSubstr("material 'red': base_color_texture"));
+}
+
+TEST(ChooseDeviceTest, PrefersDiscreteThenOverrides) {
+  const std::vector<gpu::DeviceCandidate> devices = {
+      {"llvmpipe (LLVM 15)", VK_PHYSICAL_DEVICE_TYPE_CPU, true},
+      {"Old GPU", VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU, false},
+      {"Intel Iris", VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU, true},
+      {"NVIDIA H100", VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU, true}};
+  EXPECT_EQ(*gpu::ChooseDevice(devices, ""), 3);
+  EXPECT_EQ(*gpu::ChooseDevice(devices, "0"), 0);
+  EXPECT_EQ(*gpu::ChooseDevice(devices, "iris"), 2);
+  EXPECT_EQ(gpu::ChooseDevice(devices, "7").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(gpu::ChooseDevice(devices, "amd").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(gpu::ChooseDevice(devices, "old").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(gpu::ChooseDevice({devices[1]}, "").status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_EQ(gpu::ChooseDevice({}, "").status().code(), absl::StatusCode::kUnavailable);
+}
+
+}  // namespace
+}  // namespace cloudgi

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "cloudgi/v1/bake.pb.h"
 #include "cloudgi/v1/types.pb.h"
@@ -39,6 +40,14 @@ std::string EntityKey(const v1::EntityRef& ref);  // "model/<id>", "light/<id>",
 std::string EntityDigest(const v1::Entity& e);
 // Every blob an entity references (mesh, textures, custom GLSL).
 std::vector<Digest> BlobsOf(const v1::Entity& e);
+
+// Added by the service work:
+// Validates one entity on its own (every field; INVALID_ARGUMENT naming entity and field).
+// EntitiesToScene additionally checks cross-references (duplicate ids, unknown materials).
+absl::Status ValidateEntity(const v1::Entity& e);
+// Deterministic protobuf serialization (map order fixed): the bytes EntityDigest hashes and the
+// bytes the store keeps for an entity.
+std::string DeterministicBytes(const google::protobuf::MessageLite& message);
 
 }  // namespace cloudgi
 

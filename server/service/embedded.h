@@ -3,10 +3,10 @@
 #ifndef CLOUDGI_SERVER_SERVICE_EMBEDDED_H_
 #define CLOUDGI_SERVER_SERVICE_EMBEDDED_H_
 
+#include <grpcpp/grpcpp.h>
+
 #include <memory>
 #include <string>
-
-#include <grpcpp/grpcpp.h>
 
 #include "absl/status/statusor.h"
 

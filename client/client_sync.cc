@@ -1,0 +1,191 @@
+// Client::Sync: scene -> entities -> the smallest patch against the last synced revision.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "client/client.h"
+#include "common/status_macros.h"
+#include "server/service/convert.h"
+
+namespace cloudgi {
+namespace {
+
+constexpr size_t kChunkBytes = size_t{1} << 20;  // the protocol's chunk limit (design §3)
+constexpr auto kUnaryDeadline = std::chrono::seconds(120);
+constexpr auto kUploadDeadline = std::chrono::seconds(900);
+
+void SetDeadline(grpc::ClientContext& ctx, std::chrono::seconds d) {
+  ctx.set_deadline(std::chrono::system_clock::now() + d);
+}
+
+// The scene's entities by key, plus the digest view of them that the state stores.
+struct CurrentScene {
+  std::map<std::string, v1::Entity> entities;
+  EntityDigests digests;
+  std::vector<Digest> blobs;  // every referenced blob, deduplicated, sorted
+};
+
+CurrentScene Current(const ImportedScene& scene) {
+  CurrentScene cur;
+  std::set<Digest> blobs;
+  for (v1::Entity& e : SceneToEntities(scene.scene)) {
+    const v1::EntityRef ref = RefOf(e);
+    const std::string key = EntityKey(ref);
+    cur.digests[key] = SyncedEntity{static_cast<int>(ref.kind()), ref.id(), EntityDigest(e)};
+    for (const Digest& d : BlobsOf(e)) {
+      if (!d.empty()) blobs.insert(d);
+    }
+    cur.entities[key] = std::move(e);
+  }
+  cur.blobs.assign(blobs.begin(), blobs.end());
+  return cur;
+}
+
+v1::ScenePatch MakePatch(const std::string& scene_id, const std::string& base_revision,
+                         const CurrentScene& cur, const EntityDigests& base) {
+  const EntityDiff diff = DiffEntities(cur.digests, base);
+  v1::ScenePatch patch;
+  patch.set_scene_id(scene_id);
+  patch.set_base_revision(base_revision);
+  for (const std::string& key : diff.upserts) *patch.add_upserts() = cur.entities.at(key);
+  for (const std::string& key : diff.removals) {
+    v1::EntityRef* ref = patch.add_removals();
+    ref->set_kind(static_cast<v1::EntityRef::Kind>(base.at(key).kind));
+    ref->set_id(base.at(key).id);
+  }
+  return patch;
+}
+
+}  // namespace
+
+absl::Status FromGrpc(const grpc::Status& s, absl::string_view what) {
+  if (s.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
+                      absl::StrCat(what, ": ", s.error_message()));
+}
+
+Client::Client(std::shared_ptr<grpc::Channel> channel, std::string server_identity)
+    : identity_(std::move(server_identity)),
+      blobs_(v1::BlobService::NewStub(channel)),
+      scenes_(v1::SceneService::NewStub(channel)),
+      bakes_(v1::BakeService::NewStub(channel)) {}
+
+absl::StatusOr<Client::Base> Client::FetchHead(const std::string& scene_id) {
+  grpc::ClientContext ctx;
+  SetDeadline(ctx, kUnaryDeadline);
+  v1::GetSceneRequest req;
+  req.set_scene_id(scene_id);
+  v1::GetSceneResponse resp;
+  const grpc::Status st = scenes_->GetScene(&ctx, req, &resp);
+  if (st.error_code() == grpc::StatusCode::NOT_FOUND) return Base{};  // a new scene
+  RETURN_IF_ERROR(FromGrpc(st, absl::StrCat("GetScene '", scene_id, "'")));
+  Base base{resp.revision(), {}};
+  for (const v1::EntityDigest& e : resp.entities()) {
+    base.entities[EntityKey(e.ref())] =
+        SyncedEntity{static_cast<int>(e.ref().kind()), e.ref().id(), e.digest()};
+  }
+  return base;
+}
+
+absl::Status Client::WriteBlob(const Digest& digest, const std::string& bytes) {
+  grpc::ClientContext ctx;
+  SetDeadline(ctx, kUploadDeadline);
+  v1::WriteBlobResponse resp;
+  std::unique_ptr<grpc::ClientWriter<v1::WriteBlobChunk>> writer = blobs_->WriteBlob(&ctx, &resp);
+  size_t offset = 0;
+  do {
+    v1::WriteBlobChunk chunk;
+    if (offset == 0) *chunk.mutable_digest() = ToProto(digest);
+    const size_t n = std::min(kChunkBytes, bytes.size() - offset);
+    chunk.set_offset(static_cast<int64_t>(offset));
+    chunk.set_data(bytes.substr(offset, n));
+    offset += n;
+    chunk.set_finish(offset == bytes.size());
+    if (!writer->Write(chunk)) break;  // the server ended the stream: Finish says why
+  } while (offset < bytes.size());
+  writer->WritesDone();
+  return FromGrpc(writer->Finish(), absl::StrCat("WriteBlob ", digest.ToString()));
+}
+
+absl::StatusOr<std::pair<int, int64_t>> Client::UploadMissing(const ImportedScene& scene,
+                                                              const std::vector<Digest>& blobs) {
+  grpc::ClientContext ctx;
+  SetDeadline(ctx, kUnaryDeadline);
+  v1::FindMissingBlobsRequest req;
+  for (const Digest& d : blobs) *req.add_digests() = ToProto(d);
+  v1::FindMissingBlobsResponse resp;
+  RETURN_IF_ERROR(FromGrpc(blobs_->FindMissingBlobs(&ctx, req, &resp), "FindMissingBlobs"));
+  std::pair<int, int64_t> sent{0, 0};
+  for (const v1::Digest& pd : resp.missing()) {
+    const Digest d = FromProto(pd);
+    auto it = scene.blobs.find(d.hash);
+    if (it == scene.blobs.end() || static_cast<int64_t>(it->second.size()) != d.size) {
+      return absl::InternalError(
+          absl::StrCat("the server asks for blob ", d.ToString(), ", which this scene lacks"));
+    }
+    RETURN_IF_ERROR(WriteBlob(d, it->second));
+    sent.first += 1;
+    sent.second += d.size;
+  }
+  return sent;
+}
+
+absl::StatusOr<SyncResult> Client::Sync(const std::string& scene_id, const ImportedScene& scene,
+                                        const std::string& out_dir) {
+  const CurrentScene cur = Current(scene);
+  SyncResult result;
+  Base base;
+  absl::StatusOr<SyncState> state = LoadSyncState(out_dir);
+  if (!state.ok()) {
+    std::fprintf(stderr, "cloudgi: warning: %s; starting from the server's state\n",
+                 std::string(state.status().message()).c_str());
+  }
+  if (state.ok() && state->scene_id == scene_id && state->server == identity_ &&
+      !state->revision.empty()) {
+    base = Base{state->revision, state->entities};
+  } else {
+    ASSIGN_OR_RETURN(base, FetchHead(scene_id));
+    result.rebased = !base.revision.empty();
+  }
+  ASSIGN_OR_RETURN(auto sent, UploadMissing(scene, cur.blobs));
+  bool reuploaded = false, refetched = false;
+  for (;;) {
+    const v1::ScenePatch patch = MakePatch(scene_id, base.revision, cur, base.entities);
+    grpc::ClientContext ctx;
+    SetDeadline(ctx, kUnaryDeadline);
+    v1::ApplyPatchResponse resp;
+    const grpc::Status st = scenes_->ApplyPatch(&ctx, patch, &resp);
+    const grpc::StatusCode code = st.error_code();
+    if (st.ok()) {
+      result.revision = resp.revision();
+      result.upserts = patch.upserts_size();
+      result.removals = patch.removals_size();
+      break;
+    }
+    if ((code == grpc::StatusCode::ABORTED || code == grpc::StatusCode::NOT_FOUND) && !refetched) {
+      // Someone else moved the head, or the server never saw our base: re-base on its head.
+      refetched = true;
+      result.rebased = true;
+      ASSIGN_OR_RETURN(base, FetchHead(scene_id));
+      continue;
+    }
+    if (code == grpc::StatusCode::FAILED_PRECONDITION && !reuploaded) {
+      // Blobs went missing between FindMissingBlobs and ApplyPatch: upload what it lacks now.
+      reuploaded = true;
+      ASSIGN_OR_RETURN(auto more, UploadMissing(scene, cur.blobs));
+      sent.first += more.first;
+      sent.second += more.second;
+      continue;
+    }
+    return FromGrpc(st, absl::StrCat("ApplyPatch to scene '", scene_id, "'"));
+  }
+  result.blobs_uploaded = sent.first;
+  result.bytes_uploaded = sent.second;
+  RETURN_IF_ERROR(
+      SaveSyncState(out_dir, SyncState{scene_id, identity_, result.revision, cur.digests}));
+  return result;
+}
+
+}  // namespace cloudgi

@@ -1,0 +1,159 @@
+#include "client/output_files.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+#include "common/image_io.h"
+#include "common/status_macros.h"
+
+namespace cloudgi {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr char kManifestName[] = "lightmaps.json";
+
+// A temp name in the same folder (so the rename is atomic) that keeps the extension, because
+// OpenImageIO picks the file format from it.
+std::string TempPathFor(const std::string& path) {
+  const fs::path p(path);
+  return (p.parent_path() / absl::StrCat(".tmp-", getpid(), "-", p.filename().string())).string();
+}
+
+absl::Status CreateParent(const std::string& path) {
+  std::error_code ec;
+  const fs::path parent = fs::path(path).parent_path();
+  if (!parent.empty()) fs::create_directories(parent, ec);
+  if (ec) return absl::InternalError(absl::StrCat(parent.string(), ": ", ec.message()));
+  return absl::OkStatus();
+}
+
+absl::Status RenameOver(const std::string& from, const std::string& to) {
+  std::error_code ec;
+  fs::rename(from, to, ec);
+  if (ec) {
+    fs::remove(from, ec);
+    return absl::InternalError(absl::StrCat(to, ": cannot replace: ", ec.message()));
+  }
+  return absl::OkStatus();
+}
+
+bool IsString(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_string();
+}
+bool IsInt(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number_integer();
+}
+
+absl::StatusOr<Manifest> ParseManifest(const nlohmann::json& j, const std::string& path) {
+  if (!j.is_object() || !IsString(j, "scene_id") || !IsString(j, "revision") ||
+      !j.contains("models") || !j["models"].is_array()) {
+    return absl::DataLossError(absl::StrCat(path, ": not a CloudGI lightmap manifest"));
+  }
+  Manifest m;
+  m.scene_id = j["scene_id"].get<std::string>();
+  m.revision = j["revision"].get<std::string>();
+  for (const auto& e : j["models"]) {
+    if (!e.is_object() || !IsString(e, "id") || !IsString(e, "file") || !IsInt(e, "width") ||
+        !IsInt(e, "height") || !IsString(e, "digest")) {
+      return absl::DataLossError(absl::StrCat(path, ": malformed model entry"));
+    }
+    m.models.push_back({e["id"].get<std::string>(), e["file"].get<std::string>(),
+                        e["width"].get<int>(), e["height"].get<int>(),
+                        e["digest"].get<std::string>()});
+  }
+  if (j.contains("warnings") && j["warnings"].is_array()) {
+    for (const auto& w : j["warnings"]) {
+      if (IsString(w, "entity") && IsString(w, "message")) {
+        m.warnings.push_back({w["entity"].get<std::string>(), w["message"].get<std::string>()});
+      }
+    }
+  }
+  return m;
+}
+
+}  // namespace
+
+absl::Status WriteFileAtomically(const std::string& path, const std::string& bytes) {
+  RETURN_IF_ERROR(CreateParent(path));
+  const std::string tmp = TempPathFor(path);
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      return absl::InternalError(absl::StrCat(path, ": write failed"));
+    }
+  }
+  return RenameOver(tmp, path);
+}
+
+absl::Status WriteLightmapExrAtomically(const Lightmap& lm, const std::string& path) {
+  RETURN_IF_ERROR(CreateParent(path));
+  const std::string tmp = TempPathFor(path);
+  absl::Status st = WriteLightmapExr(lm, tmp);
+  if (!st.ok()) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    return st;
+  }
+  return RenameOver(tmp, path);
+}
+
+absl::Status WriteManifest(const std::string& out_dir, const Manifest& manifest) {
+  nlohmann::json models = nlohmann::json::array();
+  for (const ManifestEntry& e : manifest.models) {
+    models.push_back({{"id", e.model_id},
+                      {"file", e.file},
+                      {"width", e.width},
+                      {"height", e.height},
+                      {"uv_set", kLightmapUvSet},
+                      {"digest", e.digest},
+                      {"units", kLightmapUnits}});
+  }
+  nlohmann::json warnings = nlohmann::json::array();
+  for (const ManifestWarning& w : manifest.warnings) {
+    warnings.push_back({{"entity", w.entity_id}, {"message", w.message}});
+  }
+  const nlohmann::json j = {{"scene_id", manifest.scene_id},
+                            {"revision", manifest.revision},
+                            {"models", models},
+                            {"warnings", warnings}};
+  return WriteFileAtomically((fs::path(out_dir) / kManifestName).string(), j.dump(2) + "\n");
+}
+
+absl::StatusOr<Manifest> ReadManifest(const std::string& out_dir) {
+  const std::string path = (fs::path(out_dir) / kManifestName).string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Manifest{};
+  std::stringstream text;
+  text << in.rdbuf();
+  return ParseManifest(nlohmann::json::parse(text.str(), nullptr, false), path);
+}
+
+std::map<std::string, ExistingLightmap> VerifiedLightmaps(const std::string& out_dir,
+                                                          const Manifest& manifest) {
+  std::map<std::string, ExistingLightmap> out;
+  for (const ManifestEntry& e : manifest.models) {
+    // Only files inside the output folder: the manifest is ours, but may have been edited.
+    const fs::path rel(e.file);
+    if (rel.is_absolute() || e.file.find("..") != std::string::npos) continue;
+    absl::StatusOr<Lightmap> lm = ReadLightmapExr((fs::path(out_dir) / rel).string());
+    if (!lm.ok()) continue;
+    lm->model_id = e.model_id;
+    const Digest digest = LightmapDigest(*lm);
+    if (digest.hash != e.digest) continue;
+    out[e.model_id] = ExistingLightmap{e.file, *std::move(lm), digest};
+  }
+  return out;
+}
+
+}  // namespace cloudgi

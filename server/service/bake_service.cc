@@ -1,0 +1,259 @@
+#include "server/service/bake_service.h"
+
+#include <ctime>
+#include <random>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/status_macros.h"
+#include "server/service/blob_service.h"
+#include "server/service/convert.h"
+#include "server/service/grpc_status.h"
+
+#ifndef CLOUDGI_BAKER_VERSION
+#error "CLOUDGI_BAKER_VERSION must be defined by the build"
+#endif
+
+namespace cloudgi {
+namespace {
+
+std::string NewJobId() {
+  static std::mutex mu;
+  static std::random_device rd;
+  std::lock_guard<std::mutex> lock(mu);
+  return absl::StrFormat("%08x%08x%08x%08x", rd(), rd(), rd(), rd());
+}
+
+// Sends one job's events on one stream, counting what it sent for Done's stats.
+class EventWriter {
+ public:
+  EventWriter(const Cas& cas, const std::string& job_id, const BakeEventSink& sink)
+      : cas_(cas), job_id_(job_id), sink_(sink) {}
+
+  absl::Status Send(v1::BakeEvent ev) {
+    ev.set_job_id(job_id_);
+    if (!sink_.write(ev)) return absl::CancelledError("bake stream: client went away");
+    return absl::OkStatus();
+  }
+
+  absl::Status SendLightmap(const v1::WorkerLightmap& lm, bool unchanged) {
+    v1::BakeEvent ev;
+    v1::LightmapReady* ready = ev.mutable_lightmap();
+    ready->set_model_id(lm.model_id());
+    *ready->mutable_digest() = lm.digest();
+    ready->set_width(lm.width());
+    ready->set_height(lm.height());
+    ready->set_encoding(v1::LIGHTMAP_ENCODING_RGB_HALF);
+    ready->set_unchanged(unchanged);
+    RETURN_IF_ERROR(Send(std::move(ev)));
+    if (unchanged) {
+      ++unchanged_;
+      return absl::OkStatus();
+    }
+    ASSIGN_OR_RETURN(std::unique_ptr<BlobReader> blob, cas_.OpenBlob(FromProto(lm.digest())));
+    int64_t off = 0;
+    do {
+      ASSIGN_OR_RETURN(std::string data, blob->Read(off, kMaxChunkBytes));
+      v1::BakeEvent cev;
+      v1::LightmapChunk* chunk = cev.mutable_chunk();
+      chunk->set_model_id(lm.model_id());
+      chunk->set_offset(off);
+      off += static_cast<int64_t>(data.size());
+      bytes_ += static_cast<int64_t>(data.size());
+      chunk->set_data(std::move(data));
+      chunk->set_last(off >= blob->size());
+      RETURN_IF_ERROR(Send(std::move(cev)));
+    } while (off < blob->size());
+    ++sent_;
+    return absl::OkStatus();
+  }
+
+  absl::Status SendDone(const Job::View& v) {
+    v1::BakeEvent ev;
+    v1::BakeStats* stats = ev.mutable_done()->mutable_stats();
+    stats->set_models(v.result->lightmaps_size());
+    stats->set_texels(v.result->texels());
+    stats->set_lightmaps_sent(sent_);
+    stats->set_lightmaps_unchanged(unchanged_);
+    stats->set_wall_seconds(v.wall_seconds);
+    stats->set_bytes_sent(bytes_);
+    stats->set_cached(v.cached);
+    for (const v1::WorkerWarning& w : v.result->warnings()) {
+      v1::Warning* out = ev.mutable_done()->add_warnings();
+      out->set_entity_id(w.entity_id());
+      out->set_message(w.message());
+    }
+    return Send(std::move(ev));
+  }
+
+ private:
+  const Cas& cas_;
+  const std::string& job_id_;
+  const BakeEventSink& sink_;
+  int sent_ = 0, unchanged_ = 0;
+  int64_t bytes_ = 0;
+};
+
+}  // namespace
+
+std::string ActionKey(const std::string& revision, const BakeSettings& settings) {
+  Sha256 h;
+  h.Update(absl::StrCat("cloudgi-action-v1\n", revision, "\n"));
+  h.Update(DeterministicBytes(ToProto(settings)));
+  h.Update(absl::StrCat("\n", CLOUDGI_BAKER_VERSION));
+  return h.FinishHex();
+}
+
+std::optional<v1::WorkerResult> BakeCore::CachedResult(const std::string& action_key) {
+  absl::StatusOr<std::optional<Digest>> hit = store_->db().LookupAction(action_key);
+  if (!hit.ok() || !hit->has_value()) return std::nullopt;
+  absl::StatusOr<std::string> bytes = store_->cas().ReadAll((*hit)->hash, 64 << 20);
+  v1::WorkerResult result;
+  if (!bytes.ok() || !result.ParseFromString(*bytes)) return std::nullopt;
+  for (const v1::WorkerLightmap& lm : result.lightmaps()) {
+    if (!store_->cas().Has(FromProto(lm.digest()))) return std::nullopt;
+  }
+  return result;
+}
+
+void BakeCore::Register(const std::shared_ptr<Job>& job, JobState state) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    jobs_[job->id()] = job;
+  }
+  JobRecord r{job->id(), job->scene_id(), job->revision(), job->action_key(), state};
+  r.created_unix = static_cast<double>(std::time(nullptr));
+  if (state == JobState::kDone) r.finished_unix = r.created_unix;
+  absl::Status st = store_->db().PutJob(r);
+  if (!st.ok()) fprintf(stderr, "cloudgi: job %s: %s\n", job->id().c_str(), st.ToString().c_str());
+}
+
+absl::StatusOr<std::shared_ptr<Job>> BakeCore::Start(const v1::BakeRequest& req) {
+  std::string revision = req.revision();
+  if (revision.empty()) {
+    ASSIGN_OR_RETURN(std::optional<std::string> head, store_->db().Head(req.scene_id()));
+    if (!head) return absl::NotFoundError(absl::StrCat("scene '", req.scene_id(), "' not found"));
+    revision = *head;
+  }
+  ASSIGN_OR_RETURN(BakeSettings settings, FromProto(req.settings()));
+  ASSIGN_OR_RETURN(std::vector<v1::Entity> entities,
+                   scenes_->LoadEntities(req.scene_id(), revision));
+  RETURN_IF_ERROR(EntitiesToScene(entities).status());
+  const std::string key = ActionKey(revision, settings);
+  auto job = std::make_shared<Job>(NewJobId(), req.scene_id(), revision, key);
+  if (std::optional<v1::WorkerResult> cached = CachedResult(key)) {
+    job->Finish(absl::OkStatus(), std::move(cached), /*cached=*/true);
+    Register(job, JobState::kDone);
+    return job;
+  }
+  Register(job, JobState::kQueued);
+  v1::WorkerJob work;
+  work.set_job_id(job->id());
+  for (v1::Entity& e : entities) *work.add_entities() = std::move(e);
+  *work.mutable_settings() = ToProto(settings);
+  runner_->Submit(job, std::move(work));
+  return job;
+}
+
+absl::StatusOr<std::shared_ptr<Job>> BakeCore::JobFromRecord(const JobRecord& rec) {
+  auto job = std::make_shared<Job>(rec.id, rec.scene_id, rec.revision, rec.action_key);
+  switch (rec.state) {
+    case JobState::kDone: {
+      absl::StatusOr<std::string> bytes = store_->cas().ReadAll(rec.result.hash, 64 << 20);
+      v1::WorkerResult result;
+      if (!bytes.ok() || !result.ParseFromString(*bytes)) {
+        return absl::DataLossError(absl::StrCat("job '", rec.id, "': result is gone"));
+      }
+      job->Finish(absl::OkStatus(), std::move(result), false);
+      break;
+    }
+    case JobState::kFailed:
+    case JobState::kCancelled:
+      job->Finish(absl::Status(static_cast<absl::StatusCode>(rec.error_code), rec.error),
+                  std::nullopt, false);
+      break;
+    case JobState::kQueued:
+    case JobState::kRunning:
+      job->Finish(absl::AbortedError(absl::StrCat(
+                      "job '", rec.id, "' was interrupted by a server restart; start it again")),
+                  std::nullopt, false);
+      break;
+  }
+  return job;
+}
+
+absl::StatusOr<std::shared_ptr<Job>> BakeCore::Find(const std::string& job_id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = jobs_.find(job_id);
+    if (it != jobs_.end()) return it->second;
+  }
+  ASSIGN_OR_RETURN(std::optional<JobRecord> rec, store_->db().GetJob(job_id));
+  if (!rec) return absl::NotFoundError(absl::StrCat("bake job '", job_id, "' not found"));
+  ASSIGN_OR_RETURN(std::shared_ptr<Job> job, JobFromRecord(*rec));
+  std::lock_guard<std::mutex> lock(mu_);
+  return jobs_.emplace(job_id, job).first->second;
+}
+
+absl::StatusOr<bool> BakeCore::Cancel(const std::string& job_id) {
+  ASSIGN_OR_RETURN(std::shared_ptr<Job> job, Find(job_id));
+  return job->RequestCancel();
+}
+
+absl::Status BakeCore::Stream(const Job& job,
+                              const google::protobuf::Map<std::string, std::string>& known,
+                              const BakeEventSink& sink) {
+  EventWriter out(store_->cas(), job.id(), sink);
+  uint64_t seen = 0;
+  while (true) {
+    const Job::View v = job.WaitNewer(seen, std::chrono::milliseconds(200));
+    if (sink.client_gone && sink.client_gone()) {
+      return absl::CancelledError("bake stream: client went away");
+    }
+    if (v.version == seen) continue;
+    seen = v.version;
+    // Always at least one progress event, so every stream's first event names the job.
+    v1::BakeEvent ev;
+    *ev.mutable_progress() = v.progress;
+    RETURN_IF_ERROR(out.Send(std::move(ev)));
+    if (!v.finished) continue;
+    if (!v.status.ok()) return v.status;
+    for (const v1::WorkerLightmap& lm : v.result->lightmaps()) {
+      auto it = known.find(lm.model_id());
+      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.end() && it->second == lm.digest().hash()));
+    }
+    return out.SendDone(v);
+  }
+}
+
+namespace {
+
+BakeEventSink SinkFor(grpc::ServerContext* ctx, grpc::ServerWriter<v1::BakeEvent>* writer) {
+  return BakeEventSink{[writer](const v1::BakeEvent& ev) { return writer->Write(ev); },
+                       [ctx] { return ctx->IsCancelled(); }};
+}
+
+}  // namespace
+
+grpc::Status BakeServiceImpl::StartBake(grpc::ServerContext* ctx, const v1::BakeRequest* req,
+                                        grpc::ServerWriter<v1::BakeEvent>* writer) {
+  absl::StatusOr<std::shared_ptr<Job>> job = core_->Start(*req);
+  if (!job.ok()) return ToGrpcStatus(job.status());
+  return ToGrpcStatus(core_->Stream(**job, req->known(), SinkFor(ctx, writer)));
+}
+
+grpc::Status BakeServiceImpl::WatchBake(grpc::ServerContext* ctx, const v1::WatchBakeRequest* req,
+                                        grpc::ServerWriter<v1::BakeEvent>* writer) {
+  absl::StatusOr<std::shared_ptr<Job>> job = core_->Find(req->job_id());
+  if (!job.ok()) return ToGrpcStatus(job.status());
+  return ToGrpcStatus(core_->Stream(**job, req->known(), SinkFor(ctx, writer)));
+}
+
+grpc::Status BakeServiceImpl::CancelBake(grpc::ServerContext*, const v1::CancelBakeRequest* req,
+                                         v1::CancelBakeResponse* resp) {
+  absl::StatusOr<bool> cancelled = core_->Cancel(req->job_id());
+  if (cancelled.ok()) resp->set_cancelled(*cancelled);
+  return ToGrpcStatus(cancelled.status());
+}
+
+}  // namespace cloudgi

@@ -1,0 +1,68 @@
+// Runs bake jobs in cloudgi-worker children (design §5), at most `max_concurrent` at a time,
+// each on its own thread. A child that crashes is retried once; a child that reports a bake
+// error (its status line) is not. Successful results go into the action cache; errors never.
+#ifndef CLOUDGI_SERVER_SERVICE_JOB_RUNNER_H_
+#define CLOUDGI_SERVER_SERVICE_JOB_RUNNER_H_
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "cloudgi/v1/worker.pb.h"
+#include "server/service/child_process.h"
+#include "server/service/job.h"
+#include "server/store/store.h"
+
+namespace cloudgi {
+
+struct JobRunnerOptions {
+  std::string worker_path;
+  int max_concurrent = 1;
+  int64_t address_space_bytes = 16ll << 30;
+  int wall_seconds = 3600;
+  int lp_num_threads = 1;  // LP_NUM_THREADS for lavapipe in the child
+};
+
+class JobRunner {
+ public:
+  JobRunner(Store* store, JobRunnerOptions options);
+  ~JobRunner();  // cancels running jobs and joins their threads
+  JobRunner(const JobRunner&) = delete;
+  JobRunner& operator=(const JobRunner&) = delete;
+
+  // Starts `job` on its own thread; `work` is what the worker child receives.
+  void Submit(std::shared_ptr<Job> job, v1::WorkerJob work);
+  void Shutdown();
+
+ private:
+  void Run(const std::shared_ptr<Job>& job, const v1::WorkerJob& work);
+  // Waits for a free slot; false when the job was cancelled (or the runner shut down) first.
+  bool AcquireSlot(const Job& job);
+  void ReleaseSlot();
+  absl::StatusOr<v1::WorkerResult> Execute(Job& job, const v1::WorkerJob& work);
+  absl::StatusOr<v1::WorkerResult> Attempt(Job& job, const std::string& job_file,
+                                           const std::string& result_file, bool* retryable);
+  absl::Status Record(const Job& job, const absl::Status& status, const Digest& result);
+
+  Store* store_;
+  const JobRunnerOptions options_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  int running_ = 0;
+  bool shutdown_ = false;
+  std::vector<std::shared_ptr<Job>> active_;
+  struct Worker {
+    std::shared_ptr<std::atomic<bool>> done;
+    std::thread thread;
+  };
+  std::vector<Worker> threads_;  // finished ones are joined at the next Submit
+};
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_SERVICE_JOB_RUNNER_H_

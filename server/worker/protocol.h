@@ -1,0 +1,38 @@
+// The line protocol between the daemon's job runner and a cloudgi-worker child.
+//
+// stdout, one line per progress report:
+//   progress <fraction> <stage> <message...>\n
+//     fraction: decimal in [0, 1] of the whole bake; stage: one token without whitespace
+//     ("gbuffer", "direct", ...); message: the rest of the line (may be empty).
+// stderr, on failure, the last line:
+//   error <CODE> <message...>\n
+//     CODE: the absl status code name (INVALID_ARGUMENT, UNAVAILABLE, ...), so a bake error
+//     keeps its code across the process boundary. Other stderr lines are free-form diagnostics.
+// Exit status: 0 = the result file is written; non-zero = failed (see the error line).
+#ifndef CLOUDGI_SERVER_WORKER_PROTOCOL_H_
+#define CLOUDGI_SERVER_WORKER_PROTOCOL_H_
+
+#include <optional>
+#include <string>
+
+#include "absl/status/status.h"
+#include "absl/strings/string_view.h"
+
+namespace cloudgi {
+
+struct WorkerProgressLine {
+  double fraction = 0;
+  std::string stage;
+  std::string message;
+};
+
+std::string FormatProgressLine(double fraction, absl::string_view stage, absl::string_view message);
+std::optional<WorkerProgressLine> ParseProgressLine(absl::string_view line);
+
+std::string FormatErrorLine(const absl::Status& status);
+// The status an error line carries; nullopt when `line` is not an error line.
+std::optional<absl::Status> ParseErrorLine(absl::string_view line);
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_WORKER_PROTOCOL_H_

@@ -1,0 +1,70 @@
+#include "client/cli.h"
+
+#include <gtest/gtest.h>
+
+namespace cloudgi {
+namespace {
+
+TEST(ParseBakeArgsTest, Defaults) {
+  absl::StatusOr<BakeCommand> c = ParseBakeArgs({"scenes/room.glb", "-o", "out"}, "/s");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->scene_path, "scenes/room.glb");
+  EXPECT_EQ(c->out_dir, "out");
+  EXPECT_EQ(c->scene_id, "room");
+  EXPECT_EQ(c->store, "/s");
+  EXPECT_TRUE(c->server.empty());
+  EXPECT_EQ(c->settings.texel_density, BakeSettings::kDefaultTexelDensity);
+  EXPECT_EQ(c->settings.resolution, 0);
+}
+
+TEST(ParseBakeArgsTest, AllFlagsBothSpellings) {
+  absl::StatusOr<BakeCommand> c = ParseBakeArgs(
+      {"--server=127.0.0.1:5000", "a.gltf", "--output", "o", "--scene-id", "x", "--texel-density",
+       "8.5", "--resolution=32", "--min-size", "8", "--max-size", "64", "--store", "st"},
+      "");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->server, "127.0.0.1:5000");
+  EXPECT_EQ(c->scene_id, "x");
+  EXPECT_FLOAT_EQ(c->settings.texel_density, 8.5f);
+  EXPECT_EQ(c->settings.resolution, 32);
+  EXPECT_EQ(c->settings.min_size, 8);
+  EXPECT_EQ(c->settings.max_size, 64);
+  EXPECT_EQ(c->store, "st");
+}
+
+TEST(ParseBakeArgsTest, UsageErrorsNameTheProblem) {
+  const auto message = [](std::vector<std::string> args) {
+    absl::StatusOr<BakeCommand> c = ParseBakeArgs(args, "/s");
+    EXPECT_FALSE(c.ok());
+    EXPECT_EQ(c.status().code(), absl::StatusCode::kInvalidArgument);
+    return std::string(c.status().message());
+  };
+  EXPECT_NE(message({"-o", "out"}).find("scene file"), std::string::npos);
+  EXPECT_NE(message({"a.gltf"}).find("-o"), std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o", "o", "--resolution", "abc"}).find("--resolution"),
+            std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o", "o", "--resolution", "0"}).find("--resolution"),
+            std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o", "o", "--texel-density", "-1"}).find("--texel-density"),
+            std::string::npos);
+  EXPECT_NE(
+      message({"a.gltf", "-o", "o", "--min-size", "64", "--max-size", "32"}).find("--min-size"),
+      std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o", "o", "--frobnicate", "1"}).find("--frobnicate"),
+            std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o"}).find("missing value"), std::string::npos);
+  EXPECT_NE(message({"a.gltf", "b.gltf", "-o", "o"}).find("b.gltf"), std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o", "o", "--server", "nocolon"}).find("HOST:PORT"),
+            std::string::npos);
+}
+
+TEST(ParseBakeArgsTest, Help) {
+  absl::StatusOr<BakeCommand> c = ParseBakeArgs({"a.gltf", "--help"}, "");
+  ASSERT_TRUE(c.ok());
+  EXPECT_TRUE(c->help);
+  EXPECT_NE(BakeUsage().find("--texel-density"), std::string::npos);
+  EXPECT_NE(MainUsage().find("bake"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace cloudgi

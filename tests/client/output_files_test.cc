@@ -1,0 +1,107 @@
+#include "client/output_files.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "common/image_io.h"
+
+namespace cloudgi {
+namespace {
+
+namespace fs = std::filesystem;
+
+class OutputFilesTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cloudgi_out_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static Lightmap Ramp(int w, int h) {
+    Lightmap lm{"m", w, h, std::vector<uint16_t>(size_t{3} * w * h)};
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) lm.Set(x, y, glm::vec3(x, y, 0.5f));
+    }
+    return lm;
+  }
+  fs::path dir_;
+};
+
+TEST_F(OutputFilesTest, ManifestRoundTripsWithUnitsAndUvSet) {
+  Manifest m{"cornell",
+             "rev1",
+             {{"Floor", "lightmaps/Floor.exr", 32, 32, "abc"}},
+             {{"Lamp", "too bright"}}};
+  ASSERT_TRUE(WriteManifest(dir_.string(), m).ok());
+  std::ifstream in(dir_ / "lightmaps.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["models"][0]["uv_set"], "TEXCOORD_1");
+  EXPECT_EQ(j["models"][0]["units"], "E/pi cd/m^2 linear");
+  EXPECT_EQ(j["revision"], "rev1");
+  absl::StatusOr<Manifest> back = ReadManifest(dir_.string());
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->models.size(), 1u);
+  EXPECT_EQ(back->models[0].file, "lightmaps/Floor.exr");
+  EXPECT_EQ(back->models[0].width, 32);
+  EXPECT_EQ(back->models[0].digest, "abc");
+  ASSERT_EQ(back->warnings.size(), 1u);
+  EXPECT_EQ(back->warnings[0].message, "too bright");
+}
+
+TEST_F(OutputFilesTest, MalformedManifestIsAnError) {
+  std::ofstream(dir_ / "lightmaps.json")
+      << R"({"scene_id":"s","revision":"r","models":[{"id":1}]})";
+  absl::StatusOr<Manifest> m = ReadManifest(dir_.string());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("lightmaps.json"), absl::string_view::npos);
+}
+
+TEST_F(OutputFilesTest, ExrWriteIsAtomicAndVerifiable) {
+  const Lightmap lm = Ramp(8, 4);
+  const std::string path = (dir_ / "lightmaps" / "A.exr").string();
+  ASSERT_TRUE(WriteLightmapExrAtomically(lm, path).ok());
+  // Only the final file: no temp file left behind.
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir_ / "lightmaps")) {
+    EXPECT_EQ(e.path().filename(), "A.exr");
+    ++files;
+  }
+  EXPECT_EQ(files, 1);
+
+  Manifest m{"s",
+             "r",
+             {{"A", "lightmaps/A.exr", 8, 4, LightmapDigest(lm).hash},
+              {"Gone", "lightmaps/Gone.exr", 8, 4, LightmapDigest(lm).hash},
+              {"Evil", "../outside.exr", 8, 4, LightmapDigest(lm).hash}},
+             {}};
+  auto verified = VerifiedLightmaps(dir_.string(), m);
+  ASSERT_EQ(verified.size(), 1u);
+  EXPECT_EQ(verified.at("A").digest, LightmapDigest(lm));
+  EXPECT_EQ(verified.at("A").lightmap.width, 8);
+
+  // An edited file no longer matches its digest and is not trusted.
+  Lightmap other = Ramp(8, 4);
+  other.Set(0, 0, glm::vec3(9.0f));
+  ASSERT_TRUE(WriteLightmapExr(other, path).ok());
+  EXPECT_TRUE(VerifiedLightmaps(dir_.string(), m).empty());
+}
+
+TEST_F(OutputFilesTest, WriteFileAtomicallyReplaces) {
+  const std::string path = (dir_ / "sub" / "f.txt").string();
+  ASSERT_TRUE(WriteFileAtomically(path, "one").ok());
+  ASSERT_TRUE(WriteFileAtomically(path, "two").ok());
+  std::ifstream in(path);
+  std::string s;
+  in >> s;
+  EXPECT_EQ(s, "two");
+}
+
+}  // namespace
+}  // namespace cloudgi

@@ -1,0 +1,268 @@
+// Integration tests of BakeService over real gRPC on 127.0.0.1:0: worker crashes, worker
+// errors, cancellation (with small shell-script workers), and a real cloudgi-worker bake.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <fstream>
+#include <map>
+#include <optional>
+
+#include "cloudgi/v1/bake.grpc.pb.h"
+#include "common/lightmap.h"
+#include "tests/service/service_test_util.h"
+
+namespace cloudgi {
+namespace {
+
+using ::testing::HasSubstr;
+
+struct BakeRun {
+  grpc::Status status;
+  std::vector<v1::BakeEvent> events;
+  std::map<std::string, v1::LightmapReady> ready;
+  std::map<std::string, std::string> bytes;  // model id -> reassembled chunks
+  int chunks = 0;
+  std::optional<v1::Done> done;
+};
+
+BakeRun Collect(grpc::ClientReader<v1::BakeEvent>* reader) {
+  BakeRun run;
+  v1::BakeEvent ev;
+  while (reader->Read(&ev)) {
+    EXPECT_FALSE(ev.job_id().empty()) << "every event names its job";
+    if (ev.has_lightmap()) run.ready[ev.lightmap().model_id()] = ev.lightmap();
+    if (ev.has_chunk()) {
+      std::string& b = run.bytes[ev.chunk().model_id()];
+      EXPECT_EQ(ev.chunk().offset(), static_cast<int64_t>(b.size()));
+      EXPECT_LE(ev.chunk().data().size(), 1u << 20);
+      b += ev.chunk().data();
+      ++run.chunks;
+    }
+    if (ev.has_done()) run.done = ev.done();
+    run.events.push_back(ev);
+  }
+  run.status = reader->Finish();
+  return run;
+}
+
+class BakeServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = testing::MakeTempDir("cloudgi_bake_service_test");
+    options_.store_dir = (dir_ / "store").string();
+    options_.worker_path = CLOUDGI_WORKER_PATH;
+  }
+  void TearDown() override {
+    server_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  // A worker stand-in: a shell script that appends a line to <dir>/attempts first.
+  void UseScriptWorker(const std::string& body) {
+    const std::string path = (dir_ / "worker.sh").string();
+    std::ofstream(path) << "#!/bin/sh\necho x >> " << (dir_ / "attempts").string() << "\n"
+                        << body << "\n";
+    ::chmod(path.c_str(), 0755);
+    options_.worker_path = path;
+  }
+  int Attempts() const {
+    std::ifstream in(dir_ / "attempts");
+    int n = 0;
+    for (std::string line; std::getline(in, line);) ++n;
+    return n;
+  }
+  // Starts the server and syncs the one-quad scene; returns its revision.
+  std::string StartWithQuad(glm::vec3 light_pos = glm::vec3(0, 1, 0)) {
+    server_ = testing::TestServer::Start(options_);
+    blobs_ = v1::BlobService::NewStub(server_->channel());
+    bake_ = v1::BakeService::NewStub(server_->channel());
+    auto scenes = v1::SceneService::NewStub(server_->channel());
+    const std::string mesh = EncodeMesh(testing::QuadMesh());
+    EXPECT_TRUE(testing::UploadBlob(*blobs_, mesh).ok());
+    grpc::ClientContext ctx;
+    v1::ApplyPatchResponse resp;
+    const grpc::Status st = scenes->ApplyPatch(
+        &ctx, testing::FullPatch("room", "", testing::QuadScene(DigestOf(mesh), light_pos, kI)),
+        &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.revision();
+  }
+  v1::BakeRequest Request(const std::string& revision) {
+    v1::BakeRequest req;
+    req.set_scene_id("room");
+    req.set_revision(revision);
+    req.mutable_settings()->set_resolution(16);
+    return req;
+  }
+  BakeRun Bake(const v1::BakeRequest& req) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    auto reader = bake_->StartBake(&ctx, req);
+    return Collect(reader.get());
+  }
+  bool ServerAnswers() {
+    grpc::ClientContext ctx;
+    v1::FindMissingBlobsRequest req;
+    *req.add_digests() = ToProto(DigestOf("probe"));
+    v1::FindMissingBlobsResponse resp;
+    return blobs_->FindMissingBlobs(&ctx, req, &resp).ok() && resp.missing_size() == 1;
+  }
+
+  static constexpr float kI = 10.0f;  // candela
+  std::filesystem::path dir_;
+  ServerOptions options_;
+  std::unique_ptr<testing::TestServer> server_;
+  std::unique_ptr<v1::BlobService::Stub> blobs_;
+  std::unique_ptr<v1::BakeService::Stub> bake_;
+};
+
+TEST_F(BakeServiceTest, CrashingWorkerFailsTheJobAndTheServerKeepsServing) {
+  UseScriptWorker("kill -SEGV $$");
+  const std::string rev = StartWithQuad();
+  BakeRun run = Bake(Request(rev));
+  EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INTERNAL);
+  EXPECT_THAT(run.status.error_message(), HasSubstr("bake worker killed by signal 11 (SIGSEGV)"));
+  ASSERT_FALSE(run.events.empty()) << "the first event carries the job id";
+  EXPECT_EQ(Attempts(), 2) << "retried exactly once";
+  EXPECT_TRUE(ServerAnswers());
+  // Errors are never cached: the same request runs the worker again.
+  run = Bake(Request(rev));
+  EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INTERNAL);
+  EXPECT_EQ(Attempts(), 4);
+}
+
+TEST_F(BakeServiceTest, WorkerStatusCodeSurvivesWithoutRetry) {
+  UseScriptWorker(
+      "echo 'progress 0.5000 direct model Quad'\n"
+      "echo \"error INVALID_ARGUMENT model 'Quad': mesh has no TEXCOORD_1\" >&2\nexit 2");
+  BakeRun run = Bake(Request(StartWithQuad()));
+  EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(run.status.error_message(), HasSubstr("model 'Quad': mesh has no TEXCOORD_1"));
+  EXPECT_EQ(Attempts(), 1);
+}
+
+TEST_F(BakeServiceTest, UnknownSceneRevisionOrJobIsNotFound) {
+  UseScriptWorker("exit 1");
+  StartWithQuad();
+  EXPECT_EQ(Bake(Request(std::string(64, 'a'))).status.error_code(), grpc::StatusCode::NOT_FOUND);
+  v1::BakeRequest req = Request("");
+  req.set_scene_id("nope");
+  EXPECT_EQ(Bake(req).status.error_code(), grpc::StatusCode::NOT_FOUND);
+  req = Request("");
+  req.mutable_settings()->set_resolution(-1);
+  BakeRun bad = Bake(req);
+  EXPECT_EQ(bad.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(bad.status.error_message(), HasSubstr("resolution"));
+  grpc::ClientContext ctx;
+  v1::CancelBakeRequest cancel;
+  cancel.set_job_id("no-such-job");
+  v1::CancelBakeResponse resp;
+  EXPECT_EQ(bake_->CancelBake(&ctx, cancel, &resp).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Attempts(), 0);
+}
+
+TEST_F(BakeServiceTest, CancelKillsTheWorkerAndEndsTheStreamCancelled) {
+  UseScriptWorker("echo 'progress 0.1000 direct slow'\nexec sleep 60");
+  const std::string rev = StartWithQuad();
+  const auto start = std::chrono::steady_clock::now();
+  grpc::ClientContext ctx;
+  auto reader = bake_->StartBake(&ctx, Request(rev));
+  v1::BakeEvent ev;
+  std::string job_id;
+  while (reader->Read(&ev)) {
+    job_id = ev.job_id();
+    if (ev.has_progress() && ev.progress().stage() == "direct") break;
+  }
+  ASSERT_FALSE(job_id.empty());
+  grpc::ClientContext cctx;
+  v1::CancelBakeRequest cancel;
+  cancel.set_job_id(job_id);
+  v1::CancelBakeResponse resp;
+  ASSERT_TRUE(bake_->CancelBake(&cctx, cancel, &resp).ok());
+  EXPECT_TRUE(resp.cancelled());
+  BakeRun rest = Collect(reader.get());
+  EXPECT_EQ(rest.status.error_code(), grpc::StatusCode::CANCELLED) << rest.status.error_message();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(20));
+  // Re-attaching to the cancelled job reports the same end.
+  grpc::ClientContext wctx;
+  v1::WatchBakeRequest watch;
+  watch.set_job_id(job_id);
+  auto wreader = bake_->WatchBake(&wctx, watch);
+  EXPECT_EQ(Collect(wreader.get()).status.error_code(), grpc::StatusCode::CANCELLED);
+  EXPECT_TRUE(ServerAnswers());
+}
+
+TEST_F(BakeServiceTest, WallClockLimitKillsARunawayWorker) {
+  UseScriptWorker("exec sleep 60");
+  options_.worker_wall_seconds = 1;
+  BakeRun run = Bake(Request(StartWithQuad()));
+  EXPECT_EQ(run.status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_THAT(run.status.error_message(), HasSubstr("wall-clock limit of 1 s"));
+  EXPECT_EQ(Attempts(), 1) << "a timeout is not retried";
+  EXPECT_TRUE(ServerAnswers());
+}
+
+// The real worker on lavapipe: one quad under a point light at height 1.
+TEST_F(BakeServiceTest, RealBakeIsVerifiedCachedAndSkipsKnownLightmaps) {
+  const glm::vec3 light(0.3f, 1.0f, -0.2f);
+  const std::string rev = StartWithQuad(light);
+  BakeRun first = Bake(Request(rev));
+  ASSERT_TRUE(first.status.ok()) << first.status.error_message();
+  ASSERT_EQ(first.ready.count("Quad"), 1u);
+  const v1::LightmapReady ready = first.ready["Quad"];
+  EXPECT_EQ(ready.width(), 16);
+  EXPECT_FALSE(ready.unchanged());
+  const std::string& bytes = first.bytes["Quad"];
+  EXPECT_EQ(DigestOf(bytes), FromProto(ready.digest())) << "streamed bytes match the digest";
+  auto lm = DecodeLightmap(bytes, "Quad");
+  ASSERT_TRUE(lm.ok()) << lm.status();
+  // E/pi of a point light: I cos(theta) / (pi d^2), texel (x, y) at u, v = (x+.5)/16, (y+.5)/16.
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 16; ++x) {
+      const glm::vec3 p(2 * (x + 0.5f) / 16 - 1, 0, 2 * (y + 0.5f) / 16 - 1);
+      const glm::vec3 d = light - p;
+      const float want = kI * (d.y / glm::length(d)) / (3.14159265f * glm::dot(d, d));
+      EXPECT_NEAR(lm->At(x, y).r, want, 0.03f * want) << x << "," << y;
+    }
+  }
+  ASSERT_TRUE(first.done.has_value());
+  EXPECT_FALSE(first.done->stats().cached());
+  EXPECT_EQ(first.done->stats().lightmaps_sent(), 1);
+
+  BakeRun second = Bake(Request(rev));
+  ASSERT_TRUE(second.status.ok()) << second.status.error_message();
+  ASSERT_TRUE(second.done.has_value());
+  EXPECT_TRUE(second.done->stats().cached()) << "an identical bake comes from the action cache";
+  EXPECT_EQ(second.bytes["Quad"], bytes);
+
+  v1::BakeRequest known = Request(rev);
+  (*known.mutable_known())["Quad"] = ready.digest().hash();
+  BakeRun third = Bake(known);
+  ASSERT_TRUE(third.status.ok());
+  EXPECT_TRUE(third.ready["Quad"].unchanged());
+  EXPECT_EQ(third.chunks, 0);
+  EXPECT_EQ(third.done->stats().lightmaps_unchanged(), 1);
+
+  // WatchBake re-attaches to the finished first job and replays its lightmap and Done.
+  grpc::ClientContext wctx;
+  v1::WatchBakeRequest watch;
+  watch.set_job_id(first.events.front().job_id());
+  auto wreader = bake_->WatchBake(&wctx, watch);
+  BakeRun replay = Collect(wreader.get());
+  ASSERT_TRUE(replay.status.ok());
+  EXPECT_EQ(replay.bytes["Quad"], bytes);
+  EXPECT_TRUE(replay.done.has_value());
+
+  // After a restart the job record and its result are still there.
+  server_ = testing::TestServer::Start(options_);
+  bake_ = v1::BakeService::NewStub(server_->channel());
+  grpc::ClientContext rctx;
+  auto rreader = bake_->WatchBake(&rctx, watch);
+  BakeRun after = Collect(rreader.get());
+  ASSERT_TRUE(after.status.ok()) << after.status.error_message();
+  EXPECT_EQ(after.bytes["Quad"], bytes);
+}
+
+}  // namespace
+}  // namespace cloudgi

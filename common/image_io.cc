@@ -53,6 +53,9 @@ absl::Status WriteLightmapExr(const Lightmap& lm, const std::string& path) {
   OIIO::ImageSpec spec(lm.width, lm.height, 3, OIIO::TypeDesc::HALF);
   spec.attribute("compression", "zip");
   spec.attribute("oiio:ColorSpace", "Linear");
+  // OIIO stamps the write time into the EXR header (capDate); an empty DateTime keeps two
+  // writes of the same lightmap byte-identical, as design §4 (determinism) asks of the files.
+  spec.attribute("DateTime", "");
   if (!out->open(path, spec)) {
     return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
   }

@@ -1,4 +1,5 @@
-# Test helper: cloudgi_test(<name> LABELS <labels> SOURCES <files> LIBS <libs>)
+# Test helper: cloudgi_test(<name> LABELS <label> SOURCES <files> LIBS <libs>). One label per
+# target: gtest_discover_tests flattens a label list into its property list.
 function(cloudgi_test name)
   cmake_parse_arguments(T "" "TIMEOUT" "LABELS;SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})

@@ -1,6 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <fstream>
+#include <iterator>
+#include <thread>
+
 #include "common/digest.h"
+#include "common/image_io.h"
 #include "common/lightmap.h"
 #include "common/mesh_blob.h"
 
@@ -56,6 +62,37 @@ TEST(LightmapTest, CanonicalRoundTripAndClamp) {
   EXPECT_EQ(back->texels, lm.texels);
   EXPECT_EQ(LightmapDigest(*back), LightmapDigest(lm));
   EXPECT_FALSE(DecodeLightmap("garbage", "m").ok());
+}
+
+}  // namespace
+}  // namespace cloudgi
+
+namespace cloudgi {
+namespace {
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Determinism reaches the files: two writes of one lightmap, a second apart, are the same bytes
+// (OIIO would otherwise stamp the time into the header), and the texels read back unchanged.
+TEST(LightmapExrTest, WritesAreByteIdenticalAndRoundTrip) {
+  Lightmap lm{"m", 3, 2, std::vector<uint16_t>(18)};
+  for (int y = 0; y < 2; ++y) {
+    for (int x = 0; x < 3; ++x) lm.Set(x, y, {0.1f * x, 0.2f * y, 1.5f});
+  }
+  const std::string dir = ::testing::TempDir();
+  const std::string a = dir + "/exr_a.exr", b = dir + "/exr_b.exr";
+  ASSERT_TRUE(WriteLightmapExr(lm, a).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  ASSERT_TRUE(WriteLightmapExr(lm, b).ok());
+  EXPECT_EQ(ReadAll(a), ReadAll(b));
+  auto back = ReadLightmapExr(a);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->width, 3);
+  EXPECT_EQ(back->height, 2);
+  EXPECT_EQ(back->texels, lm.texels);  // row 0 of the file is row 0 (v = 0) of the lightmap
 }
 
 }  // namespace

@@ -224,14 +224,14 @@ TEST_F(ServiceTest, EmbeddedServerServesInProcess) {
   opts.store_dir = (dir_ / "embedded").string();
   auto embedded = EmbeddedServer::Start(opts);
   ASSERT_TRUE(embedded.ok()) << embedded.status();
-  auto stub = v1::BlobService::NewStub((*embedded)->Channel());
+  auto blobs = v1::BlobService::NewStub((*embedded)->Channel());
   const std::string bytes = "embedded blob";
-  ASSERT_TRUE(UploadBlob(*stub, bytes).ok());
+  ASSERT_TRUE(UploadBlob(*blobs, bytes).ok());
   grpc::ClientContext ctx;
   v1::FindMissingBlobsRequest req;
   *req.add_digests() = ToProto(DigestOf(bytes));
   v1::FindMissingBlobsResponse resp;
-  ASSERT_TRUE(stub->FindMissingBlobs(&ctx, req, &resp).ok());
+  ASSERT_TRUE(blobs->FindMissingBlobs(&ctx, req, &resp).ok());
   EXPECT_EQ(resp.missing_size(), 0);
 }
 
@@ -262,14 +262,14 @@ TEST(ServerBinaryTest, PrintsPortServesAndStopsOnSigterm) {
   const std::string prefix = "cloudgi-server: listening on 127.0.0.1:";
   ASSERT_THAT(line, ::testing::StartsWith(prefix));
   const int port = std::stoi(line.substr(prefix.size()));
-  auto stub = v1::BlobService::NewStub(
+  auto blobs = v1::BlobService::NewStub(
       grpc::CreateChannel(absl::StrCat("127.0.0.1:", port), grpc::InsecureChannelCredentials()));
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
   v1::FindMissingBlobsRequest req;
   *req.add_digests() = ToProto(DigestOf("x"));
   v1::FindMissingBlobsResponse resp;
-  EXPECT_TRUE(stub->FindMissingBlobs(&ctx, req, &resp).ok());
+  EXPECT_TRUE(blobs->FindMissingBlobs(&ctx, req, &resp).ok());
   EXPECT_EQ(resp.missing_size(), 1);
   kill(pid, SIGTERM);
   int status = 0;

@@ -64,11 +64,11 @@ class TestServer {
 };
 
 // Uploads `bytes` under `digest` in chunks of `chunk` bytes.
-inline grpc::Status WriteBlob(v1::BlobService::Stub& stub, const std::string& bytes,
+inline grpc::Status WriteBlob(v1::BlobService::Stub& blobs, const std::string& bytes,
                               const Digest& digest, size_t chunk = 1 << 20) {
   grpc::ClientContext ctx;
   v1::WriteBlobResponse resp;
-  auto writer = stub.WriteBlob(&ctx, &resp);
+  auto writer = blobs.WriteBlob(&ctx, &resp);
   size_t off = 0;
   do {
     v1::WriteBlobChunk c;
@@ -83,8 +83,8 @@ inline grpc::Status WriteBlob(v1::BlobService::Stub& stub, const std::string& by
   return writer->Finish();
 }
 
-inline grpc::Status UploadBlob(v1::BlobService::Stub& stub, const std::string& bytes) {
-  return WriteBlob(stub, bytes, DigestOf(bytes));
+inline grpc::Status UploadBlob(v1::BlobService::Stub& blobs, const std::string& bytes) {
+  return WriteBlob(blobs, bytes, DigestOf(bytes));
 }
 
 // A 2 m x 2 m quad in the y = 0 plane facing +Y, lightmap UV (u, v) = ((x + 1) / 2, (z + 1) / 2).

@@ -173,6 +173,7 @@ absl::StatusOr<ChildExit> RunChild(const ChildSpec& spec,
   int fds[2] = {child->out_fd, child->err_fd};
   std::string out_buf, err_buf;
   bool killed = false;
+  bool exited = false;
   int wstatus = 0;
   while (true) {
     // Kill decisions first, so a hung child that holds its pipes open still dies.
@@ -184,6 +185,16 @@ absl::StatusOr<ChildExit> RunChild(const ChildSpec& spec,
     if (killed) {
       kill(-pid, SIGKILL);  // its process group, then itself (in case setpgid had not run yet)
       kill(pid, SIGKILL);
+    }
+    // Once the worker has exited (seen without reaping it, so its pid and process group id
+    // cannot be reused yet), anything it started dies too: a leftover grandchild must neither
+    // outlive the job nor hold the pipes open and stall the job until it exits by itself.
+    if (!exited) {
+      siginfo_t info{};
+      if (waitid(P_PID, pid, &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == pid) {
+        exited = true;
+        kill(-pid, SIGKILL);
+      }
     }
     if (fds[0] >= 0 || fds[1] >= 0) {
       Pump(fds, &out_buf, &err_buf, on_stdout_line);

@@ -2,12 +2,14 @@
 // errors, cancellation (with small shell-script workers), and a real cloudgi-worker bake.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/stat.h>
 
 #include <chrono>
 #include <fstream>
 #include <map>
 #include <optional>
+#include <thread>
 
 #include "cloudgi/v1/bake.grpc.pb.h"
 #include "common/lightmap.h"
@@ -130,6 +132,33 @@ TEST_F(BakeServiceTest, CrashingWorkerFailsTheJobAndTheServerKeepsServing) {
   run = Bake(Request(rev));
   EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INTERNAL);
   EXPECT_EQ(Attempts(), 4);
+}
+
+// A worker killed from outside (kill -9, as the OOM killer does) fails its job with a reason,
+// while the daemon's health service and other RPCs keep answering.
+TEST_F(BakeServiceTest, KilledWorkerFailsTheJobWhileHealthAnswersServing) {
+  const std::filesystem::path pid_file = dir_ / "worker.pid";
+  UseScriptWorker("echo $$ > " + pid_file.string() + "\necho 'progress 0.1000 gbuffer Quad'\n" +
+                  "sleep 60");
+  const std::string rev = StartWithQuad();
+  std::thread killer([&] {
+    for (int i = 0; i < 400 && !std::filesystem::exists(pid_file); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the pid line is complete
+    std::ifstream in(pid_file);
+    pid_t pid = 0;
+    in >> pid;
+    EXPECT_GT(pid, 0);
+    EXPECT_TRUE(testing::HealthServing(*server_)) << "health answers during the bake";
+    if (pid > 0) ::kill(pid, SIGKILL);
+  });
+  BakeRun run = Bake(Request(rev));
+  killer.join();
+  EXPECT_FALSE(run.status.ok());
+  EXPECT_THAT(run.status.error_message(), HasSubstr("signal 9 (SIGKILL)"));
+  EXPECT_TRUE(testing::HealthServing(*server_));
+  EXPECT_TRUE(ServerAnswers());
 }
 
 TEST_F(BakeServiceTest, WorkerStatusCodeSurvivesWithoutRetry) {

@@ -1,6 +1,6 @@
 // Integration tests: blob and scene services and health over real gRPC on 127.0.0.1:0.
 #include <gmock/gmock.h>
-#include <grpcpp/impl/codegen/client_unary_call.h>
+
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
@@ -201,23 +201,7 @@ TEST_F(ServiceTest, RevisionsSurviveRestart) {
   EXPECT_EQ(r2.entities_changed(), 1);
 }
 
-TEST_F(ServiceTest, HealthAnswersServing) {
-  // grpc.health.v1.Health/Check with an empty request; SERVING encodes as field 1 = 1.
-  grpc::ClientContext ctx;
-  grpc::Slice empty("", 0);
-  grpc::ByteBuffer req(&empty, 1), resp;
-  const grpc::Status st = grpc::internal::BlockingUnaryCall<grpc::ByteBuffer, grpc::ByteBuffer>(
-      server_->channel().get(),
-      grpc::internal::RpcMethod("/grpc.health.v1.Health/Check",
-                                grpc::internal::RpcMethod::NORMAL_RPC),
-      &ctx, req, &resp);
-  ASSERT_TRUE(st.ok()) << st.error_message();
-  std::vector<grpc::Slice> slices;
-  ASSERT_TRUE(resp.Dump(&slices).ok());
-  std::string bytes;
-  for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
-  EXPECT_EQ(bytes, std::string("\x08\x01", 2));
-}
+TEST_F(ServiceTest, HealthAnswersServing) { EXPECT_TRUE(testing::HealthServing(*server_)); }
 
 TEST_F(ServiceTest, EmbeddedServerServesInProcess) {
   ServerOptions opts = options_;

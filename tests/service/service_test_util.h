@@ -4,10 +4,13 @@
 #define CLOUDGI_TESTS_SERVICE_SERVICE_TEST_UTIL_H_
 
 #include <grpcpp/grpcpp.h>
+#include <grpcpp/impl/codegen/client_unary_call.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
+#include <vector>
 #include <memory>
 #include <random>
 #include <string>
@@ -62,6 +65,26 @@ class TestServer {
   std::shared_ptr<grpc::Channel> channel_;
   int port_ = 0;
 };
+
+// grpc.health.v1.Health/Check with an empty request (service ""), sent as raw bytes because
+// Debian's gRPC ships no client code for the health proto; SERVING encodes as field 1 = 1.
+inline bool HealthServing(TestServer& server) {
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  grpc::Slice empty("", 0);
+  grpc::ByteBuffer req(&empty, 1), resp;
+  const grpc::Status st = grpc::internal::BlockingUnaryCall<grpc::ByteBuffer, grpc::ByteBuffer>(
+      server.channel().get(),
+      grpc::internal::RpcMethod("/grpc.health.v1.Health/Check",
+                                grpc::internal::RpcMethod::NORMAL_RPC),
+      &ctx, req, &resp);
+  if (!st.ok()) return false;
+  std::vector<grpc::Slice> slices;
+  if (!resp.Dump(&slices).ok()) return false;
+  std::string bytes;
+  for (const auto& s : slices) bytes.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  return bytes == std::string("\x08\x01", 2);
+}
 
 // Uploads `bytes` under `digest` in chunks of `chunk` bytes.
 inline grpc::Status WriteBlob(v1::BlobService::Stub& blobs, const std::string& bytes,

@@ -3,6 +3,9 @@ cloudgi_add_shaders(cloudgi_shaders
   gbuffer.vert
   gbuffer.frag
   direct.comp
+  direct_shadowed.comp
+  shadow.vert
+  shadow.frag
   downsample.comp
   gutter_seed.comp
   gutter_jfa.comp

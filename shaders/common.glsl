@@ -19,4 +19,44 @@ ivec2 UnpackTexel(uint s) { return ivec2(int(s & 0xFFFFu), int(s >> 16)); }
     ivec4 textures;     /* has base tex, base texcoord, has emissive tex, emissive texcoord */ \
   }                                                                                           \
   draw;
+
+// A light as the direct-light shaders read it (std430; mirrored by GpuLight in lights.h).
+struct GpuLight {
+  vec4 position_type;    // world xyz (metres), w = 0 point, 1 spot, 2 directional
+  vec4 direction_range;  // unit direction the light travels, w = range (0 = unbounded)
+  vec4 color_intensity;  // linear rgb, w = cd (point/spot) or lux (directional)
+  vec4 cone;             // x = cos(outer), y = cos(inner)
+};
+
+// Outgoing radiance (cd/m^2) of a white Lambertian texel at x (world, metres) with unit normal n
+// from one light, unshadowed: E / pi * colour, with the glTF range window and spot falloff.
+// `to_light` returns the unit direction from x towards the light.
+vec3 LightRadiance(GpuLight light, vec3 x, vec3 n, out vec3 to_light) {
+  const int type = int(light.position_type.w);
+  const vec3 dir = light.direction_range.xyz;
+  float e;  // irradiance at normal incidence, lux
+  if (type == 2) {
+    to_light = -dir;
+    e = light.color_intensity.w;
+  } else {
+    const vec3 d = light.position_type.xyz - x;
+    const float dist2 = max(dot(d, d), 1e-12);
+    const float dist = sqrt(dist2);
+    to_light = d / dist;
+    e = light.color_intensity.w / dist2;
+    const float range = light.direction_range.w;
+    if (range > 0.0) {
+      const float r = dist / range;
+      const float window = clamp(1.0 - r * r * r * r, 0.0, 1.0);
+      e *= window * window;
+    }
+    if (type == 1) {
+      const float cd = dot(dir, -to_light);
+      const float t = clamp((cd - light.cone.x) / max(1e-3, light.cone.y - light.cone.x), 0.0, 1.0);
+      e *= t * t;
+    }
+  }
+  const float cos_theta = max(dot(n, to_light), 0.0);
+  return light.color_intensity.rgb * (e * cos_theta / kPi);
+}
 #endif

@@ -1,6 +1,7 @@
 # The baker (design §4): plain structs in, lightmaps out; passes record commands on cloudgi_gpu.
 add_library(cloudgi_bake STATIC
   bake.cc
+  shadow_maps.cc
   direct_light_pass.cc
   gbuffer_pass.cc
   gutter_pass.cc
@@ -12,3 +13,4 @@ target_include_directories(cloudgi_bake PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bake
   PUBLIC cloudgi_common absl::status absl::statusor glm::glm
   PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_warnings absl::strings)
+add_subdirectory(octree)

@@ -1,5 +1,6 @@
-// Bake(): validation, then per model (in scene order) G-buffer -> direct light -> [downsample]
-// -> gutter -> readback, on one Vulkan context per call.
+// Bake(): validation and the UV overlap refusal (CPU), then the shadow maps of every shadowed
+// point/spot light (once per bake), then per model (in scene order) G-buffer -> direct light
+// (+ shadows) -> [downsample] -> gutter -> readback, on one Vulkan context per call.
 #include "server/bake/bake.h"
 
 #include <cmath>
@@ -11,6 +12,7 @@
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/gutter_pass.h"
 #include "server/bake/lights.h"
+#include "server/bake/shadow_maps.h"
 #include "server/bake/uv_analysis.h"
 #include "server/bake/validate.h"
 #include "server/gpu/commands.h"
@@ -23,6 +25,7 @@ struct Passes {
   DirectLightPass direct;
   DownsamplePass downsample;
   GutterPass gutter;
+  ShadowMapPass shadow;
   TextureCache textures;
 };
 
@@ -31,9 +34,10 @@ absl::StatusOr<Passes> CreatePasses(const gpu::Context& ctx) {
   ASSIGN_OR_RETURN(DirectLightPass direct, DirectLightPass::Create(ctx));
   ASSIGN_OR_RETURN(DownsamplePass downsample, DownsamplePass::Create(ctx));
   ASSIGN_OR_RETURN(GutterPass gutter, GutterPass::Create(ctx));
+  ASSIGN_OR_RETURN(ShadowMapPass shadow, ShadowMapPass::Create(ctx));
   ASSIGN_OR_RETURN(TextureCache textures, TextureCache::Create(ctx));
-  return Passes{std::move(gbuffer), std::move(direct), std::move(downsample), std::move(gutter),
-                std::move(textures)};
+  return Passes{std::move(gbuffer), std::move(direct), std::move(downsample),
+                std::move(gutter),  std::move(shadow), std::move(textures)};
 }
 
 // Reports one model's stages as fractions of the whole bake.
@@ -67,8 +71,8 @@ Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<flo
 }
 
 absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
-                                   const Model& model, int size, const Reporter& report,
-                                   std::vector<BakeWarning>* warnings) {
+                                   const ShadowMapPass::Maps& shadows, const Model& model, int size,
+                                   const Reporter& report, std::vector<BakeWarning>* warnings) {
   const MeshData& mesh = input.meshes.at(model.mesh.hash);
   const std::string what = absl::StrCat("model '", model.id, "'");
   std::vector<const Material*> materials;
@@ -87,9 +91,10 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
       passes.gbuffer.Run(ctx, model, mesh, materials, input.textures, passes.textures, gbuffer));
   report("direct", 0.3);
   ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, samples, samples, format, usage));
+  std::vector<std::string> light_ids;
   const std::vector<GpuLight> lights =
-      LightsFor(input.scene, WorldBounds(mesh.positions, model.world));
-  RETURN_IF_ERROR(passes.direct.Run(ctx, what, gbuffer, lights, radiance));
+      LightsFor(input.scene, WorldBounds(mesh.positions, model.world), &light_ids);
+  RETURN_IF_ERROR(passes.direct.Run(ctx, what, gbuffer, lights, light_ids, &shadows, radiance));
   gpu::Image downsampled;
   const gpu::Image* lit = &radiance;
   if (factor > 1) {
@@ -114,10 +119,22 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   return lm;
 }
 
+// Shadows this baker does not compute yet, said once per light.
+void ShadowWarnings(const Scene& scene, std::vector<BakeWarning>* warnings) {
+  for (const auto& [id, light] : scene.lights) {
+    if (light.type == LightType::kDirectional && light.casts_shadows) {
+      warnings->push_back({id,
+                           "directional light shadows are not baked yet; this light is "
+                           "unshadowed"});
+    }
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress) {
   RETURN_IF_ERROR(ValidateBakeInput(input));
+  RETURN_IF_ERROR(RefuseOverlappingUvs(input));  // all models, before any GPU work
   ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
   if (progress) progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
@@ -128,15 +145,41 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
                                              " requested, but this baker computes direct light "
                                              "only; indirect light is not baked")});
   }
+  ShadowWarnings(input.scene, &out.warnings);
+  std::vector<int> sizes;
+  std::vector<ModelExtent> extents;
+  for (const auto& [id, model] : input.scene.models) {
+    const MeshData& mesh = input.meshes.at(model.mesh.hash);
+    sizes.push_back(LightmapSizeFor(model, mesh, input.settings));
+    // Shadow maps resolve G-buffer samples, not texels: supersample x the texel density.
+    extents.push_back({&model, WorldBounds(mesh.positions, model.world),
+                       input.settings.supersample * LightmapDensity(model, mesh, sizes.back(),
+                                                                    input.settings.texel_density)});
+  }
+  ASSIGN_OR_RETURN(const ShadowMapPass::Maps shadows,
+                   passes.shadow.Render(ctx, input.scene, input.meshes, extents));
+  for (const std::string& id : shadows.over_budget) {
+    out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the bake's shadow maps "
+                                             "exceed the budget of ",
+                                             kShadowTexelBudget, " texels")});
+  }
+  if (progress) {
+    std::string lights;
+    for (const ShadowMapPass::Map& m : shadows.maps) {
+      absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.plan.light_id, " ", m.plan.faces, "x",
+                      m.plan.resolution, "^2");
+    }
+    progress({"shadows", 0.0, absl::StrCat(shadows.maps.size(), " shadow maps: ", lights)});
+  }
   const size_t count = input.scene.models.size();
   size_t index = 0;
   for (const auto& [id, model] : input.scene.models) {
     const MeshData& mesh = input.meshes.at(model.mesh.hash);
-    const int size = LightmapSizeFor(model, mesh, input.settings);
-    for (BakeWarning& w : CheckLightmapUvs(model, mesh, size)) out.warnings.push_back(std::move(w));
+    const int size = sizes[index];
+    for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
     const Reporter report{progress, index++, count, id};
     ASSIGN_OR_RETURN(Lightmap lm,
-                     BakeModel(ctx, passes, input, model, size, report, &out.warnings));
+                     BakeModel(ctx, passes, input, shadows, model, size, report, &out.warnings));
     out.texels += static_cast<int64_t>(lm.width) * lm.height;
     out.lightmaps.push_back(std::move(lm));
   }

@@ -15,6 +15,11 @@ struct DirectPush {
   uint32_t first_light, light_count, accumulate;
 };
 
+struct ShadowedPush {
+  int32_t width, height;
+  uint32_t light, view, accumulate;
+};
+
 struct DownsamplePush {
   int32_t width, height, factor;
 };
@@ -27,40 +32,96 @@ VkDescriptorSetLayoutBinding Binding(uint32_t binding, VkDescriptorType type) {
 
 absl::StatusOr<DirectLightPass> DirectLightPass::Create(const gpu::Context& ctx) {
   DirectLightPass p;
-  ASSIGN_OR_RETURN(p.layout_, gpu::DescriptorSetLayout::Create(
-                                  ctx, {Binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                        Binding(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                        Binding(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                        Binding(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER)}));
+  constexpr VkDescriptorType kImage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+  constexpr VkDescriptorType kBuffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+  ASSIGN_OR_RETURN(
+      p.layout_, gpu::DescriptorSetLayout::Create(ctx, {Binding(0, kImage), Binding(1, kImage),
+                                                        Binding(2, kImage), Binding(3, kBuffer)}));
   ASSIGN_OR_RETURN(
       p.shader_, gpu::ShaderModule::Create(ctx, spv::kSpv_direct_comp, spv::kSpv_direct_comp_words,
                                            "direct.comp"));
   ASSIGN_OR_RETURN(p.pipeline_, gpu::ComputePipeline::Create(ctx, p.shader_, {p.layout_.handle()},
                                                              sizeof(DirectPush)));
+  ASSIGN_OR_RETURN(p.shadowed_layout_,
+                   gpu::DescriptorSetLayout::Create(
+                       ctx, {Binding(0, kImage), Binding(1, kImage), Binding(2, kImage),
+                             Binding(3, kBuffer), Binding(4, kImage), Binding(5, kBuffer)}));
+  ASSIGN_OR_RETURN(
+      p.shadowed_shader_,
+      gpu::ShaderModule::Create(ctx, spv::kSpv_direct_shadowed_comp,
+                                spv::kSpv_direct_shadowed_comp_words, "direct_shadowed.comp"));
+  ASSIGN_OR_RETURN(p.shadowed_pipeline_, gpu::ComputePipeline::Create(ctx, p.shadowed_shader_,
+                                                                      {p.shadowed_layout_.handle()},
+                                                                      sizeof(ShadowedPush)));
   return p;
+}
+
+uint32_t DirectLightPass::Order(const std::vector<GpuLight>& lights,
+                                const std::vector<std::string>& light_ids,
+                                const ShadowMapPass::Maps* shadows, std::vector<GpuLight>* ordered,
+                                std::vector<Shadowed>* shadowed) {
+  std::vector<size_t> sources;  // lights[] index of each shadowed light
+  for (size_t i = 0; i < lights.size(); ++i) {
+    bool has_map = false;
+    if (shadows != nullptr && i < light_ids.size()) {
+      const auto it = shadows->by_light.find(light_ids[i]);
+      if (it != shadows->by_light.end()) {
+        shadowed->push_back({0, it->second});
+        sources.push_back(i);
+        has_map = true;
+      }
+    }
+    if (!has_map) ordered->push_back(lights[i]);
+  }
+  const uint32_t unshadowed = static_cast<uint32_t>(ordered->size());
+  for (size_t k = 0; k < shadowed->size(); ++k) {
+    (*shadowed)[k].light = static_cast<uint32_t>(ordered->size());
+    ordered->push_back(lights[sources[k]]);
+  }
+  return unshadowed;
 }
 
 absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view what,
                                   const GBuffer& gbuffer, const std::vector<GpuLight>& lights,
+                                  const std::vector<std::string>& light_ids,
+                                  const ShadowMapPass::Maps* shadows,
                                   const gpu::Image& radiance) const {
-  const VkDeviceSize bytes = std::max<size_t>(1, lights.size()) * sizeof(GpuLight);
+  std::vector<GpuLight> ordered;
+  std::vector<Shadowed> shadowed;
+  const uint32_t unshadowed = Order(lights, light_ids, shadows, &ordered, &shadowed);
+  const VkDeviceSize bytes = std::max<size_t>(1, ordered.size()) * sizeof(GpuLight);
   ASSIGN_OR_RETURN(gpu::Buffer light_buffer,
                    gpu::Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
-  light_buffer.Upload(lights.data(), lights.size() * sizeof(GpuLight));
-  ASSIGN_OR_RETURN(
-      gpu::DescriptorPool pool,
-      gpu::DescriptorPool::Create(
-          ctx, 1, {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}}));
+  light_buffer.Upload(ordered.data(), ordered.size() * sizeof(GpuLight));
+  const uint32_t n = static_cast<uint32_t>(shadowed.size());
+  ASSIGN_OR_RETURN(gpu::DescriptorPool pool,
+                   gpu::DescriptorPool::Create(ctx, 1 + n,
+                                               {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3 + 4 * n},
+                                                {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1 + 2 * n}}));
+  const auto bind_common = [&](VkDescriptorSet set) {
+    gpu::DescriptorWriter writer(set);
+    writer
+        .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.position.view(), VK_NULL_HANDLE,
+                   VK_IMAGE_LAYOUT_GENERAL)
+        .BindImage(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.normal.view(), VK_NULL_HANDLE,
+                   VK_IMAGE_LAYOUT_GENERAL)
+        .BindImage(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, radiance.view(), VK_NULL_HANDLE,
+                   VK_IMAGE_LAYOUT_GENERAL)
+        .BindBuffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, light_buffer.handle());
+    return writer;
+  };
   ASSIGN_OR_RETURN(VkDescriptorSet set, pool.Allocate(layout_));
-  gpu::DescriptorWriter(set)
-      .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.position.view(), VK_NULL_HANDLE,
-                 VK_IMAGE_LAYOUT_GENERAL)
-      .BindImage(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.normal.view(), VK_NULL_HANDLE,
-                 VK_IMAGE_LAYOUT_GENERAL)
-      .BindImage(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, radiance.view(), VK_NULL_HANDLE,
-                 VK_IMAGE_LAYOUT_GENERAL)
-      .BindBuffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, light_buffer.handle())
-      .Update(ctx);
+  bind_common(set).Update(ctx);
+  std::vector<VkDescriptorSet> shadowed_sets;
+  for (const Shadowed& s : shadowed) {
+    ASSIGN_OR_RETURN(VkDescriptorSet ss, pool.Allocate(shadowed_layout_));
+    bind_common(ss)
+        .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, shadows->maps[s.map].distance.view(),
+                   VK_NULL_HANDLE, VK_IMAGE_LAYOUT_GENERAL)
+        .BindBuffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, shadows->views.handle())
+        .Update(ctx);
+    shadowed_sets.push_back(ss);
+  }
   const uint32_t w = radiance.width(), h = radiance.height();
   return ctx.Submit(absl::StrCat("direct light of ", what), [&](VkCommandBuffer cmd) {
     gpu::DiscardToGeneral(cmd, radiance);
@@ -71,8 +132,7 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
     // same on every run.
     uint32_t first = 0;
     do {
-      const uint32_t count =
-          std::min<uint32_t>(kLightsPerBatch, static_cast<uint32_t>(lights.size()) - first);
+      const uint32_t count = std::min<uint32_t>(kLightsPerBatch, unshadowed - first);
       const DirectPush push{static_cast<int32_t>(w), static_cast<int32_t>(h), first, count,
                             first > 0 ? 1u : 0u};
       if (first > 0) gpu::ComputeToComputeBarrier(cmd);
@@ -80,8 +140,26 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
                          &push);
       vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
       first += count;
-    } while (first < lights.size());
+    } while (first < unshadowed);
+    RecordShadowed(cmd, w, h, shadowed, shadowed_sets);
   });
+}
+
+void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h,
+                                     const std::vector<Shadowed>& shadowed,
+                                     const std::vector<VkDescriptorSet>& sets) const {
+  if (shadowed.empty()) return;
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, shadowed_pipeline_.handle());
+  for (size_t k = 0; k < shadowed.size(); ++k) {
+    gpu::ComputeToComputeBarrier(cmd);  // after the previous dispatch's writes
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, shadowed_pipeline_.layout(), 0, 1,
+                            &sets[k], 0, nullptr);
+    const ShadowedPush push{static_cast<int32_t>(w), static_cast<int32_t>(h), shadowed[k].light,
+                            static_cast<uint32_t>(shadowed[k].map), 1u};
+    vkCmdPushConstants(cmd, shadowed_pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+                       sizeof(push), &push);
+    vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
+  }
 }
 
 absl::StatusOr<DownsamplePass> DownsamplePass::Create(const gpu::Context& ctx) {

@@ -1,14 +1,17 @@
-// Direct light without shadows (issue 2): point, spot and directional lights, Lambert, glTF
-// range window and spot falloff, evaluated per G-buffer sample into a radiance image (E/pi).
+// Direct light (issues 2 and 3): point, spot and directional lights, Lambert, glTF range window
+// and spot falloff, evaluated per G-buffer sample into a radiance image (E/pi). Point and spot
+// lights with a shadow map are shadowed (soft, PCSS-style); directional lights are not yet.
 #ifndef CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_
 #define CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_
 
+#include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/lights.h"
+#include "server/bake/shadow_maps.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 #include "server/gpu/resources.h"
@@ -25,13 +28,34 @@ class DirectLightPass {
 
   // Writes radiance (rgb cd/m^2, w = coverage) for every sample of `gbuffer` into `radiance`
   // (RGBA32F, same size, any layout before; GENERAL after). `what` names the model in errors.
+  // `light_ids[i]` names lights[i]; a light found in `shadows` (may be null) is shadowed by
+  // its map. Unshadowed lights go first in batches, then one dispatch per shadowed light, all
+  // accumulated in that fixed order (deterministic, no atomics).
   absl::Status Run(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
-                   const std::vector<GpuLight>& lights, const gpu::Image& radiance) const;
+                   const std::vector<GpuLight>& lights, const std::vector<std::string>& light_ids,
+                   const ShadowMapPass::Maps* shadows, const gpu::Image& radiance) const;
 
  private:
+  struct Shadowed {
+    uint32_t light;  // index into the uploaded light buffer
+    size_t map;      // index into shadows->maps
+  };
+  // Upload order: unshadowed lights (batched) first, then the shadowed ones (one dispatch
+  // each, `shadowed` filled with their indices). Returns the unshadowed count.
+  static uint32_t Order(const std::vector<GpuLight>& lights,
+                        const std::vector<std::string>& light_ids,
+                        const ShadowMapPass::Maps* shadows, std::vector<GpuLight>* ordered,
+                        std::vector<Shadowed>* shadowed);
+  void RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h,
+                      const std::vector<Shadowed>& shadowed,
+                      const std::vector<VkDescriptorSet>& sets) const;
+
   gpu::DescriptorSetLayout layout_;
   gpu::ShaderModule shader_;
   gpu::ComputePipeline pipeline_;
+  gpu::DescriptorSetLayout shadowed_layout_;
+  gpu::ShaderModule shadowed_shader_;
+  gpu::ComputePipeline shadowed_pipeline_;
 };
 
 // Averages super-sample blocks (factor x factor) of covered samples into texels.

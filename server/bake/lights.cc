@@ -17,7 +17,8 @@ Bounds WorldBounds(const std::vector<glm::vec3>& positions, const glm::mat4& wor
   return b;
 }
 
-std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds) {
+std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds,
+                                std::vector<std::string>* ids) {
   std::vector<GpuLight> out;
   for (const auto& [id, light] : scene.lights) {
     const bool positional = light.type != LightType::kDirectional;
@@ -31,6 +32,7 @@ std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds) {
     g.color_intensity = glm::vec4(light.color, light.intensity);
     g.cone = glm::vec4(std::cos(light.outer_cone_angle), std::cos(light.inner_cone_angle), 0, 0);
     out.push_back(g);
+    if (ids) ids->push_back(id);
   }
   return out;
 }

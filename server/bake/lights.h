@@ -3,13 +3,14 @@
 #define CLOUDGI_SERVER_BAKE_LIGHTS_H_
 
 #include <glm/glm.hpp>
+#include <string>
 #include <vector>
 
 #include "common/scene.h"
 
 namespace cloudgi {
 
-// std430 layout of GpuLight in shaders/direct.comp.
+// std430 layout of GpuLight in shaders/common.glsl.
 struct GpuLight {
   glm::vec4 position_type;    // world xyz (m), w = 0 point, 1 spot, 2 directional
   glm::vec4 direction_range;  // unit travel direction, w = range (m, 0 = unbounded)
@@ -27,8 +28,10 @@ struct Bounds {
 Bounds WorldBounds(const std::vector<glm::vec3>& positions, const glm::mat4& world);
 
 // The lights of `scene` that can reach `bounds` (a light with a range further than it from the
-// box is dropped), packed for the GPU in scene order (sorted by id: deterministic).
-std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds);
+// box is dropped), packed for the GPU in scene order (sorted by id: deterministic). When `ids`
+// is given it receives the id of each returned light, in the same order.
+std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds,
+                                std::vector<std::string>* ids = nullptr);
 
 }  // namespace cloudgi
 

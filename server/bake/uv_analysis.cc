@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 
 namespace cloudgi {
 namespace {
@@ -55,6 +56,13 @@ double UvArea(const MeshData& mesh) {
   return area;
 }
 
+double LightmapDensity(const Model& model, const MeshData& mesh, int size, double fallback) {
+  const double area = WorldArea(mesh, model.world);
+  const double utilisation = std::min(1.0, UvArea(mesh));
+  if (!(area > 0) || !(utilisation > 0) || !std::isfinite(area)) return fallback;
+  return size / std::sqrt(area / utilisation);
+}
+
 UvOverlap FindUvOverlap(const MeshData& mesh, int size) {
   UvOverlap result;
   if (mesh.uv1.empty() || size <= 0) return result;
@@ -100,17 +108,31 @@ UvOverlap FindUvOverlap(const MeshData& mesh, int size) {
   return result;
 }
 
-std::vector<BakeWarning> CheckLightmapUvs(const Model& model, const MeshData& mesh, int size) {
+std::string OverlapMessage(const Model& model, const UvOverlap& overlap) {
+  if (overlap.texels == 0) return "";
+  const std::string mesh_name = model.name.empty() ? model.id : model.name;
+  return absl::StrCat("model '", model.id, "' mesh '", mesh_name, "': ", overlap.texels,
+                      " texels covered by overlapping TEXCOORD_1 triangles (e.g. triangles ",
+                      overlap.first_triangle, " and ", overlap.second_triangle, ")");
+}
+
+absl::Status RefuseOverlappingUvs(const BakeInput& input) {
+  std::vector<std::string> problems;
+  for (const auto& [id, model] : input.scene.models) {
+    const MeshData& mesh = input.meshes.at(model.mesh.hash);
+    const int size = LightmapSizeFor(model, mesh, input.settings);
+    std::string message = OverlapMessage(model, FindUvOverlap(mesh, size));
+    if (!message.empty()) problems.push_back(std::move(message));
+  }
+  if (problems.empty()) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      absl::StrCat("lightmap UVs overlap, not baked (give every texel one owner in TEXCOORD_1): ",
+                   absl::StrJoin(problems, "; ")));
+}
+
+std::vector<BakeWarning> CheckLightmapUvs(const Model& model, const MeshData& mesh) {
   std::vector<BakeWarning> warnings;
   const std::string mesh_name = model.name.empty() ? model.id : model.name;
-  const UvOverlap overlap = FindUvOverlap(mesh, size);
-  if (overlap.texels > 0) {
-    warnings.push_back(
-        {model.id, absl::StrCat("mesh '", mesh_name, "': ", overlap.texels,
-                                " texels covered by overlapping TEXCOORD_1 triangles (e.g. "
-                                "triangles ",
-                                overlap.first_triangle, " and ", overlap.second_triangle, ")")});
-  }
   int64_t outside = 0;
   uint32_t example = 0;
   for (uint32_t index : mesh.indices) {

@@ -12,8 +12,9 @@
 
 namespace cloudgi::gpu {
 
-// A layout transition of the whole colour image, with the given synchronisation scopes
-// (synchronization2 is core in 1.3, so stages and accesses are VkPipelineStageFlags2 values).
+// A layout transition of the whole image (colour or depth aspect by its format), with the given
+// synchronisation scopes (synchronization2 is core in 1.3, so stages and accesses are
+// VkPipelineStageFlags2 values).
 void ImageBarrier(VkCommandBuffer cmd, const Image& image, VkImageLayout old_layout,
                   VkImageLayout new_layout, VkPipelineStageFlags2 src_stage,
                   VkAccessFlags2 src_access, VkPipelineStageFlags2 dst_stage,

@@ -177,6 +177,11 @@ struct FixedState {
     rendering.sType = VK_STRUCTURE_TYPE_PIPELINE_RENDERING_CREATE_INFO;
     rendering.colorAttachmentCount = static_cast<uint32_t>(desc.color_formats.size());
     rendering.pColorAttachmentFormats = desc.color_formats.data();
+    rendering.depthAttachmentFormat = desc.depth_format;
+    depth.sType = VK_STRUCTURE_TYPE_PIPELINE_DEPTH_STENCIL_STATE_CREATE_INFO;
+    depth.depthTestEnable = desc.depth_format != VK_FORMAT_UNDEFINED ? VK_TRUE : VK_FALSE;
+    depth.depthWriteEnable = depth.depthTestEnable;
+    depth.depthCompareOp = VK_COMPARE_OP_LESS;
   }
   FixedState(const FixedState&) = delete;
   FixedState& operator=(const FixedState&) = delete;
@@ -191,6 +196,7 @@ struct FixedState {
   VkDynamicState dynamic_states[2] = {VK_DYNAMIC_STATE_VIEWPORT, VK_DYNAMIC_STATE_SCISSOR};
   VkPipelineDynamicStateCreateInfo dynamic{};
   VkPipelineRenderingCreateInfo rendering{};
+  VkPipelineDepthStencilStateCreateInfo depth{};
 };
 
 }  // namespace
@@ -216,6 +222,7 @@ absl::StatusOr<GraphicsPipeline> GraphicsPipeline::Create(const Context& ctx,
   info.pRasterizationState = &fixed.raster;
   info.pMultisampleState = &fixed.multisample;
   info.pColorBlendState = &fixed.blending;
+  info.pDepthStencilState = &fixed.depth;
   info.pDynamicState = &fixed.dynamic;
   info.layout = p.layout_.get();
   VkPipeline pipeline = VK_NULL_HANDLE;

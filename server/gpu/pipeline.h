@@ -115,12 +115,15 @@ struct GraphicsPipelineDesc {
   const ShaderModule* fragment = nullptr;
   std::vector<VkVertexInputBindingDescription> vertex_bindings;
   std::vector<VkVertexInputAttributeDescription> vertex_attributes;
-  std::vector<VkFormat> color_formats;  // dynamic rendering attachments, no depth
+  std::vector<VkFormat> color_formats;  // dynamic rendering colour attachments
+  // VK_FORMAT_UNDEFINED: no depth attachment; else depth test LESS with depth writes.
+  VkFormat depth_format = VK_FORMAT_UNDEFINED;
   std::vector<VkDescriptorSetLayout> sets;
   uint32_t push_constant_bytes = 0;  // visible to vertex + fragment stages
 };
 
-// Triangle lists, no culling, no depth, no blending; viewport and scissor are dynamic state.
+// Triangle lists, no culling, no blending, optional depth test (desc.depth_format); viewport and
+// scissor are dynamic state.
 class GraphicsPipeline {
  public:
   static absl::StatusOr<GraphicsPipeline> Create(const Context& ctx,

@@ -75,6 +75,15 @@ void Buffer::Download(void* data, VkDeviceSize bytes, VkDeviceSize offset) const
   std::memcpy(data, static_cast<const char*>(mapped_) + offset, bytes);
 }
 
+bool IsDepthFormat(VkFormat format) {
+  return format == VK_FORMAT_D32_SFLOAT || format == VK_FORMAT_D16_UNORM ||
+         format == VK_FORMAT_D24_UNORM_S8_UINT || format == VK_FORMAT_D32_SFLOAT_S8_UINT;
+}
+
+VkImageAspectFlags AspectOf(VkFormat format) {
+  return IsDepthFormat(format) ? VK_IMAGE_ASPECT_DEPTH_BIT : VK_IMAGE_ASPECT_COLOR_BIT;
+}
+
 absl::StatusOr<Image> Image::Create(const Context& ctx, uint32_t width, uint32_t height,
                                     VkFormat format, VkImageUsageFlags usage) {
   if (width == 0 || height == 0) {
@@ -118,7 +127,7 @@ absl::StatusOr<Image> Image::Create(const Context& ctx, uint32_t width, uint32_t
   view.image = img.image_;
   view.viewType = VK_IMAGE_VIEW_TYPE_2D;
   view.format = format;
-  view.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+  view.subresourceRange = {AspectOf(format), 0, 1, 0, 1};
   RETURN_IF_VK_ERROR(vkCreateImageView(img.device_, &view, nullptr, &img.view_),
                      absl::StrCat("vkCreateImageView (", what, ")"));
   return img;

@@ -40,8 +40,13 @@ class Buffer {
   void* mapped_ = nullptr;
 };
 
+// True for the depth formats used here (D32_SFLOAT, D16_UNORM, D24/D32 with stencil).
+bool IsDepthFormat(VkFormat format);
+// The aspect of a whole-image view or barrier: DEPTH for depth formats, else COLOR.
+VkImageAspectFlags AspectOf(VkFormat format);
+
 // A single-mip, single-layer 2D image in device-local memory (where the device has it) with a
-// colour view. Starts in VK_IMAGE_LAYOUT_UNDEFINED.
+// colour (or, for a depth format, depth) view. Starts in VK_IMAGE_LAYOUT_UNDEFINED.
 class Image {
  public:
   static absl::StatusOr<Image> Create(const Context& ctx, uint32_t width, uint32_t height,

@@ -5,3 +5,11 @@ cloudgi_test(bake_gpu_test LABELS gpu SOURCES bake_gpu_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
 cloudgi_test(gbuffer_test LABELS gpu SOURCES gbuffer_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
+cloudgi_test(uv_overlap_test LABELS unit SOURCES uv_overlap_test.cc
+             LIBS cloudgi_bake cloudgi_common absl::strings)
+target_compile_definitions(uv_overlap_test PRIVATE
+  CLOUDGI_KHRONOS_DIR="${PROJECT_SOURCE_DIR}/../shared/scenes/khronos")
+cloudgi_test(shadow_gpu_test LABELS gpu SOURCES shadow_gpu_test.cc
+             LIBS cloudgi_bake cloudgi_gpu absl::strings)
+cloudgi_test(shadow_plan_test LABELS unit SOURCES shadow_plan_test.cc
+             LIBS cloudgi_bake glm::glm)

@@ -16,6 +16,7 @@ namespace {
 using testing::AddLight;
 using testing::AddModel;
 using ::testing::HasSubstr;
+using testing::PointRadiance;
 using testing::Quad;
 using testing::QuadTexelCentre;
 
@@ -37,24 +38,6 @@ Lightmap BakeOne(const BakeInput& in, std::vector<BakeWarning>* warnings = nullp
   EXPECT_EQ(out->lightmaps.size(), in.scene.models.size());
   if (warnings) *warnings = out->warnings;
   return out->lightmaps.at(0);
-}
-
-// Radiance of a white Lambertian texel at p (normal n) from a point/spot light, E/pi.
-float PointRadiance(const Light& l, glm::vec3 p, glm::vec3 n) {
-  const glm::vec3 d = l.position - p;
-  const float dist = glm::length(d);
-  float e = l.intensity * std::max(0.0f, glm::dot(n, d / dist)) / (dist * dist);
-  if (l.range > 0) {
-    const float w = std::clamp(1.0f - std::pow(dist / l.range, 4.0f), 0.0f, 1.0f);
-    e *= w * w;
-  }
-  if (l.type == LightType::kSpot) {
-    const float cd = glm::dot(glm::normalize(l.direction), -d / dist);
-    const float co = std::cos(l.outer_cone_angle), ci = std::cos(l.inner_cone_angle);
-    const float t = std::clamp((cd - co) / std::max(1e-3f, ci - co), 0.0f, 1.0f);
-    e *= t * t;
-  }
-  return e / kPi;
 }
 
 void ExpectNear1Percent(float got, float want, int x, int y) {
@@ -285,27 +268,23 @@ TEST(SupersampleTest, MatchesSingleSampleOnSmoothLight) {
   for (int i = 0; i < kRes; ++i) ExpectNear1Percent(three.At(i, 5).r, one.At(i, 5).r, i, 5);
 }
 
-TEST(BakeTest, ReportsProgressOverlapAndClamping) {
+TEST(BakeTest, ReportsProgressAndClampingAndBakesCleanUvs) {
   BakeInput in = FloorScene();
-  MeshData twice = Quad(1);
-  const size_t n = twice.indices.size();
-  for (size_t i = 0; i < n; ++i) twice.indices.push_back(twice.indices[i]);
-  twice.primitives = {{0, 12}};
-  AddModel(in, "doubled", twice);
+  // No overlap, and far enough from the hot light not to clamp: baked without a warning.
+  AddModel(in, "clean", Quad(1), glm::translate(glm::mat4(1.0f), glm::vec3(20, 0, 0)));
   Light& l = AddLight(in, "hot", LightType::kPoint);
   l.position = {0, 0.01f, 0};
   l.intensity = 1e6f;  // 1e6 / (pi * 1e-4) near the light: beyond the half range
   std::vector<BakeProgress> events;
   const auto out = Bake(in, [&](const BakeProgress& p) { events.push_back(p); });
   ASSERT_TRUE(out.ok()) << out.status();
-  EXPECT_EQ(out->lightmaps[0].model_id, "doubled");  // scene.models order (by id)
+  EXPECT_EQ(out->lightmaps[0].model_id, "clean");  // scene.models order (by id)
   EXPECT_EQ(out->texels, 2 * kRes * kRes);
-  bool overlap = false, clamped = false;
+  bool clamped = false;
   for (const BakeWarning& w : out->warnings) {
-    overlap |= w.entity_id == "doubled" && w.message.find("'doubled_mesh'") != std::string::npos;
+    EXPECT_NE(w.entity_id, "clean") << w.message;
     clamped |= w.entity_id == "floor" && w.message.find("clamped") != std::string::npos;
   }
-  EXPECT_TRUE(overlap);
   EXPECT_TRUE(clamped);
   ASSERT_FALSE(events.empty());
   EXPECT_EQ(events.back().fraction, 1.0);

@@ -1,4 +1,4 @@
-// CPU-only baker tests: lightmap size rule, UV overlap detection, light culling, input
+// CPU-only baker tests: lightmap size rule, UV bounds warnings, light culling, input
 // validation (which runs before any Vulkan work) and device choice.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -63,41 +63,13 @@ TEST(LightmapSizeTest, Clamps) {
   EXPECT_EQ(LightmapSizeFor(Model{}, Quad(1000), s), 100);
 }
 
-TEST(UvOverlapTest, CleanQuadHasNoWarnings) {
-  Model m;
-  m.id = "floor";
-  m.name = "FloorMesh";
-  EXPECT_EQ(FindUvOverlap(Quad(1), 64).texels, 0);  // the diagonal is shared, not overlapped
-  EXPECT_TRUE(CheckLightmapUvs(m, Quad(1), 64).empty());
-}
-
-TEST(UvOverlapTest, OverlappingIslandsWarn) {
-  MeshData mesh = Quad(1, 0.0f, 0.5f);
-  const MeshData second = Quad(1, 0.25f, 0.75f);  // overlaps [0.25, 0.5]^2 of the first
-  for (uint32_t i : second.indices) mesh.indices.push_back(i + 4);
-  mesh.positions.insert(mesh.positions.end(), second.positions.begin(), second.positions.end());
-  mesh.normals.insert(mesh.normals.end(), second.normals.begin(), second.normals.end());
-  mesh.uv1.insert(mesh.uv1.end(), second.uv1.begin(), second.uv1.end());
-  mesh.primitives = {{0, 12}};
-  const UvOverlap overlap = FindUvOverlap(mesh, 64);
-  EXPECT_EQ(overlap.texels, 16 * 16);  // texel centres in [0.25, 0.5]^2 of a 64^2 map
-  EXPECT_LT(overlap.first_triangle, 2u);
-  EXPECT_GE(overlap.second_triangle, 2u);
-  Model m;
-  m.id = "box";
-  m.name = "BoxMesh";
-  const std::vector<BakeWarning> w = CheckLightmapUvs(m, mesh, 64);
-  ASSERT_EQ(w.size(), 1u);
-  EXPECT_EQ(w[0].entity_id, "box");
-  EXPECT_THAT(w[0].message, HasSubstr("mesh 'BoxMesh': 256 texels covered by overlapping"));
-}
-
 TEST(UvOverlapTest, OutsideUnitSquareWarns) {
   Model m;
   m.id = "wall";
-  const std::vector<BakeWarning> w = CheckLightmapUvs(m, Quad(1, -0.5f, 0.5f), 32);
+  const std::vector<BakeWarning> w = CheckLightmapUvs(m, Quad(1, -0.5f, 0.5f));
   ASSERT_EQ(w.size(), 1u);
   EXPECT_THAT(w[0].message, HasSubstr("outside [0,1]"));
+  EXPECT_TRUE(CheckLightmapUvs(m, Quad(1)).empty());
 }
 
 TEST(LightsTest, RangeCullsAgainstWorldBounds) {

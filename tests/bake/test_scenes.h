@@ -2,6 +2,8 @@
 #ifndef CLOUDGI_TESTS_BAKE_TEST_SCENES_H_
 #define CLOUDGI_TESTS_BAKE_TEST_SCENES_H_
 
+#include <algorithm>
+#include <cmath>
 #include <glm/glm.hpp>
 #include <string>
 
@@ -48,6 +50,25 @@ inline Light& AddLight(BakeInput& input, const std::string& id, LightType type) 
 // World position of texel (x, y) of an n x n lightmap of Quad(side) (full UV range).
 inline glm::vec3 QuadTexelCentre(float side, int n, int x, int y) {
   return {-side / 2 + side * (x + 0.5f) / n, 0.0f, -side / 2 + side * (y + 0.5f) / n};
+}
+
+// Unshadowed radiance (cd/m^2) of a white Lambertian texel at p (normal n) from a point or spot
+// light: E / pi with the glTF range window and spot falloff, as the baker defines them.
+inline float PointRadiance(const Light& l, glm::vec3 p, glm::vec3 n) {
+  const glm::vec3 d = l.position - p;
+  const float dist = glm::length(d);
+  float e = l.intensity * std::max(0.0f, glm::dot(n, d / dist)) / (dist * dist);
+  if (l.range > 0) {
+    const float w = std::clamp(1.0f - std::pow(dist / l.range, 4.0f), 0.0f, 1.0f);
+    e *= w * w;
+  }
+  if (l.type == LightType::kSpot) {
+    const float cd = glm::dot(glm::normalize(l.direction), -d / dist);
+    const float co = std::cos(l.outer_cone_angle), ci = std::cos(l.inner_cone_angle);
+    const float t = std::clamp((cd - co) / std::max(1e-3f, ci - co), 0.0f, 1.0f);
+    e *= t * t;
+  }
+  return e / 3.14159265358979f;
 }
 
 }  // namespace cloudgi::testing

@@ -1,0 +1,315 @@
+// Shadows of point and spot lights (issue 3) against geometry with known answers: a closed box
+// is dark inside, a lit plane has no acne, a spot's occluder shadow lands where the analytic
+// projection puts it. Lightmaps are small (32^2-64^2) for lavapipe.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <glm/gtc/matrix_transform.hpp>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "common/lightmap.h"
+#include "server/bake/bake.h"
+#include "tests/bake/test_scenes.h"
+
+namespace cloudgi {
+namespace {
+
+using testing::AddLight;
+using testing::AddModel;
+using testing::PointRadiance;
+using testing::Quad;
+using testing::QuadTexelCentre;
+
+constexpr float kHalfPi = 1.5707963f;
+constexpr int kBoxRes = 32;
+
+std::map<std::string, Lightmap> BakeAll(const BakeInput& in) {
+  std::map<std::string, Lightmap> out;
+  absl::StatusOr<BakeOutput> baked = Bake(in, nullptr);
+  EXPECT_TRUE(baked.ok()) << baked.status();
+  if (!baked.ok()) return out;
+  for (Lightmap& lm : baked->lightmaps) out[lm.model_id] = std::move(lm);
+  return out;
+}
+
+// The unit cube [-0.5, 0.5] x [0, 1] x [-0.5, 0.5] as six single-sided walls facing inwards.
+struct Wall {
+  const char* id;
+  glm::mat4 world;
+};
+std::vector<Wall> BoxWalls() {
+  const glm::mat4 I(1.0f);
+  const auto rz = [&](float a) { return glm::rotate(I, a, glm::vec3(0, 0, 1)); };
+  const auto rx = [&](float a) { return glm::rotate(I, a, glm::vec3(1, 0, 0)); };
+  const auto at = [&](float x, float y, float z) { return glm::translate(I, glm::vec3(x, y, z)); };
+  return {{"floor", I},
+          {"ceiling", at(0, 1, 0) * rx(2 * kHalfPi)},
+          {"wall_left", at(-0.5f, 0.5f, 0) * rz(-kHalfPi)},
+          {"wall_right", at(0.5f, 0.5f, 0) * rz(kHalfPi)},
+          {"wall_back", at(0, 0.5f, -0.5f) * rx(kHalfPi)},
+          {"wall_front", at(0, 0.5f, 0.5f) * rx(-kHalfPi)}};
+}
+
+BakeInput BoxScene(bool with_ceiling, glm::vec3 light = {0.3f, 3.0f, 0.2f}, int supersample = 1) {
+  BakeInput in;
+  in.settings.resolution = kBoxRes;
+  in.settings.supersample = supersample;
+  for (const Wall& w : BoxWalls()) {
+    if (with_ceiling || std::string(w.id) != "ceiling") AddModel(in, w.id, Quad(1), w.world);
+  }
+  Light& l = AddLight(in, "bulb", LightType::kPoint);
+  l.position = light;  // default: above, off-centre: the floor and all four walls face it
+  l.intensity = 100.0f;
+  l.source_size = 0.05f;
+  return in;
+}
+
+// The closed box against the same box without its ceiling: every inner texel, the rows and
+// columns where walls meet included, below 0.1% of the lit control. Lit from above (the
+// ceiling occludes) and from the side (a wall occludes; the control keeps its ceiling and
+// loses that wall), with one and with 2x2 samples per texel (samples nearer the edges).
+void ExpectClosedBoxDark(glm::vec3 light, const char* removed, int supersample) {
+  BakeInput closed_in = BoxScene(true, light, supersample);
+  BakeInput open_in = closed_in;
+  open_in.scene.models.erase(removed);
+  const std::map<std::string, Lightmap> closed = BakeAll(closed_in);
+  const std::map<std::string, Lightmap> open = BakeAll(open_in);
+  ASSERT_EQ(closed.size(), 6u);
+  ASSERT_EQ(open.size(), 5u);
+  int lit_walls = 0;
+  for (const auto& [id, lit] : open) {
+    const Lightmap& dark = closed.at(id);
+    float lit_max = 0;
+    for (int y = 0; y < kBoxRes; ++y) {
+      for (int x = 0; x < kBoxRes; ++x) lit_max = std::max(lit_max, lit.At(x, y).r);
+    }
+    lit_walls += lit_max > 0.1f;
+    for (int y = 0; y < kBoxRes; ++y) {
+      for (int x = 0; x < kBoxRes; ++x) {
+        EXPECT_LE(dark.At(x, y).r, 1e-3f * lit.At(x, y).r + 1e-7f)
+            << id << " texel " << x << "," << y << " lit control " << lit.At(x, y).r << " light at "
+            << light.x << "," << light.y << "," << light.z << " supersample " << supersample;
+      }
+    }
+  }
+  EXPECT_GE(lit_walls, 3) << "the control must light most of the inside";
+}
+
+TEST(ShadowTest, ClosedBoxIsDarkInsideIncludingCorners) {
+  for (int supersample : {1, 2}) {
+    ExpectClosedBoxDark({0.3f, 3.0f, 0.2f}, "ceiling", supersample);
+    ExpectClosedBoxDark({2.5f, 0.6f, -0.4f}, "wall_right", supersample);
+  }
+}
+
+// The open box: the light sees every inner face through the opening, so all of them, the
+// concave corners where they meet included, must match the unshadowed analytic value.
+TEST(ShadowTest, OpenBoxHasNoFalseShadowsInConcaveCorners) {
+  const BakeInput in = BoxScene(false);
+  const std::map<std::string, Lightmap> open = BakeAll(in);
+  const Light& l = in.scene.lights.at("bulb");
+  for (const Wall& w : BoxWalls()) {
+    if (!open.count(w.id)) continue;
+    const glm::vec3 n = glm::normalize(glm::vec3(w.world * glm::vec4(0, 1, 0, 0)));
+    for (int y = 0; y < kBoxRes; ++y) {
+      for (int x = 0; x < kBoxRes; ++x) {
+        const glm::vec3 p =
+            glm::vec3(w.world * glm::vec4(QuadTexelCentre(1.0f, kBoxRes, x, y), 1.0f));
+        const float want = PointRadiance(l, p, n);
+        EXPECT_NEAR(open.at(w.id).At(x, y).r, want, 0.01f * want + 1e-5f)
+            << w.id << " texel " << x << "," << y;
+      }
+    }
+  }
+}
+
+TEST(ShadowTest, LightWithoutShadowsAndNonCastersLeaveTheBoxLit) {
+  BakeInput no_shadow = BoxScene(true);
+  no_shadow.scene.lights.at("bulb").casts_shadows = false;
+  BakeInput no_caster = BoxScene(true);
+  no_caster.scene.models.at("ceiling").casts_shadows = false;
+  const std::map<std::string, Lightmap> open = BakeAll(BoxScene(false));
+  for (const BakeInput* in : {&no_shadow, &no_caster}) {
+    const std::map<std::string, Lightmap> got = BakeAll(*in);
+    ASSERT_EQ(got.size(), 6u);
+    // Only the floor: it sees the light through the ceiling's hole alone.
+    const Lightmap& floor = got.at("floor");
+    for (int y = 0; y < kBoxRes; ++y) {
+      for (int x = 0; x < kBoxRes; ++x) {
+        EXPECT_NEAR(floor.At(x, y).r, open.at("floor").At(x, y).r,
+                    0.01f * open.at("floor").At(x, y).r + 1e-6f)
+            << "texel " << x << "," << y;
+      }
+    }
+  }
+}
+
+// A plane lit by lights at steep and grazing angles, with nothing over it: the plane is its own
+// caster, and no texel may be darker than the unshadowed analytic value by more than 1%.
+TEST(ShadowTest, LitPlaneHasNoAcne) {
+  constexpr float kSide = 10.0f;
+  constexpr int kRes = 64;
+  for (const glm::vec3 position : {glm::vec3(1.0f, 2.0f, 0.5f), glm::vec3(0.3f, 0.25f, -0.2f)}) {
+    for (const float source : {0.0f, 0.2f}) {
+      BakeInput in;
+      in.settings.resolution = kRes;
+      AddModel(in, "floor", Quad(kSide));
+      Light& l = AddLight(in, "bulb", LightType::kPoint);
+      l.position = position;
+      l.intensity = 100.0f;
+      l.source_size = source;
+      const Lightmap lm = BakeAll(in).at("floor");
+      for (int y = 0; y < kRes; ++y) {
+        for (int x = 0; x < kRes; ++x) {
+          const float want = PointRadiance(l, QuadTexelCentre(kSide, kRes, x, y), {0, 1, 0});
+          EXPECT_GE(lm.At(x, y).r, 0.99f * want - 1e-7f)
+              << "texel " << x << "," << y << " light at " << position.y << " source " << source;
+        }
+      }
+    }
+  }
+}
+
+// A spot light 4 m above a floor, an occluder quad (side 1) at 2 m: the shadow is the occluder
+// scaled by 4 / (4 - 2) = 2 about the point below the light.
+struct SpotScene {
+  static constexpr float kSide = 8.0f;
+  static constexpr int kRes = 64;
+  glm::vec2 occluder_centre{0.5f, 0.25f};  // x, z at height 2
+  BakeInput in;
+  explicit SpotScene(float source_size) {
+    in.settings.resolution = kRes;
+    AddModel(in, "floor", Quad(kSide));
+    AddModel(
+        in, "occluder", Quad(1.0f),
+        glm::translate(glm::mat4(1.0f), glm::vec3(occluder_centre.x, 2.0f, occluder_centre.y)));
+    Light& l = AddLight(in, "spot", LightType::kSpot);
+    l.position = {0, 4, 0};
+    l.direction = {0, -1, 0};
+    l.outer_cone_angle = 0.8f;
+    l.inner_cone_angle = 0.7f;
+    l.intensity = 400.0f;
+    l.source_size = source_size;
+  }
+  // Signed distance (m) of floor point p from the analytic hard shadow square; < 0 inside.
+  float ShadowDistance(glm::vec3 p) const {
+    const glm::vec2 lo = 2.0f * (occluder_centre - 0.5f), hi = 2.0f * (occluder_centre + 0.5f);
+    const glm::vec2 q = glm::abs(glm::vec2(p.x, p.z) - (lo + hi) * 0.5f) - (hi - lo) * 0.5f;
+    return std::max(q.x, q.y);
+  }
+};
+
+TEST(ShadowTest, SpotShadowFallsWhereTheProjectionSays) {
+  const SpotScene scene(0.0f);
+  const Light& l = scene.in.scene.lights.at("spot");
+  const Lightmap lm = BakeAll(scene.in).at("floor");
+  constexpr int kRes = SpotScene::kRes;
+  constexpr float kMargin = 0.2f;  // metres: 1.6 lightmap texels either side of the edge
+  int inside = 0, outside = 0;
+  for (int y = 0; y < kRes; ++y) {
+    for (int x = 0; x < kRes; ++x) {
+      const glm::vec3 p = QuadTexelCentre(SpotScene::kSide, kRes, x, y);
+      const float want = PointRadiance(l, p, {0, 1, 0});
+      const float got = lm.At(x, y).r;
+      const float sd = scene.ShadowDistance(p);
+      if (sd < -kMargin) {
+        ++inside;
+        EXPECT_LE(got, 1e-3f * want + 1e-7f) << "texel " << x << "," << y << " in shadow";
+      } else if (sd > kMargin) {
+        ++outside;
+        EXPECT_NEAR(got, want, 0.01f * want + 1e-6f) << "texel " << x << "," << y << " lit";
+      }
+    }
+  }
+  EXPECT_GT(inside, 100);  // the shadow is 2 m x 2 m = 256 texels, less the margins
+  EXPECT_GT(outside, 1000);
+}
+
+// source_size 0.3 m: by similar triangles the penumbra reaches R = 0.3 * (4 - 2) / 2 = 0.3 m
+// either side of the hard edge, and across it the visible fraction of the disk-shaped light is
+// that of a disk cut by a straight edge. Dark well inside, fully lit well outside.
+TEST(ShadowTest, SourceSizeGivesThePenumbraOfADiskLight) {
+  const SpotScene scene(0.3f);
+  const Light& l = scene.in.scene.lights.at("spot");
+  const Lightmap lm = BakeAll(scene.in).at("floor");
+  constexpr int kRes = SpotScene::kRes;
+  constexpr float kR = 0.3f;
+  int edge = 0;
+  float worst = 0;
+  for (int y = 0; y < kRes; ++y) {
+    for (int x = 0; x < kRes; ++x) {
+      const glm::vec3 p = QuadTexelCentre(SpotScene::kSide, kRes, x, y);
+      const float want = PointRadiance(l, p, {0, 1, 0});
+      const float got = lm.At(x, y).r;
+      const float sd = scene.ShadowDistance(p);
+      // Along the straight parts of the edge (not near the square's corners).
+      const glm::vec2 c = 2.0f * scene.occluder_centre;
+      const bool straight = std::min(std::abs(p.x - c.x), std::abs(p.z - c.y)) < 0.5f;
+      if (std::abs(sd) < 0.2f && straight) {
+        ++edge;
+        const float u = sd / kR;
+        const float fraction = 0.5f + (std::asin(u) + u * std::sqrt(1 - u * u)) / 3.14159265f;
+        worst = std::max(worst, std::abs(got / want - fraction));
+        EXPECT_NEAR(got / want, fraction, 0.15f) << "texel " << x << "," << y << " sd " << sd;
+      } else if (sd < -0.45f) {
+        EXPECT_LE(got, 0.02f * want + 1e-7f) << "texel " << x << "," << y << " umbra";
+      } else if (sd > 0.45f) {
+        EXPECT_NEAR(got, want, 0.01f * want + 1e-6f) << "texel " << x << "," << y << " lit";
+      }
+    }
+  }
+  EXPECT_GT(edge, 20);
+  RecordProperty("worst_edge_fraction_error", std::to_string(worst));
+  fprintf(stderr, "penumbra: %d edge texels, worst fraction error %.3f\n", edge, worst);
+}
+
+// Several shadowed lights and an unshadowed one: each shadow map is rendered once per bake for
+// all receivers, the per-light dispatches add up to the sum of one-light bakes, and two bakes
+// are bit-identical.
+TEST(ShadowTest, ManyLightsAccumulateDeterministically) {
+  SpotScene scene(0.1f);
+  const std::vector<glm::vec3> bulbs = {{-1, 3, 1}, {2, 2.5f, -1}, {0.5f, 5, 0.5f}};
+  for (size_t i = 0; i < bulbs.size(); ++i) {
+    Light& l = AddLight(scene.in, absl::StrCat("bulb", i), LightType::kPoint);
+    l.position = bulbs[i];
+    l.intensity = 50.0f;
+    l.source_size = 0.05f;
+  }
+  AddLight(scene.in, "bulb_plain", LightType::kPoint).casts_shadows = false;
+  scene.in.scene.lights.at("bulb_plain").position = {0, 1, 3};
+  std::vector<std::string> shadow_events;
+  const auto a = Bake(scene.in, [&](const BakeProgress& p) {
+    if (p.stage == "shadows") shadow_events.push_back(p.message);
+  });
+  const auto b = Bake(scene.in, nullptr);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  ASSERT_EQ(shadow_events.size(), 1u);
+  EXPECT_THAT(shadow_events[0], ::testing::StartsWith("4 shadow maps: bulb0 6x"));
+  for (size_t i = 0; i < a->lightmaps.size(); ++i) {
+    EXPECT_EQ(LightmapDigest(a->lightmaps[i]), LightmapDigest(b->lightmaps[i]));
+  }
+  // The sum of the bakes with one light each.
+  std::vector<float> sum(SpotScene::kRes * SpotScene::kRes, 0.0f);
+  for (const auto& [id, light] : scene.in.scene.lights) {
+    BakeInput one = scene.in;
+    one.scene.lights = {{id, light}};
+    const Lightmap lm = BakeAll(one).at("floor");
+    for (int i = 0; i < SpotScene::kRes * SpotScene::kRes; ++i) {
+      sum[i] += lm.At(i % SpotScene::kRes, i / SpotScene::kRes).r;
+    }
+  }
+  const Lightmap& all = a->lightmaps[0];
+  ASSERT_EQ(all.model_id, "floor");
+  for (int i = 0; i < SpotScene::kRes * SpotScene::kRes; ++i) {
+    const float got = all.At(i % SpotScene::kRes, i / SpotScene::kRes).r;
+    EXPECT_NEAR(got, sum[i], 2e-3f * sum[i] + 1e-6f) << "texel " << i;  // half-float rounding
+  }
+}
+
+}  // namespace
+}  // namespace cloudgi

@@ -1,0 +1,70 @@
+// The indirect gather (issue 4; docs/indirect.md, "Gather"): per receiver, a solid-angle cut of
+// the octree rasterised into one hemispherical micro-buffer with depth, irradiance = π × the
+// mean radiance of its cosine-distributed cells; cells that see nothing see the sky.
+#ifndef CLOUDGI_SERVER_BAKE_OCTREE_GATHER_H_
+#define CLOUDGI_SERVER_BAKE_OCTREE_GATHER_H_
+
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "server/bake/octree/octree.h"
+#include "server/bake/octree/surfel.h"
+#include "server/gpu/context.h"
+
+namespace cloudgi {
+
+// A point that gathers light: world metres, unit normal (the hemisphere it integrates over).
+struct Receiver {
+  glm::vec3 position{0.0f};
+  glm::vec3 normal{0.0f, 0.0f, 1.0f};
+};
+
+struct GatherOptions {
+  glm::vec3 sky_radiance{0.0f};  // cd/m² (linear RGB), seen by cells that hit nothing
+  // Micro-buffer cells per side (a multiple of 8 in 8..32): resolution² cells of equal
+  // cosine-weighted solid angle (concentric map of the square onto the disk, lifted to the
+  // hemisphere).
+  int resolution = 16;
+  // A node whose bounding sphere (positions padded by the largest disk radius) subtends less than
+  // this solid angle (π R² / d², sr) is used as one SH disk; nearer nodes descend.
+  float max_solid_angle = 0.03f;
+  // Disk radius = disk_factor · sqrt(area / π). sqrt(π/2) ≈ 1.2533 is the least that covers a
+  // square grid of surfels without holes; 1.3 leaves a margin (docs/indirect.md).
+  float disk_factor = 1.3f;
+  // The receiver's origin moves this fraction of the largest disk radius along its normal, so
+  // it never sees its own (or a coplanar) surfel.
+  float offset_factor = 0.05f;
+  // false: rays through cell centres. true: one of 16 fixed stratified-jitter patterns per
+  // receiver (receiver index mod 16), trading grid aliasing for noise.
+  bool jitter = false;
+};
+
+// E_in (lux, linear RGB) per receiver from the surfels' radiosity (lm/m², radiance B/π) and the
+// sky. `tree` must be built from `surfels`. InvalidArgument names a bad receiver or option;
+// ResourceExhausted when the tree does not fit one storage binding (kMaxGatherNodes).
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx, const Octree& tree,
+                                                        const std::vector<Surfel>& surfels,
+                                                        const std::vector<Receiver>& receivers,
+                                                        const GatherOptions& options);
+
+// The CPU reference of the same algorithm (same cut, cells and order of sums; tests).
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(const Octree& tree,
+                                                           const std::vector<Surfel>& surfels,
+                                                           const std::vector<Receiver>& receivers,
+                                                           const GatherOptions& options);
+
+// Brute-force Monte Carlo (tests): `samples` cosine-distributed rays per receiver (fixed `seed`)
+// cast against every surfel disk (radius disk_factor · sqrt(A/π), front side radiance B/π, back
+// side black), misses see the sky; origins offset as in the gather.
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceMonteCarlo(
+    const std::vector<Surfel>& surfels, const std::vector<Receiver>& receivers,
+    const GatherOptions& options, int samples, uint32_t seed);
+
+// The most nodes one gather takes: the 27 power floats per node must fit one 128 MiB binding.
+inline constexpr uint32_t kMaxGatherNodes = (128u << 20) / (3 * kShCoeffs * 4);
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_OCTREE_GATHER_H_

@@ -1,0 +1,105 @@
+// The CPU reference gather (same cut, element order, cells and sums as the GPU) and the
+// brute-force Monte Carlo gather the tests check accuracy against.
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include "common/status_macros.h"
+#include "server/bake/octree/gather.h"
+#include "server/bake/octree/gather_internal.h"
+
+namespace cloudgi {
+namespace {
+
+using gather::Element;
+using gather::Frame;
+using gather::NodeAction;
+using gather::Setup;
+
+constexpr float kPi = std::numbers::pi_v<float>;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// Depth-first in child order, as the GPU's stack pops it.
+void Cut(const Octree& tree, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
+         const Setup& s, std::vector<Element>* out) {
+  const OctreeNode& node = tree.nodes[index];
+  const NodeAction action = gather::ClassifyNode(node, f, s);
+  if (action == NodeAction::kCull) return;
+  Element e;
+  if (action == NodeAction::kAggregate) {
+    if (gather::AggregateElement(node, f, s, &e)) out->push_back(e);
+    return;
+  }
+  if (node.is_leaf()) {
+    for (uint32_t i = node.first; i < node.first + node.count; ++i) {
+      if (gather::SurfelElement(sorted[i], f, s, &e)) out->push_back(e);
+    }
+    return;
+  }
+  for (uint32_t c = node.first; c < node.first + node.count; ++c) Cut(tree, sorted, c, f, s, out);
+}
+
+glm::vec3 ToWorld(const Frame& f, const glm::vec3& d) {
+  return f.tangent * d.x + f.bitangent * d.y + f.normal * d.z;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(const Octree& tree,
+                                                           const std::vector<Surfel>& surfels,
+                                                           const std::vector<Receiver>& receivers,
+                                                           const GatherOptions& options) {
+  ASSIGN_OR_RETURN(const Setup s, gather::MakeSetup(tree, surfels, receivers, options));
+  const std::vector<Surfel> sorted = gather::SortedSurfels(tree, surfels);
+  std::vector<glm::vec3> out(receivers.size());
+  std::vector<Element> cut;
+  for (size_t r = 0; r < receivers.size(); ++r) {
+    const Frame f = gather::MakeFrame(receivers[r], uint32_t(r), s);
+    cut.clear();
+    if (!tree.nodes.empty()) Cut(tree, sorted, 0, f, s, &cut);
+    glm::vec3 sum(0.0f);
+    for (int c = 0; c < s.cells; ++c) {
+      const glm::vec3 w = ToWorld(f, glm::vec3(s.dirs[size_t(f.pattern) * s.cells + c]));
+      float depth = kInf;
+      glm::vec3 radiance = options.sky_radiance;
+      for (const Element& e : cut) gather::TestDisk(w, e, &depth, &radiance);
+      sum += radiance;
+    }
+    out[r] = sum * (kPi / float(s.cells));
+  }
+  return out;
+}
+
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceMonteCarlo(
+    const std::vector<Surfel>& surfels, const std::vector<Receiver>& receivers,
+    const GatherOptions& options, int samples, uint32_t seed) {
+  if (samples <= 0) return absl::InvalidArgumentError("Monte Carlo gather: samples must be > 0");
+  // A flat tree just to reuse MakeSetup's validation and offsets.
+  Octree empty;
+  empty.surfel_order.resize(surfels.size());
+  ASSIGN_OR_RETURN(const Setup s, gather::MakeSetup(empty, surfels, receivers, options));
+  std::mt19937 rng(seed);
+  const auto unit = [&rng] { return float(rng() >> 8) * (1.0f / 16777216.0f); };
+  std::vector<glm::vec3> out(receivers.size());
+  for (size_t r = 0; r < receivers.size(); ++r) {
+    const Frame f = gather::MakeFrame(receivers[r], uint32_t(r), s);
+    std::vector<Element> all;
+    Element e;
+    for (const Surfel& sf : surfels) {
+      if (gather::SurfelElement(sf, f, s, &e)) all.push_back(e);
+    }
+    glm::dvec3 sum(0.0);
+    for (int i = 0; i < samples; ++i) {
+      const glm::vec3 w = ToWorld(f, gather::ConcentricHemisphere(unit(), unit()));
+      float depth = kInf;
+      glm::vec3 radiance = options.sky_radiance;
+      for (const Element& el : all) gather::TestDisk(w, el, &depth, &radiance);
+      sum += glm::dvec3(radiance);
+    }
+    out[r] = glm::vec3(sum * (double(kPi) / samples));
+  }
+  return out;
+}
+
+}  // namespace cloudgi

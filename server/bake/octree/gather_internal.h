@@ -1,0 +1,73 @@
+// Host-side pieces shared by the CPU reference and the GPU gather (not part of the API). The
+// cut rule and the disk test here are mirrored line by line in shaders/octree/gather_round.comp.
+#ifndef CLOUDGI_SERVER_BAKE_OCTREE_GATHER_INTERNAL_H_
+#define CLOUDGI_SERVER_BAKE_OCTREE_GATHER_INTERNAL_H_
+
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "server/bake/octree/gather.h"
+
+namespace cloudgi::gather {
+
+inline constexpr int kJitterPatterns = 16;
+inline constexpr uint32_t kJitterSeed = 0x6a09e667u;
+
+struct Setup {
+  int resolution = 0;
+  int cells = 0;     // resolution²
+  int patterns = 1;  // direction tables (kJitterPatterns with jitter)
+  // patterns × cells unit directions in the receiver's tangent frame (x = tangent,
+  // y = bitangent, z = normal), cosine-distributed: each cell has weight 1/cells.
+  std::vector<glm::vec4> dirs;
+  float disk_factor = 1.0f;
+  float pad = 0.0f;     // the largest surfel disk radius, m: pads node bounds
+  float offset = 0.0f;  // origin offset along the normal, m
+  float max_solid_angle = 0.0f;
+};
+
+// A receiver as the gather uses it: offset origin and tangent frame.
+struct Frame {
+  glm::vec3 origin, normal, tangent, bitangent;
+  uint32_t pattern = 0;
+};
+
+// One rasterised element, relative to the receiver's origin: a disk of squared radius r2 with
+// `normal`, and the radiance (cd/m²) it shows along the rays that hit it.
+struct Element {
+  glm::vec3 rel;
+  float r2;
+  glm::vec3 normal;
+  glm::vec3 radiance;
+};
+
+// Validates the options, receivers and tree/surfel agreement; builds the direction tables.
+absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& surfels,
+                                const std::vector<Receiver>& receivers,
+                                const GatherOptions& options);
+
+Frame MakeFrame(const Receiver& r, uint32_t index, const Setup& setup);
+
+// Shirley–Chiu concentric map of (u, v) ∈ [0,1]² onto the unit disk, lifted to the hemisphere
+// (z = sqrt(1 − x² − y²)): area-preserving, so uniform (u, v) gives cosine-distributed rays.
+glm::vec3 ConcentricHemisphere(float u, float v);
+
+enum class NodeAction { kCull, kDescend, kAggregate };
+NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s);
+
+// The node as one SH disk facing the receiver; false when its projected area is not positive.
+bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, Element* e);
+// A surfel as a disk; false when its centre is not above the receiver's tangent plane.
+bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element* e);
+
+// Ray (origin 0, unit `w`) against the disk: updates `depth`/`radiance` when nearer.
+void TestDisk(const glm::vec3& w, const Element& e, float* depth, glm::vec3* radiance);
+
+// The surfels in the tree's sorted order (leaf ranges index it directly).
+std::vector<Surfel> SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels);
+
+}  // namespace cloudgi::gather
+
+#endif  // CLOUDGI_SERVER_BAKE_OCTREE_GATHER_INTERNAL_H_

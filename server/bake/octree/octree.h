@@ -1,0 +1,72 @@
+// The indirect-light octree (issue 4; docs/indirect.md): surfels sorted by 30-bit Morton key,
+// nodes built bottom-up on the GPU, each carrying SH coefficients of projected area and power.
+#ifndef CLOUDGI_SERVER_BAKE_OCTREE_OCTREE_H_
+#define CLOUDGI_SERVER_BAKE_OCTREE_OCTREE_H_
+
+#include <array>
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "server/bake/lights.h"  // Bounds
+#include "server/bake/octree/sh.h"
+#include "server/bake/octree/surfel.h"
+#include "server/gpu/context.h"
+
+namespace cloudgi {
+
+// Bits per axis of a leaf key; the leaf level is kOctreeDepth, the root level 0.
+inline constexpr int kOctreeDepth = 10;
+inline constexpr int kOctreeLevels = kOctreeDepth + 1;
+// Upper bound on surfels per build: the leaf level's power SH (27 floats per node) must fit one
+// 128 MiB storage-buffer binding (lavapipe's maxStorageBufferRange). Tiles keep below it.
+inline constexpr uint32_t kMaxOctreeSurfels = (128u << 20) / (3 * kShCoeffs * 4);
+
+struct OctreeNode {
+  uint32_t key = 0;    // the node's cell: Morton key >> 3·(kOctreeDepth − level)
+  uint32_t level = 0;  // 0 = root .. kOctreeDepth = leaf
+  // Inner nodes: children are nodes[first .. first+count). Leaves: surfels
+  // surfel_order[first .. first+count) (indices into the input vector).
+  uint32_t first = 0;
+  uint32_t count = 0;
+  float area = 0.0f;              // Σ A_i, m²
+  glm::vec3 lo{0.0f}, hi{0.0f};   // bounds of the surfel positions, world m
+  glm::vec3 mean_position{0.0f};  // Σ A_i p_i / Σ A_i (box centre when the area is 0)
+  glm::vec3 mean_normal{0.0f};    // Σ A_i n_i / Σ A_i, NOT normalised: length 1 = all aligned
+  std::array<float, kShCoeffs> sh_area{};       // of Σ A_i |d·n_i|, m²
+  std::array<float, 3 * kShCoeffs> sh_power{};  // of Σ B_i A_i max(d·n_i, 0), lm; [rgb*9 + k]
+
+  bool is_leaf() const { return level == kOctreeDepth; }
+};
+
+struct Octree {
+  Bounds bounds;  // as given; keys quantise the cube of side max extent anchored at bounds.lo
+  // All levels concatenated, root first: level L is nodes[level_offset[L] .. level_offset[L+1]),
+  // sorted by key within a level. Empty (and level_offset all 0) for no surfels.
+  std::vector<OctreeNode> nodes;
+  std::array<uint32_t, kOctreeLevels + 1> level_offset{};
+  std::vector<uint32_t> surfel_order;  // input indices sorted by (key, index)
+  std::vector<uint32_t> surfel_keys;   // leaf key of surfel_order[i]
+};
+
+// Interleaves the low 10 bits of x, y, z as ...z1y1x1z0y0x0 (x in bit 0).
+uint32_t MortonEncode(uint32_t x, uint32_t y, uint32_t z);
+// The leaf key of `p`: cell = floor((p − lo) · 1024 / max extent), clamped to 0..1023.
+uint32_t MortonKeyOf(const glm::vec3& p, const Bounds& bounds);
+
+// InvalidArgument naming the first bad surfel (non-finite data, negative area, non-unit normal,
+// position outside `bounds`) or bad bounds; ResourceExhausted above kMaxOctreeSurfels.
+absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bounds& bounds);
+
+// The GPU builder (compute shaders): Morton keys, LSD radix sort, unique/compact per level,
+// node aggregation; the nodes are read back. Deterministic: equal inputs give bit-equal output.
+absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Surfel>& surfels,
+                                   const Bounds& bounds);
+
+// The CPU reference with the same layout and summation order (tests).
+absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const Bounds& bounds);
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_OCTREE_OCTREE_H_

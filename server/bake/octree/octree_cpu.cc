@@ -1,0 +1,203 @@
+// Input checks, Morton keys and the CPU reference builder (same layout and summation order as
+// the GPU shaders in shaders/octree/).
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
+#include "server/bake/octree/octree.h"
+#include "server/bake/octree/octree_internal.h"
+
+namespace cloudgi {
+namespace {
+
+bool Finite(const glm::vec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
+
+std::string Vec(const glm::vec3& v) { return absl::StrCat("(", v.x, ", ", v.y, ", ", v.z, ")"); }
+
+// Leaf: sums over the surfels in sorted order; the weighted sums become means at the end.
+void AggregateLeaf(const std::vector<Surfel>& surfels, const std::vector<uint32_t>& order,
+                   OctreeNode* node) {
+  glm::vec3 wpos(0.0f), wnrm(0.0f);
+  node->lo = glm::vec3(INFINITY);
+  node->hi = glm::vec3(-INFINITY);
+  std::array<float, kShCoeffs> a;
+  std::array<float, 3 * kShCoeffs> p;
+  for (uint32_t i = node->first; i < node->first + node->count; ++i) {
+    const Surfel& s = surfels[order[i]];
+    node->area += s.area;
+    node->lo = glm::min(node->lo, s.position);
+    node->hi = glm::max(node->hi, s.position);
+    wpos += s.area * s.position;
+    wnrm += s.area * s.normal;
+    SurfelSh(s.normal, s.area, s.radiosity, &a, &p);
+    for (int k = 0; k < kShCoeffs; ++k) node->sh_area[k] += a[k];
+    for (int k = 0; k < 3 * kShCoeffs; ++k) node->sh_power[k] += p[k];
+  }
+  FinishMeans(wpos, wnrm, node);
+}
+
+void AggregateInner(const std::vector<OctreeNode>& nodes, OctreeNode* node) {
+  glm::vec3 wpos(0.0f), wnrm(0.0f);
+  node->lo = glm::vec3(INFINITY);
+  node->hi = glm::vec3(-INFINITY);
+  for (uint32_t c = node->first; c < node->first + node->count; ++c) {
+    const OctreeNode& child = nodes[c];
+    node->area += child.area;
+    node->lo = glm::min(node->lo, child.lo);
+    node->hi = glm::max(node->hi, child.hi);
+    wpos += child.area * child.mean_position;
+    wnrm += child.area * child.mean_normal;
+    for (int k = 0; k < kShCoeffs; ++k) node->sh_area[k] += child.sh_area[k];
+    for (int k = 0; k < 3 * kShCoeffs; ++k) node->sh_power[k] += child.sh_power[k];
+  }
+  FinishMeans(wpos, wnrm, node);
+}
+
+}  // namespace
+
+void FinishMeans(const glm::vec3& wpos, const glm::vec3& wnrm, OctreeNode* node) {
+  if (node->area > 0.0f) {
+    node->mean_position = wpos / node->area;
+    node->mean_normal = wnrm / node->area;
+  } else {
+    node->mean_position = 0.5f * (node->lo + node->hi);
+    node->mean_normal = glm::vec3(0.0f);
+  }
+}
+
+uint32_t MortonEncode(uint32_t x, uint32_t y, uint32_t z) {
+  auto spread = [](uint32_t v) {  // 10 bits -> every third bit
+    v &= 0x3ffu;
+    v = (v | (v << 16)) & 0x030000ffu;
+    v = (v | (v << 8)) & 0x0300f00fu;
+    v = (v | (v << 4)) & 0x030c30c3u;
+    v = (v | (v << 2)) & 0x09249249u;
+    return v;
+  };
+  return spread(x) | (spread(y) << 1) | (spread(z) << 2);
+}
+
+float MortonScale(const Bounds& bounds) {
+  const glm::vec3 ext = bounds.hi - bounds.lo;
+  const float side = std::max(ext.x, std::max(ext.y, ext.z));
+  return side > 0.0f ? 1024.0f / side : 0.0f;
+}
+
+uint32_t MortonKeyOf(const glm::vec3& p, const Bounds& bounds) {
+  const float scale = MortonScale(bounds);
+  uint32_t cell[3];
+  for (int a = 0; a < 3; ++a) {
+    // The same two float operations as octree_keys.comp, so CPU and GPU keys agree exactly.
+    const float t = std::floor((p[a] - bounds.lo[a]) * scale);
+    cell[a] = static_cast<uint32_t>(std::clamp(t, 0.0f, 1023.0f));
+  }
+  return MortonEncode(cell[0], cell[1], cell[2]);
+}
+
+absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bounds& bounds) {
+  if (!Finite(bounds.lo) || !Finite(bounds.hi) || bounds.lo.x > bounds.hi.x ||
+      bounds.lo.y > bounds.hi.y || bounds.lo.z > bounds.hi.z) {
+    return absl::InvalidArgumentError(absl::StrCat("octree bounds ", Vec(bounds.lo), " .. ",
+                                                   Vec(bounds.hi), " are not a finite box"));
+  }
+  if (surfels.size() > kMaxOctreeSurfels) {
+    return absl::ResourceExhaustedError(absl::StrCat("octree of ", surfels.size(),
+                                                     " surfels: at most ", kMaxOctreeSurfels,
+                                                     " per build (split the tile)"));
+  }
+  const glm::vec3 slack = 1e-5f * (bounds.hi - bounds.lo) + glm::vec3(1e-6f);
+  for (size_t i = 0; i < surfels.size(); ++i) {
+    const Surfel& s = surfels[i];
+    const std::string who = absl::StrCat("surfel ", i);
+    if (!Finite(s.position) || !Finite(s.normal) || !std::isfinite(s.area) ||
+        !Finite(s.radiosity)) {
+      return absl::InvalidArgumentError(absl::StrCat(who,
+                                                     ": non-finite position, normal, area "
+                                                     "or radiosity"));
+    }
+    if (s.area < 0.0f) {
+      return absl::InvalidArgumentError(absl::StrCat(who, ": negative area ", s.area));
+    }
+    if (std::abs(glm::length(s.normal) - 1.0f) > 1e-3f) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(who, ": normal ", Vec(s.normal), " is not unit length"));
+    }
+    if (glm::any(glm::lessThan(s.position, bounds.lo - slack)) ||
+        glm::any(glm::greaterThan(s.position, bounds.hi + slack))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(who, ": position ", Vec(s.position), " is outside the octree bounds"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+Octree AssembleLevels(const Bounds& bounds, std::vector<std::vector<OctreeNode>> levels) {
+  Octree tree;
+  tree.bounds = bounds;
+  uint32_t offset = 0;
+  for (int level = 0; level < kOctreeLevels; ++level) {
+    tree.level_offset[level] = offset;
+    offset += static_cast<uint32_t>(levels[level].size());
+  }
+  tree.level_offset[kOctreeLevels] = offset;
+  tree.nodes.reserve(offset);
+  for (int level = 0; level < kOctreeLevels; ++level) {
+    for (OctreeNode& node : levels[level]) {
+      if (level < kOctreeDepth)
+        node.first += tree.level_offset[level + 1];  // level-local -> global
+      tree.nodes.push_back(node);
+    }
+  }
+  return tree;
+}
+
+absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const Bounds& bounds) {
+  if (absl::Status s = ValidateOctreeInput(surfels, bounds); !s.ok()) return s;
+  const uint32_t n = static_cast<uint32_t>(surfels.size());
+  std::vector<uint32_t> keys(n), order(n);
+  for (uint32_t i = 0; i < n; ++i) keys[i] = MortonKeyOf(surfels[i].position, bounds);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
+  std::vector<uint32_t> sorted(n);
+  for (uint32_t i = 0; i < n; ++i) sorted[i] = keys[order[i]];
+
+  // Level by level, leaves up: unique the (shifted) keys of the level below; `first` indexes the
+  // level below (for leaves: sorted surfels).
+  std::vector<std::vector<OctreeNode>> levels(kOctreeLevels);
+  std::vector<uint32_t> below = sorted;
+  for (int level = kOctreeDepth; level >= 0 && n > 0; --level) {
+    const int shift = level == kOctreeDepth ? 0 : 3;
+    std::vector<OctreeNode>& out = levels[level];
+    for (uint32_t i = 0; i < below.size(); ++i) {
+      const uint32_t key = below[i] >> shift;
+      if (i == 0 || key != (below[i - 1] >> shift)) {
+        OctreeNode node;
+        node.key = key;
+        node.level = static_cast<uint32_t>(level);
+        node.first = i;
+        out.push_back(node);
+      }
+    }
+    for (size_t j = 0; j < out.size(); ++j) {
+      const uint32_t end = j + 1 < out.size() ? out[j + 1].first : uint32_t(below.size());
+      out[j].count = end - out[j].first;
+    }
+    below.clear();
+    for (const OctreeNode& node : out) below.push_back(node.key);
+  }
+  for (OctreeNode& leaf : levels[kOctreeDepth]) AggregateLeaf(surfels, order, &leaf);
+  for (int level = kOctreeDepth - 1; level >= 0; --level) {
+    // Children indices stay level-local until AssembleLevels.
+    for (OctreeNode& node : levels[level]) AggregateInner(levels[level + 1], &node);
+  }
+  Octree tree = AssembleLevels(bounds, std::move(levels));
+  tree.surfel_order = std::move(order);
+  tree.surfel_keys = std::move(sorted);
+  return tree;
+}
+
+}  // namespace cloudgi

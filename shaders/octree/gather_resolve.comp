@@ -1,0 +1,27 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// E = π · mean cell radiance per receiver, cells summed in index order; a cell that hit
+// nothing (depth still +inf) sees the sky. Mirrors GatherIrradianceCpu's sum.
+#include "common.glsl"
+
+layout(local_size_x = 64) in;
+
+layout(std430, binding = 0) readonly buffer Cells { vec4 cells[]; };
+layout(std430, binding = 1) writeonly buffer Out { vec4 irradiance[]; };
+
+layout(push_constant) uniform Push {
+  vec3 sky;
+  uint cell_count;
+  uint receivers;
+} pc;
+
+void main() {
+  const uint r = gl_GlobalInvocationID.x;
+  if (r >= pc.receivers) return;
+  vec3 sum = vec3(0.0);
+  for (uint c = 0u; c < pc.cell_count; ++c) {
+    const vec4 cell = cells[r * pc.cell_count + c];
+    sum += cell.w == kInf ? pc.sky : cell.xyz;
+  }
+  irradiance[r] = vec4(sum * (3.14159265358979 / float(pc.cell_count)), 0.0);
+}

@@ -1,0 +1,5 @@
+cloudgi_test(octree_sh_test LABELS unit SOURCES sh_test.cc LIBS cloudgi_octree)
+cloudgi_test(octree_cpu_test LABELS unit SOURCES octree_cpu_test.cc LIBS cloudgi_octree)
+cloudgi_test(octree_gpu_test LABELS gpu SOURCES octree_gpu_test.cc LIBS cloudgi_octree cloudgi_gpu)
+cloudgi_test(octree_gather_cpu_test LABELS unit SOURCES gather_cpu_test.cc LIBS cloudgi_octree)
+cloudgi_test(octree_gather_gpu_test LABELS gpu SOURCES gather_gpu_test.cc LIBS cloudgi_octree cloudgi_gpu)

@@ -1,0 +1,133 @@
+// The GPU gather against its CPU reference (same algorithm), determinism, the furnace and the
+// leak on the GPU, and cuts far longer than one round (chunked across dispatches).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <numbers>
+
+#include "common/check.h"
+#include "gather_test_util.h"
+#include "octree_test_util.h"
+#include "server/gpu/context.h"
+
+namespace cloudgi {
+namespace {
+
+constexpr float kPi = std::numbers::pi_v<float>;
+
+gpu::Context& Ctx() {
+  static gpu::Context* ctx = [] {
+    absl::StatusOr<gpu::Context> c = gpu::Context::Create();
+    CHECK_OK(c.status());
+    return new gpu::Context(std::move(*c));
+  }();
+  return *ctx;
+}
+
+struct Both {
+  std::vector<glm::vec3> gpu, cpu;
+};
+
+Both RunBoth(const std::vector<Surfel>& surfels, const std::vector<Receiver>& rx,
+             const GatherOptions& o) {
+  absl::StatusOr<Octree> tree = BuildOctreeCpu(surfels, BoundsOf(surfels, rx));
+  EXPECT_TRUE(tree.ok()) << tree.status();
+  Both b;
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::StatusOr<std::vector<glm::vec3>> g = GatherIrradiance(Ctx(), *tree, surfels, rx, o);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("GPU gather: %zu surfels, %zu receivers, %d² cells: %.3f s (%.2f s per 10k)\n",
+              surfels.size(), rx.size(), o.resolution, s, s * 1e4 / double(rx.size()));
+  absl::StatusOr<std::vector<glm::vec3>> c = GatherIrradianceCpu(*tree, surfels, rx, o);
+  EXPECT_TRUE(g.ok()) << g.status();
+  EXPECT_TRUE(c.ok()) << c.status();
+  if (g.ok()) b.gpu = *g;
+  if (c.ok()) b.cpu = *c;
+  return b;
+}
+
+// GPU = CPU per receiver and channel within 1e-4 of the receiver's brightest channel.
+void ExpectEqual(const Both& b) {
+  ASSERT_EQ(b.gpu.size(), b.cpu.size());
+  for (size_t i = 0; i < b.cpu.size(); ++i) {
+    const float scale = std::max({b.cpu[i].x, b.cpu[i].y, b.cpu[i].z, 1e-6f});
+    for (int c = 0; c < 3; ++c) {
+      ASSERT_NEAR(b.gpu[i][c], b.cpu[i][c], 1e-4f * scale) << "receiver " << i << " channel " << c;
+    }
+  }
+}
+
+std::vector<Surfel> ColouredRoom() {
+  std::vector<Surfel> s = BoxRoom(glm::vec3(0.0f), 2.0f, 16, glm::vec3(0.2f));
+  for (Surfel& sf : s) {
+    sf.radiosity = glm::vec3(0.5f + sf.normal.x, 1.0f + 0.5f * sf.normal.y, 0.3f);
+  }
+  AddQuad(&s, glm::vec3(1.0f, 1.2f, 1.0f), glm::vec3(0.8f, 0, 0), glm::vec3(0, 0, 0.8f),
+          glm::vec3(0, -1, 0), 8, glm::vec3(4.0f, 0.0f, 0.0f));
+  return s;
+}
+
+TEST(GatherGpuTest, EqualsCpuReferenceInARoom) {
+  const std::vector<Surfel> s = ColouredRoom();
+  std::vector<Receiver> rx = SurfelReceivers(s, 7);
+  for (const Receiver& r : RandomReceivers(100, glm::vec3(0.2f), glm::vec3(1.8f), 3)) {
+    rx.push_back(r);
+  }
+  GatherOptions o;
+  o.sky_radiance = glm::vec3(3.0f, 2.0f, 1.0f);
+  ExpectEqual(RunBoth(s, rx, o));
+  o.resolution = 32;
+  o.jitter = true;
+  ExpectEqual(RunBoth(s, std::vector<Receiver>(rx.begin(), rx.begin() + 200), o));
+}
+
+TEST(GatherGpuTest, EqualsCpuReferenceOnRandomClutter) {
+  const Bounds box{glm::vec3(-2.0f), glm::vec3(2.0f)};
+  const std::vector<Surfel> s = RandomSurfels(20000, box, 5, 97);  // with a crowded leaf
+  GatherOptions o;
+  o.sky_radiance = glm::vec3(1.0f);
+  ExpectEqual(RunBoth(s, RandomReceivers(300, box.lo, box.hi, 9), o));
+}
+
+TEST(GatherGpuTest, LongCutsSpanManyRounds) {
+  // A tiny solid-angle limit: nearly every surfel becomes its own disk (~1,000 per receiver),
+  // so each cut spans several 512-disk rounds.
+  const std::vector<Surfel> s = ColouredRoom();
+  GatherOptions o;
+  o.max_solid_angle = 1e-4f;
+  o.sky_radiance = glm::vec3(50.0f);
+  const Both b = RunBoth(s, RandomReceivers(64, glm::vec3(0.3f), glm::vec3(1.7f), 21), o);
+  ExpectEqual(b);
+}
+
+TEST(GatherGpuTest, FurnaceLeakAndDeterminism) {
+  const glm::vec3 radiosity(1.0f, 0.5f, 0.25f);
+  const std::vector<Surfel> room = BoxRoom(glm::vec3(-1.0f), 2.0f, 16, radiosity);
+  std::vector<Receiver> rx = RandomReceivers(200, glm::vec3(-0.9f), glm::vec3(0.9f), 13);
+  for (const Receiver& r : SurfelReceivers(room, 5)) rx.push_back(r);
+  absl::StatusOr<Octree> tree = BuildOctree(Ctx(), room, BoundsOf(room, rx));
+  ASSERT_TRUE(tree.ok()) << tree.status();
+  GatherOptions o;
+  o.sky_radiance = glm::vec3(1000.0f);
+  absl::StatusOr<std::vector<glm::vec3>> a = GatherIrradiance(Ctx(), *tree, room, rx, o);
+  absl::StatusOr<std::vector<glm::vec3>> b = GatherIrradiance(Ctx(), *tree, room, rx, o);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(std::memcmp(a->data(), b->data(), a->size() * sizeof(glm::vec3)), 0);
+  // Sky of 1000 cd/m² outside: with the walls black, ≤ 0.1 % of π·1000 may get in.
+  std::vector<Surfel> black = room;
+  for (Surfel& sf : black) sf.radiosity = glm::vec3(0.0f);
+  absl::StatusOr<std::vector<glm::vec3>> dark = GatherIrradiance(Ctx(), *tree, black, rx, o);
+  ASSERT_TRUE(dark.ok());
+  for (size_t i = 0; i < rx.size(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_NEAR((*a)[i][c], radiosity[c], 0.02f * radiosity[c]) << "receiver " << i;
+    }
+    EXPECT_LE((*dark)[i].x, 1e-3f * kPi * 1000.0f) << "receiver " << i;
+  }
+}
+
+}  // namespace
+}  // namespace cloudgi

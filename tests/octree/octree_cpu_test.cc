@@ -1,0 +1,90 @@
+// Morton keys, input validation and the CPU reference octree.
+#include <gtest/gtest.h>
+
+#include "octree_test_util.h"
+
+namespace cloudgi {
+namespace {
+
+const Bounds kUnitBox{glm::vec3(0.0f), glm::vec3(2.0f, 1.0f, 0.5f)};
+
+TEST(MortonTest, KnownCodes) {
+  EXPECT_EQ(MortonEncode(1, 0, 0), 1u);
+  EXPECT_EQ(MortonEncode(0, 1, 0), 2u);
+  EXPECT_EQ(MortonEncode(0, 0, 1), 4u);
+  EXPECT_EQ(MortonEncode(3, 5, 6), 0b110101011u);
+  EXPECT_EQ(MortonEncode(1023, 1023, 1023), 0x3fffffffu);
+  EXPECT_EQ(MortonEncode(512, 0, 0), 1u << 27);
+}
+
+TEST(MortonTest, KeysOverCubicCells) {
+  // Largest side 2 m: cells of 2/1024 m on every axis, anchored at lo.
+  EXPECT_EQ(MortonKeyOf(glm::vec3(0.0f), kUnitBox), 0u);
+  EXPECT_EQ(MortonKeyOf(glm::vec3(1.0f, 0.0f, 0.0f), kUnitBox), 1u << 27);   // x cell 512
+  EXPECT_EQ(MortonKeyOf(glm::vec3(0.0f, 0.5f, 0.0f), kUnitBox), 2u << 24);   // y cell 256
+  EXPECT_EQ(MortonKeyOf(glm::vec3(0.0f, 0.0f, 0.25f), kUnitBox), 4u << 21);  // z cell 128
+  EXPECT_EQ(MortonKeyOf(glm::vec3(2.0f, 0.0f, 0.0f), kUnitBox), MortonEncode(1023, 0, 0));
+  EXPECT_EQ(MortonKeyOf(glm::vec3(3.0f / 1024.0f, 0.0f, 0.0f), kUnitBox), MortonEncode(1, 0, 0));
+}
+
+TEST(OctreeValidateTest, NamesTheBadSurfel) {
+  std::vector<Surfel> s = RandomSurfels(5, kUnitBox, 1);
+  s[3].position.x = NAN;
+  absl::StatusOr<Octree> t = BuildOctreeCpu(s, kUnitBox);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.status().message().find("surfel 3"), std::string::npos) << t.status();
+
+  s = RandomSurfels(5, kUnitBox, 1);
+  s[2].position = glm::vec3(5.0f);
+  t = BuildOctreeCpu(s, kUnitBox);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.status().message().find("surfel 2: position"), std::string::npos) << t.status();
+
+  s = RandomSurfels(5, kUnitBox, 1);
+  s[1].area = -1.0f;
+  EXPECT_NE(BuildOctreeCpu(s, kUnitBox).status().message().find("surfel 1: negative area"),
+            std::string::npos);
+  s = RandomSurfels(5, kUnitBox, 1);
+  s[4].normal = glm::vec3(2.0f, 0.0f, 0.0f);
+  EXPECT_NE(BuildOctreeCpu(s, kUnitBox).status().message().find("surfel 4: normal"),
+            std::string::npos);
+  const Bounds inverted{glm::vec3(1.0f), glm::vec3(0.0f)};
+  EXPECT_EQ(BuildOctreeCpu({}, inverted).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(OctreeCpuTest, EmptyInputGivesEmptyTree) {
+  absl::StatusOr<Octree> t = BuildOctreeCpu({}, kUnitBox);
+  ASSERT_TRUE(t.ok()) << t.status();
+  ExpectWellFormed(*t, {});
+}
+
+TEST(OctreeCpuTest, WellFormedAndRootSumsAllSurfels) {
+  const std::vector<Surfel> s = RandomSurfels(20000, kUnitBox, 7, 50);
+  absl::StatusOr<Octree> t = BuildOctreeCpu(s, kUnitBox);
+  ASSERT_TRUE(t.ok()) << t.status();
+  ExpectWellFormed(*t, s);
+  std::array<double, kShCoeffs> area{};
+  std::array<double, 3 * kShCoeffs> power{};
+  glm::dvec3 wpos(0.0);
+  double total = 0.0;
+  for (const Surfel& x : s) {
+    std::array<float, kShCoeffs> a;
+    std::array<float, 3 * kShCoeffs> p;
+    SurfelSh(x.normal, x.area, x.radiosity, &a, &p);
+    for (int k = 0; k < kShCoeffs; ++k) area[k] += a[k];
+    for (int k = 0; k < 3 * kShCoeffs; ++k) power[k] += p[k];
+    wpos += double(x.area) * glm::dvec3(x.position);
+    total += x.area;
+  }
+  const OctreeNode& root = t->nodes[0];
+  // Float sums of 20k terms: relative error ~1e-5 of the magnitudes summed (area·2π, power·B·π).
+  for (int k = 0; k < kShCoeffs; ++k) EXPECT_NEAR(root.sh_area[k], area[k], 1e-4 * total * 6.3);
+  for (int k = 0; k < 3 * kShCoeffs; ++k) {
+    EXPECT_NEAR(root.sh_power[k], power[k], 1e-4 * total * 31.5);
+  }
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(root.mean_position[a], wpos[a] / total, 1e-4);
+  EXPECT_GT(t->nodes.size(), s.size() / 2);  // most random surfels get their own leaf
+}
+
+}  // namespace
+}  // namespace cloudgi

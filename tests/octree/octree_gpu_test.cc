@@ -1,0 +1,128 @@
+// The GPU octree against the CPU reference, determinism and the radix sort's order.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+#include <numeric>
+
+#include "common/check.h"
+#include "octree_test_util.h"
+#include "server/gpu/context.h"
+
+namespace cloudgi {
+namespace {
+
+const Bounds kBox{glm::vec3(-3.0f, 0.0f, -1.0f), glm::vec3(5.0f, 2.5f, 4.0f)};
+
+gpu::Context& Ctx() {
+  static gpu::Context* ctx = [] {
+    absl::StatusOr<gpu::Context> c = gpu::Context::Create();
+    CHECK_OK(c.status());
+    return new gpu::Context(std::move(*c));
+  }();
+  return *ctx;
+}
+
+// Floats within 1e-5 of the magnitude at stake: the value itself or `scale` (the node's own
+// area-based size), so sums that cancel towards zero are not held to a relative bound.
+void ExpectClose(float gpu, float cpu, float scale, const char* what, size_t node) {
+  const float tol = 1e-5f * std::max(std::abs(cpu), scale);
+  ASSERT_NEAR(gpu, cpu, tol) << what << " of node " << node;
+}
+
+void ExpectMatchesReference(const Octree& g, const Octree& c) {
+  ASSERT_EQ(g.surfel_order, c.surfel_order);
+  ASSERT_EQ(g.surfel_keys, c.surfel_keys);
+  ASSERT_EQ(g.level_offset, c.level_offset);
+  ASSERT_EQ(g.nodes.size(), c.nodes.size());
+  for (size_t j = 0; j < g.nodes.size(); ++j) {
+    const OctreeNode& a = g.nodes[j];
+    const OctreeNode& b = c.nodes[j];
+    ASSERT_EQ(a.key, b.key) << "node " << j;
+    ASSERT_EQ(a.level, b.level) << "node " << j;
+    ASSERT_EQ(a.first, b.first) << "node " << j;
+    ASSERT_EQ(a.count, b.count) << "node " << j;
+    ExpectClose(a.area, b.area, 0.0f, "area", j);
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_EQ(a.lo[k], b.lo[k]) << "lo of node " << j;  // min/max are exact
+      ASSERT_EQ(a.hi[k], b.hi[k]) << "hi of node " << j;
+      ExpectClose(a.mean_position[k], b.mean_position[k], 10.0f, "mean position", j);
+      ExpectClose(a.mean_normal[k], b.mean_normal[k], 1.0f, "mean normal", j);
+    }
+    for (int k = 0; k < kShCoeffs; ++k)
+      ExpectClose(a.sh_area[k], b.sh_area[k], b.area, "sh_area", j);
+    for (int k = 0; k < 3 * kShCoeffs; ++k) {
+      ExpectClose(a.sh_power[k], b.sh_power[k], 10.0f * b.area, "sh_power", j);
+    }
+  }
+}
+
+TEST(OctreeGpuTest, MatchesCpuReferenceOn100kSurfels) {
+  const std::vector<Surfel> s = RandomSurfels(100000, kBox, 42);
+  absl::StatusOr<Octree> g = BuildOctree(Ctx(), s, kBox);
+  ASSERT_TRUE(g.ok()) << g.status();
+  absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ExpectWellFormed(*g, s);
+  ExpectMatchesReference(*g, *c);
+}
+
+TEST(OctreeGpuTest, SortedOrderEqualsStableSortByKey) {
+  // Few distinct keys (clustered points) so ties dominate: the index must break them.
+  std::vector<Surfel> s = RandomSurfels(30000, kBox, 3);
+  for (size_t i = 0; i < s.size(); ++i)
+    s[i].position = kBox.lo + glm::vec3(float(i % 7) * 1.1f, 0.5f, 0.5f);
+  absl::StatusOr<Octree> g = BuildOctree(Ctx(), s, kBox);
+  ASSERT_TRUE(g.ok()) << g.status();
+  std::vector<uint32_t> keys(s.size()), order(s.size());
+  for (size_t i = 0; i < s.size(); ++i) keys[i] = MortonKeyOf(s[i].position, kBox);
+  std::iota(order.begin(), order.end(), 0u);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
+  EXPECT_EQ(g->surfel_order, order);
+  // 7 leaves of ~4300 surfels: leaf aggregation runs in several chunked dispatches.
+  EXPECT_EQ(g->level_offset[kOctreeLevels] - g->level_offset[kOctreeDepth], 7u);
+  absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ExpectWellFormed(*g, s);
+  ExpectMatchesReference(*g, *c);
+}
+
+TEST(OctreeGpuTest, TwoBuildsAreBitIdentical) {
+  const std::vector<Surfel> s = RandomSurfels(50000, kBox, 9, 13);
+  absl::StatusOr<Octree> a = BuildOctree(Ctx(), s, kBox);
+  absl::StatusOr<Octree> b = BuildOctree(Ctx(), s, kBox);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->nodes.size(), b->nodes.size());
+  EXPECT_EQ(a->surfel_order, b->surfel_order);
+  for (size_t j = 0; j < a->nodes.size(); ++j) {
+    const OctreeNode& x = a->nodes[j];
+    const OctreeNode& y = b->nodes[j];
+    ASSERT_EQ(std::memcmp(&x.area, &y.area, sizeof(float)), 0) << j;
+    ASSERT_EQ(std::memcmp(&x.mean_position, &y.mean_position, sizeof(glm::vec3)), 0) << j;
+    ASSERT_EQ(std::memcmp(&x.mean_normal, &y.mean_normal, sizeof(glm::vec3)), 0) << j;
+    ASSERT_EQ(std::memcmp(x.sh_area.data(), y.sh_area.data(), sizeof(x.sh_area)), 0) << j;
+    ASSERT_EQ(std::memcmp(x.sh_power.data(), y.sh_power.data(), sizeof(x.sh_power)), 0) << j;
+  }
+}
+
+TEST(OctreeGpuTest, SmallAndEmptyInputs) {
+  absl::StatusOr<Octree> empty = BuildOctree(Ctx(), {}, kBox);
+  ASSERT_TRUE(empty.ok()) << empty.status();
+  EXPECT_TRUE(empty->nodes.empty());
+  for (size_t n : {1u, 2u, 2047u, 2049u}) {
+    const std::vector<Surfel> s = RandomSurfels(n, kBox, uint32_t(n));
+    absl::StatusOr<Octree> g = BuildOctree(Ctx(), s, kBox);
+    ASSERT_TRUE(g.ok()) << g.status();
+    absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
+    ASSERT_TRUE(c.ok());
+    ExpectWellFormed(*g, s);
+    ExpectMatchesReference(*g, *c);
+  }
+  std::vector<Surfel> bad = RandomSurfels(3, kBox, 1);
+  bad[1].area = NAN;
+  EXPECT_EQ(BuildOctree(Ctx(), bad, kBox).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace cloudgi

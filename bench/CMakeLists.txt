@@ -1,1 +1,22 @@
-# Filled in by the foundation work.
+# Benchmarks (JSON on stdout, never timed tests). docs/benchmarks.md says how to run them.
+add_library(cloudgi_bench_scene STATIC city_scene.cc)
+target_include_directories(cloudgi_bench_scene PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cloudgi_bench_scene PUBLIC cloudgi_bake cloudgi_common
+                      PRIVATE cloudgi_warnings absl::strings absl::str_format)
+
+add_executable(bench_direct_lights direct_lights.cc)
+target_compile_definitions(bench_direct_lights PRIVATE
+                           CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
+target_link_libraries(bench_direct_lights PRIVATE cloudgi_bench_scene cloudgi_warnings
+                      absl::strings nlohmann_json::nlohmann_json)
+
+if(CLOUDGI_BUILD_TESTS)
+  cloudgi_test(city_scene_test LABELS unit SOURCES city_scene_test.cc LIBS cloudgi_bench_scene)
+  # Smoke run of the benchmark binary (--quick, a few seconds on lavapipe): checks the JSON, not
+  # the timings.
+  cloudgi_test(bench_direct_lights_smoke_test LABELS integration
+               SOURCES direct_lights_smoke_test.cc LIBS nlohmann_json::nlohmann_json)
+  target_compile_definitions(bench_direct_lights_smoke_test PRIVATE
+                             BENCH_BINARY="$<TARGET_FILE:bench_direct_lights>")
+  add_dependencies(bench_direct_lights_smoke_test bench_direct_lights)
+endif()

@@ -7,7 +7,8 @@
 layout(local_size_x = 64) in;
 
 layout(std430, binding = 0) readonly buffer Cells { vec4 cells[]; };
-layout(std430, binding = 1) writeonly buffer Out { vec4 irradiance[]; };
+layout(std430, binding = 1) readonly buffer Ranges { uvec2 ranges[]; };  // first, count
+layout(std430, binding = 2) writeonly buffer Out { vec4 irradiance[]; };
 
 layout(push_constant) uniform Push {
   vec3 sky;
@@ -18,9 +19,11 @@ layout(push_constant) uniform Push {
 void main() {
   const uint r = gl_GlobalInvocationID.x;
   if (r >= pc.receivers) return;
+  // An empty cut was never rasterised (its cells were not written): all sky.
+  const bool empty = ranges[r].y == 0u;
   vec3 sum = vec3(0.0);
   for (uint c = 0u; c < pc.cell_count; ++c) {
-    const vec4 cell = cells[r * pc.cell_count + c];
+    const vec4 cell = empty ? vec4(0.0, 0.0, 0.0, kInf) : cells[r * pc.cell_count + c];
     sum += cell.w == kInf ? pc.sky : cell.xyz;
   }
   irradiance[r] = vec4(sum * (3.14159265358979 / float(pc.cell_count)), 0.0);

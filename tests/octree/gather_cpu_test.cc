@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "gather_test_util.h"
@@ -133,6 +134,7 @@ TEST(GatherCpuTest, MatchesMonteCarloInAColouredRoom) {
     err2 += glm::dot(d, d);
     ref2 += glm::dot((*mc)[i], (*mc)[i]);
   }
+  std::printf("relative RMS error vs Monte Carlo: %.4f\n", std::sqrt(err2 / ref2));
   EXPECT_LT(std::sqrt(err2 / ref2), 0.05) << "relative RMS error over " << rx.size();
 }
 

@@ -84,6 +84,15 @@ TEST(GatherGpuTest, EqualsCpuReferenceInARoom) {
   ExpectEqual(RunBoth(s, std::vector<Receiver>(rx.begin(), rx.begin() + 200), o));
 }
 
+TEST(GatherGpuTest, EqualsCpuReferenceAcrossBatches) {
+  // More receivers than one batch (1024), at 8² (one cell per invocation) to stay cheap.
+  GatherOptions o;
+  o.resolution = 8;
+  o.sky_radiance = glm::vec3(2.0f);
+  ExpectEqual(
+      RunBoth(ColouredRoom(), RandomReceivers(1100, glm::vec3(0.1f), glm::vec3(1.9f), 31), o));
+}
+
 TEST(GatherGpuTest, EqualsCpuReferenceOnRandomClutter) {
   const Bounds box{glm::vec3(-2.0f), glm::vec3(2.0f)};
   const std::vector<Surfel> s = RandomSurfels(20000, box, 5, 97);  // with a crowded leaf
@@ -93,14 +102,20 @@ TEST(GatherGpuTest, EqualsCpuReferenceOnRandomClutter) {
 }
 
 TEST(GatherGpuTest, LongCutsSpanManyRounds) {
-  // A tiny solid-angle limit: nearly every surfel becomes its own disk (~1,000 per receiver),
-  // so each cut spans several 512-disk rounds.
+  // A tiny solid-angle limit: nearly every surfel becomes its own disk (~1,000 per receiver in
+  // the room: many shared-memory chunks of 256; ~10,000 in the clutter: more than one round's
+  // 8,192 disks at 16² and many rounds of 2,048 at 32²).
   const std::vector<Surfel> s = ColouredRoom();
   GatherOptions o;
   o.max_solid_angle = 1e-4f;
   o.sky_radiance = glm::vec3(50.0f);
-  const Both b = RunBoth(s, RandomReceivers(64, glm::vec3(0.3f), glm::vec3(1.7f), 21), o);
-  ExpectEqual(b);
+  ExpectEqual(RunBoth(s, RandomReceivers(64, glm::vec3(0.3f), glm::vec3(1.7f), 21), o));
+  const Bounds box{glm::vec3(-2.0f), glm::vec3(2.0f)};
+  const std::vector<Surfel> clutter = RandomSurfels(20000, box, 5, 97);
+  const std::vector<Receiver> rx = RandomReceivers(8, box.lo, box.hi, 23);
+  ExpectEqual(RunBoth(clutter, rx, o));
+  o.resolution = 32;
+  ExpectEqual(RunBoth(clutter, rx, o));
 }
 
 TEST(GatherGpuTest, FurnaceLeakAndDeterminism) {

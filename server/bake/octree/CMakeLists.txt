@@ -26,11 +26,13 @@ add_library(cloudgi_octree STATIC
 target_include_directories(cloudgi_octree PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_octree
   PUBLIC cloudgi_gpu cloudgi_common absl::status absl::statusor glm::glm
-  PRIVATE cloudgi_octree_shaders cloudgi_warnings absl::strings)
+  PRIVATE cloudgi_octree_shaders cloudgi_warnings absl::strings Threads::Threads)
 
 # The build-time bench (bench/octree_build.cc) is declared here so bench/CMakeLists.txt stays
 # with its owner.
 if(CLOUDGI_BUILD_BENCH)
   add_executable(octree_build ${PROJECT_SOURCE_DIR}/bench/octree_build.cc)
   target_link_libraries(octree_build PRIVATE cloudgi_octree cloudgi_gpu cloudgi_warnings)
+  add_executable(octree_gather ${PROJECT_SOURCE_DIR}/bench/octree_gather.cc)
+  target_link_libraries(octree_gather PRIVATE cloudgi_octree cloudgi_gpu cloudgi_warnings)
 endif()

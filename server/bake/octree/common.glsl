@@ -72,13 +72,10 @@ uint WorkgroupExclusiveScan(uint v, out uint total) {
 
 // ---- The gather (gather_round.comp / gather_resolve.comp; mirrors gather_gpu.cc) ----
 #define kGatherWg 64u
-// Elements rasterised per round (shared memory: 3 vec4 each), node/surfel visits per round;
-// with ≤ 16 cells per invocation a round stays near 25k loop iterations (lavapipe cuts at 65,535).
-#define kGatherChunk 512u
-#define kGatherVisits 1024u
-#define kGatherStack 96u
-#define kGatherStateWords (1u + 2u * kGatherStack)
-#define kGatherFresh 0xffffffffu
+// Elements staged in shared memory at a time (3 vec4 each: 12 KiB), plus one index list per
+// subgroup (8 KiB); culling needs subgroups of >= 8 lanes (lavapipe: 8), else it is off.
+#define kGatherChunk 256u
+#define kGatherMaxSubgroups 8u
 
 struct GatherFrame {
   vec4 origin;     // xyz offset origin, w = jitter pattern (uint bits)

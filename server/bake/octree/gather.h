@@ -43,7 +43,8 @@ struct GatherOptions {
 
 // E_in (lux, linear RGB) per receiver from the surfels' radiosity (lm/m², radiance B/π) and the
 // sky. `tree` must be built from `surfels`. InvalidArgument names a bad receiver or option;
-// ResourceExhausted when the tree does not fit one storage binding (kMaxGatherNodes).
+// ResourceExhausted when the tree does not fit one storage binding (kMaxGatherNodes) or one
+// receiver's cut exceeds ~2.8M disks (raise max_solid_angle). Needs subgroup ballot/arithmetic.
 absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx, const Octree& tree,
                                                         const std::vector<Surfel>& surfels,
                                                         const std::vector<Receiver>& receivers,

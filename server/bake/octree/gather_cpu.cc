@@ -14,31 +14,10 @@ namespace {
 
 using gather::Element;
 using gather::Frame;
-using gather::NodeAction;
 using gather::Setup;
 
 constexpr float kPi = std::numbers::pi_v<float>;
 constexpr float kInf = std::numeric_limits<float>::infinity();
-
-// Depth-first in child order, as the GPU's stack pops it.
-void Cut(const Octree& tree, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
-         const Setup& s, std::vector<Element>* out) {
-  const OctreeNode& node = tree.nodes[index];
-  const NodeAction action = gather::ClassifyNode(node, f, s);
-  if (action == NodeAction::kCull) return;
-  Element e;
-  if (action == NodeAction::kAggregate) {
-    if (gather::AggregateElement(node, f, s, &e)) out->push_back(e);
-    return;
-  }
-  if (node.is_leaf()) {
-    for (uint32_t i = node.first; i < node.first + node.count; ++i) {
-      if (gather::SurfelElement(sorted[i], f, s, &e)) out->push_back(e);
-    }
-    return;
-  }
-  for (uint32_t c = node.first; c < node.first + node.count; ++c) Cut(tree, sorted, c, f, s, out);
-}
 
 glm::vec3 ToWorld(const Frame& f, const glm::vec3& d) {
   return f.tangent * d.x + f.bitangent * d.y + f.normal * d.z;
@@ -57,7 +36,7 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(const Octree& tree,
   for (size_t r = 0; r < receivers.size(); ++r) {
     const Frame f = gather::MakeFrame(receivers[r], uint32_t(r), s);
     cut.clear();
-    if (!tree.nodes.empty()) Cut(tree, sorted, 0, f, s, &cut);
+    gather::CollectCut(s, sorted, f, &cut);
     glm::vec3 sum(0.0f);
     for (int c = 0; c < s.cells; ++c) {
       const glm::vec3 w = ToWorld(f, glm::vec3(s.dirs[size_t(f.pattern) * s.cells + c]));

@@ -1,10 +1,13 @@
-// GatherIrradiance on the GPU (docs/indirect.md, "Gather"): receivers in batches; per batch,
-// rounds of gather_round.comp (each resumes every receiver's traversal from its saved stack and
-// rasterises the next ≤ 512 disks of its cut) until every stack is empty, then
-// gather_resolve.comp sums the cells. The host checks the stacks after every few rounds.
+// GatherIrradiance on the GPU (docs/indirect.md, "Gather"): receivers in batches; per batch the
+// host collects every receiver's cut (gather::CollectCut, the CPU reference's code: the cut is
+// ~1 % of the work and serial per receiver, a poor fit for lavapipe's SIMD lanes), uploads the
+// elements, and one submission records the raster rounds of gather_round.comp (each tests the
+// next bounded slice of every cut against the receiver's cells) and gather_resolve.comp.
 #include <algorithm>
 #include <cstring>
+#include <functional>
 #include <limits>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "cloudgi_octree_shaders.h"
@@ -22,131 +25,174 @@ using octree::StorageBuffer;
 
 // Mirrors common.glsl.
 constexpr uint32_t kWg = 64;
-constexpr uint32_t kStack = 96;
-constexpr uint32_t kStateWords = 1 + 2 * kStack;
-constexpr uint32_t kFresh = 0xffffffffu;
+constexpr uint32_t kChunk = 256;
 constexpr uint32_t kBatch = 1024;
-constexpr uint32_t kRoundsPerSubmit = 4;
-constexpr uint32_t kMaxRounds = 1u << 16;
+// Ray–disk tests per invocation per round (cells it owns × elements): lavapipe cuts every
+// invocation's loops at 65,535 iterations.
+constexpr uint32_t kTestsPerRound = 32768;
+// Elements of one batch: 3 vec4 each must fit one 128 MiB storage binding.
+constexpr size_t kMaxBatchElements = (size_t{128} << 20) / (3 * sizeof(glm::vec4));
 
-struct GpuNode {
-  glm::vec4 lo_area, hi, mean_pos, mean_nrm;
-  glm::uvec4 info;
-};
-struct GpuSurfel {
-  glm::vec4 pos_area, normal, radiosity;
-};
 struct GpuFrame {
   glm::vec4 origin, normal, tangent, bitangent;
 };
-static_assert(sizeof(GpuNode) == 80 && sizeof(GpuSurfel) == 48 && sizeof(GpuFrame) == 64);
-
-struct TreeBuffers {
-  gpu::Buffer nodes, sh_area, sh_power, surfels, dirs;
-};
-
-absl::StatusOr<TreeBuffers> UploadTree(const gpu::Context& ctx, const Octree& tree,
-                                       const std::vector<Surfel>& sorted, const gather::Setup& s) {
-  const size_t n = tree.nodes.size();
-  std::vector<GpuNode> nodes(n);
-  std::vector<float> area(n * kShCoeffs), power(n * 3 * kShCoeffs);
-  for (size_t j = 0; j < n; ++j) {
-    const OctreeNode& o = tree.nodes[j];
-    nodes[j] = {glm::vec4(o.lo, o.area), glm::vec4(o.hi, 0.0f), glm::vec4(o.mean_position, 0.0f),
-                glm::vec4(o.mean_normal, 0.0f), glm::uvec4(o.key, o.level, o.first, o.count)};
-    std::copy(o.sh_area.begin(), o.sh_area.end(), area.begin() + j * kShCoeffs);
-    std::copy(o.sh_power.begin(), o.sh_power.end(), power.begin() + j * 3 * kShCoeffs);
-  }
-  std::vector<GpuSurfel> surfels(sorted.size());
-  for (size_t i = 0; i < sorted.size(); ++i) {
-    surfels[i] = {glm::vec4(sorted[i].position, sorted[i].area), glm::vec4(sorted[i].normal, 0.0f),
-                  glm::vec4(sorted[i].radiosity, 0.0f)};
-  }
-  TreeBuffers b;
-  ASSIGN_OR_RETURN(b.nodes, StorageBuffer(ctx, n * sizeof(GpuNode)));
-  ASSIGN_OR_RETURN(b.sh_area, StorageBuffer(ctx, area.size() * 4));
-  ASSIGN_OR_RETURN(b.sh_power, StorageBuffer(ctx, power.size() * 4));
-  ASSIGN_OR_RETURN(b.surfels, StorageBuffer(ctx, surfels.size() * sizeof(GpuSurfel)));
-  ASSIGN_OR_RETURN(b.dirs, StorageBuffer(ctx, s.dirs.size() * sizeof(glm::vec4)));
-  b.nodes.Upload(nodes.data(), nodes.size() * sizeof(GpuNode));
-  b.sh_area.Upload(area.data(), area.size() * 4);
-  b.sh_power.Upload(power.data(), power.size() * 4);
-  b.surfels.Upload(surfels.data(), surfels.size() * sizeof(GpuSurfel));
-  b.dirs.Upload(s.dirs.data(), s.dirs.size() * sizeof(glm::vec4));
-  return b;
-}
+static_assert(sizeof(GpuFrame) == 64);
 
 struct Kernels {
   Kernel round, resolve;
 };
 
-// One batch of receivers [begin, end): rounds until every stack is empty, then the resolve.
-absl::Status GatherBatch(const gpu::Context& ctx, const Kernels& k, const TreeBuffers& tb,
-                         bool empty_tree, const std::vector<Receiver>& receivers, uint32_t begin,
-                         uint32_t end, const gather::Setup& s, const GatherOptions& options,
-                         std::vector<glm::vec3>* out) {
-  const uint32_t n = end - begin;
-  const uint32_t cells = uint32_t(s.cells);
-  std::vector<GpuFrame> frames(n);
-  for (uint32_t i = 0; i < n; ++i) {
-    const gather::Frame f = gather::MakeFrame(receivers[begin + i], begin + i, s);
-    float pattern_bits = 0.0f;
-    std::memcpy(&pattern_bits, &f.pattern, 4);
-    frames[i] = {glm::vec4(f.origin, pattern_bits), glm::vec4(f.normal, 0.0f),
-                 glm::vec4(f.tangent, 0.0f), glm::vec4(f.bitangent, 0.0f)};
-  }
-  std::vector<uint32_t> state(size_t{n} * kStateWords, 0);
-  if (!empty_tree) {
-    for (uint32_t i = 0; i < n; ++i) {
-      state[size_t{i} * kStateWords] = 1;  // the root, not yet classified
-      state[size_t{i} * kStateWords + 1] = 0;
-      state[size_t{i} * kStateWords + 2] = kFresh;
-    }
-  }
-  const std::vector<glm::vec4> cleared(size_t{n} * cells,
-                                       glm::vec4(0, 0, 0, std::numeric_limits<float>::infinity()));
-  ASSIGN_OR_RETURN(gpu::Buffer frame_buf, StorageBuffer(ctx, frames.size() * sizeof(GpuFrame)));
-  ASSIGN_OR_RETURN(gpu::Buffer state_buf, StorageBuffer(ctx, state.size() * 4));
-  ASSIGN_OR_RETURN(gpu::Buffer cell_buf, StorageBuffer(ctx, cleared.size() * sizeof(glm::vec4)));
-  ASSIGN_OR_RETURN(gpu::Buffer out_buf, StorageBuffer(ctx, size_t{n} * sizeof(glm::vec4)));
-  frame_buf.Upload(frames.data(), frames.size() * sizeof(GpuFrame));
-  state_buf.Upload(state.data(), state.size() * 4);
-  cell_buf.Upload(cleared.data(), cleared.size() * sizeof(glm::vec4));
+// One thread's share of a batch: consecutive receivers [begin, end) whose cuts it writes into
+// its own region [base, base + capacity) of the element buffer (in elements).
+struct Part {
+  uint32_t begin = 0, end = 0;
+  size_t base = 0, capacity = 0, used = 0;
+  std::vector<glm::uvec2> ranges;  // per receiver: first element, count
+  uint32_t full_at = 0;            // the first receiver whose cut did not fit, else end
+};
 
-  struct {
-    float pad, max_solid_angle, disk_factor;
-    uint32_t cells;
-  } push{s.pad, s.max_solid_angle, s.disk_factor, cells};
-  bool active = !empty_tree;
-  for (uint32_t rounds = 0; active; rounds += kRoundsPerSubmit) {
-    if (rounds >= kMaxRounds) {
-      return absl::InternalError(absl::StrCat("gather: receivers ", begin, "..", end - 1,
-                                              " still traversing after ", rounds, " rounds"));
+// Buffers reused by every batch (sized for kBatch receivers), so batches after the first
+// neither allocate nor fault in fresh pages.
+struct BatchBuffers {
+  gpu::Buffer frames, ranges, elements, cells, out;
+};
+
+// The element buffer is made once at the binding limit (host memory on lavapipe: only the pages
+// a batch writes become resident) and reused by every batch.
+absl::Status EnsureElements(const gpu::Context& ctx, BatchBuffers* bb) {
+  if (bb->elements.handle() != VK_NULL_HANDLE) return absl::OkStatus();
+  ASSIGN_OR_RETURN(bb->elements, StorageBuffer(ctx, kMaxBatchElements * 3 * sizeof(glm::vec4)));
+  return absl::OkStatus();
+}
+
+// A batch of receivers [begin, end): their frames and cuts, written straight into the buffers
+// (element k of receiver begin + i's cut is elements[3 * (ranges[i].x + k) ..]).
+struct Batch {
+  uint32_t begin = 0, end = 0, max_count = 0;
+};
+
+// Threads write disjoint ranges of the persistently mapped element buffer.
+void CollectPart(const gather::Setup& s, const std::vector<Surfel>& sorted,
+                 const std::vector<Receiver>& receivers, gpu::Buffer* elements, Part* part) {
+  std::vector<gather::Element> cut;
+  std::vector<glm::vec4> packed;
+  part->full_at = part->end;
+  for (uint32_t r = part->begin; r < part->end; ++r) {
+    cut.clear();
+    gather::CollectCut(s, sorted, gather::MakeFrame(receivers[r], r, s), &cut);
+    if (part->used + cut.size() > part->capacity) {
+      part->full_at = r;
+      return;
     }
-    ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, kRoundsPerSubmit));
-    for (uint32_t i = 0; i < kRoundsPerSubmit; ++i) {
-      RETURN_IF_ERROR(rec.Dispatch(k.round,
-                                   {&tb.nodes, &tb.sh_area, &tb.sh_power, &tb.surfels, &frame_buf,
-                                    &tb.dirs, &state_buf, &cell_buf},
-                                   &push, sizeof(push), n));
+    packed.clear();
+    for (const gather::Element& e : cut) {
+      packed.push_back(glm::vec4(e.rel, e.r2));
+      packed.push_back(glm::vec4(e.normal, e.plane));
+      packed.push_back(glm::vec4(e.radiance, 0.0f));
     }
-    RETURN_IF_ERROR(rec.Submit("gather rounds"));
-    state_buf.Download(state.data(), state.size() * 4);
-    active = false;
-    for (uint32_t i = 0; i < n && !active; ++i) active = state[size_t{i} * kStateWords] != 0;
+    const size_t first = part->base + part->used;
+    if (!cut.empty()) {
+      elements->Upload(packed.data(), packed.size() * sizeof(glm::vec4),
+                       first * 3 * sizeof(glm::vec4));
+    }
+    part->ranges.push_back(glm::uvec2(uint32_t(first), uint32_t(cut.size())));
+    part->used += cut.size();
+  }
+}
+
+GpuFrame ToGpu(const gather::Frame& f) {
+  float pattern_bits = 0.0f;
+  std::memcpy(&pattern_bits, &f.pattern, 4);
+  return {glm::vec4(f.origin, pattern_bits), glm::vec4(f.normal, 0.0f), glm::vec4(f.tangent, 0.0f),
+          glm::vec4(f.bitangent, 0.0f)};
+}
+
+// Receivers [begin, begin + n) split over `threads` threads, each with an equal share of the
+// element binding.
+std::vector<Part> CollectParts(const gather::Setup& s, const std::vector<Surfel>& sorted,
+                               const std::vector<Receiver>& receivers, uint32_t begin, uint32_t n,
+                               uint32_t threads, gpu::Buffer* elements) {
+  std::vector<Part> parts(threads);
+  for (uint32_t p = 0; p < threads; ++p) {
+    parts[p].begin = begin + uint32_t(uint64_t{n} * p / threads);
+    parts[p].end = begin + uint32_t(uint64_t{n} * (p + 1) / threads);
+    parts[p].base = kMaxBatchElements * p / threads;
+    parts[p].capacity = kMaxBatchElements * (p + 1) / threads - parts[p].base;
+  }
+  std::vector<std::thread> pool;
+  for (uint32_t p = 1; p < threads; ++p) {
+    pool.emplace_back(CollectPart, std::cref(s), std::cref(sorted), std::cref(receivers), elements,
+                      &parts[p]);
+  }
+  CollectPart(s, sorted, receivers, elements, &parts[0]);
+  for (std::thread& t : pool) t.join();
+  return parts;
+}
+
+// Collects the cuts of up to kBatch receivers from `begin` on (on every core: lavapipe idles
+// meanwhile), as many as fit kMaxBatchElements.
+absl::StatusOr<Batch> CollectBatch(const gpu::Context& ctx, const gather::Setup& s,
+                                   const std::vector<Surfel>& sorted,
+                                   const std::vector<Receiver>& receivers, uint32_t begin,
+                                   BatchBuffers* bb) {
+  RETURN_IF_ERROR(EnsureElements(ctx, bb));
+  const uint32_t n = std::min<uint32_t>(kBatch, uint32_t(receivers.size()) - begin);
+  const uint32_t threads = std::clamp(std::thread::hardware_concurrency(), 1u, std::min(8u, n));
+  std::vector<Part> parts = CollectParts(s, sorted, receivers, begin, n, threads, &bb->elements);
+  if (parts[0].full_at == begin && threads > 1) {  // retry it alone, with the whole binding
+    parts = CollectParts(s, sorted, receivers, begin, 1, 1, &bb->elements);
+  }
+  if (parts[0].full_at == begin) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("gather: receiver ", begin, "'s cut has more than ", kMaxBatchElements,
+                     " disks, more than fit one storage binding; raise max_solid_angle"));
+  }
+  // The batch ends at the first receiver whose cut did not fit its thread's region (the next
+  // batch starts there).
+  Batch b;
+  b.begin = b.end = begin;
+  std::vector<GpuFrame> frames;
+  std::vector<glm::uvec2> ranges;
+  for (const Part& part : parts) {
+    for (uint32_t i = 0; part.begin + i < part.full_at; ++i, ++b.end) {
+      frames.push_back(ToGpu(gather::MakeFrame(receivers[b.end], b.end, s)));
+      ranges.push_back(part.ranges[i]);
+      b.max_count = std::max(b.max_count, part.ranges[i].y);
+    }
+    if (part.full_at < part.end) break;
+  }
+  bb->frames.Upload(frames.data(), frames.size() * sizeof(GpuFrame));
+  bb->ranges.Upload(ranges.data(), ranges.size() * sizeof(glm::uvec2));
+  return b;
+}
+
+// Rasterises a batch's cuts (all rounds and the resolve in one submission) into `out`.
+absl::Status RasterBatch(const gpu::Context& ctx, const Kernels& k, const gpu::Buffer& dirs,
+                         const Batch& b, const gather::Setup& s, const GatherOptions& options,
+                         BatchBuffers* bb, std::vector<glm::vec3>* out) {
+  const uint32_t n = b.end - b.begin;
+  const uint32_t cells = uint32_t(s.cells);
+  // Elements per receiver per round: a multiple of the shared-memory chunk.
+  const uint32_t budget = std::max(kChunk, kTestsPerRound / (cells / kWg) / kChunk * kChunk);
+  const uint32_t rounds = octree::DivUp(b.max_count, budget);
+  ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, rounds + 1));
+  for (uint32_t i = 0; i < rounds; ++i) {
+    const struct { uint32_t cells, first, budget; } push{cells, i * budget, budget};
+    RETURN_IF_ERROR(rec.Dispatch(k.round,
+                                 {&bb->elements, &bb->ranges, &bb->frames, &dirs, &bb->cells},
+                                 &push, sizeof(push), n));
   }
   struct {
     glm::vec3 sky;
     uint32_t cells, receivers;
   } rpush{options.sky_radiance, cells, n};
   static_assert(sizeof(rpush) == 20);
-  ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, 1));
-  RETURN_IF_ERROR(
-      rec.Dispatch(k.resolve, {&cell_buf, &out_buf}, &rpush, sizeof(rpush), octree::DivUp(n, kWg)));
-  RETURN_IF_ERROR(rec.Submit("gather resolve"));
+  RETURN_IF_ERROR(rec.Dispatch(k.resolve, {&bb->cells, &bb->ranges, &bb->out}, &rpush,
+                               sizeof(rpush), octree::DivUp(n, kWg)));
+  RETURN_IF_ERROR(rec.Submit("gather"));
   std::vector<glm::vec4> e(n);
-  out_buf.Download(e.data(), e.size() * sizeof(glm::vec4));
-  for (uint32_t i = 0; i < n; ++i) (*out)[begin + i] = glm::vec3(e[i]);
+  bb->out.Download(e.data(), e.size() * sizeof(glm::vec4));
+  for (uint32_t i = 0; i < n; ++i) (*out)[b.begin + i] = glm::vec3(e[i]);
   return absl::OkStatus();
 }
 
@@ -162,16 +208,23 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx,
   Kernels k;
   ASSIGN_OR_RETURN(
       k.round, Kernel::Create(ctx, spv::kSpv_gather_round_comp, spv::kSpv_gather_round_comp_words,
-                              "gather_round.comp", 8, 16));
+                              "gather_round.comp", 5, 12));
   ASSIGN_OR_RETURN(
       k.resolve, Kernel::Create(ctx, spv::kSpv_gather_resolve_comp,
-                                spv::kSpv_gather_resolve_comp_words, "gather_resolve.comp", 2, 20));
-  ASSIGN_OR_RETURN(const TreeBuffers tb,
-                   UploadTree(ctx, tree, gather::SortedSurfels(tree, surfels), s));
-  const uint32_t count = uint32_t(receivers.size());
-  for (uint32_t begin = 0; begin < count; begin += kBatch) {
-    RETURN_IF_ERROR(GatherBatch(ctx, k, tb, tree.nodes.empty(), receivers, begin,
-                                std::min(count, begin + kBatch), s, options, &out));
+                                spv::kSpv_gather_resolve_comp_words, "gather_resolve.comp", 3, 20));
+  ASSIGN_OR_RETURN(gpu::Buffer dirs, StorageBuffer(ctx, s.dirs.size() * sizeof(glm::vec4)));
+  dirs.Upload(s.dirs.data(), s.dirs.size() * sizeof(glm::vec4));
+  const std::vector<Surfel> sorted = gather::SortedSurfels(tree, surfels);
+  const size_t batch = std::min<size_t>(kBatch, receivers.size());
+  BatchBuffers bb;
+  ASSIGN_OR_RETURN(bb.frames, StorageBuffer(ctx, batch * sizeof(GpuFrame)));
+  ASSIGN_OR_RETURN(bb.ranges, StorageBuffer(ctx, batch * sizeof(glm::uvec2)));
+  ASSIGN_OR_RETURN(bb.cells, StorageBuffer(ctx, batch * s.cells * sizeof(glm::vec4)));
+  ASSIGN_OR_RETURN(bb.out, StorageBuffer(ctx, batch * sizeof(glm::vec4)));
+  for (uint32_t begin = 0; begin < receivers.size();) {
+    ASSIGN_OR_RETURN(const Batch b, CollectBatch(ctx, s, sorted, receivers, begin, &bb));
+    RETURN_IF_ERROR(RasterBatch(ctx, k, dirs, b, s, options, &bb, &out));
+    begin = b.end;
   }
   return out;
 }

@@ -20,12 +20,18 @@ struct Setup {
   int cells = 0;     // resolution²
   int patterns = 1;  // direction tables (kJitterPatterns with jitter)
   // patterns × cells unit directions in the receiver's tangent frame (x = tangent,
-  // y = bitangent, z = normal), cosine-distributed: each cell has weight 1/cells.
+  // y = bitangent, z = normal), cosine-distributed: each cell has weight 1/cells. Within a
+  // pattern the cells are in Morton order of their (i, j) (the GPU culls per compact patch).
   std::vector<glm::vec4> dirs;
   float disk_factor = 1.0f;
   float pad = 0.0f;     // the largest surfel disk radius, m: pads node bounds
   float offset = 0.0f;  // origin offset along the normal, m
   float max_solid_angle = 0.0f;
+  // The tree the gather walks: `tree.nodes` with every chain of single-child inner nodes
+  // replaced by its last node (the same surfels, so the same cut, in ~1/3 of the visits on
+  // sparse surfaces), in breadth-first order, root first; inner nodes' children are
+  // nodes[first .. first+count) of this vector, leaves keep their surfel ranges.
+  std::vector<OctreeNode> nodes;
 };
 
 // A receiver as the gather uses it: offset origin and tangent frame.
@@ -41,6 +47,7 @@ struct Element {
   float r2;
   glm::vec3 normal;
   glm::vec3 radiance;
+  float plane = 0.0f;  // dot(rel, normal): the disk plane's signed distance, m
 };
 
 // Validates the options, receivers and tree/surfel agreement; builds the direction tables.
@@ -61,6 +68,11 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s);
 bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, Element* e);
 // A surfel as a disk; false when its centre is not above the receiver's tangent plane.
 bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element* e);
+
+// The receiver's cut as elements, appended to `out` depth first with children in key order (the
+// order both gathers rasterise in; ties keep the earlier element). `sorted` = SortedSurfels.
+void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f,
+                std::vector<Element>* out);
 
 // Ray (origin 0, unit `w`) against the disk: updates `depth`/`radiance` when nearer.
 void TestDisk(const glm::vec3& w, const Element& e, float* depth, glm::vec3* radiance);

@@ -46,6 +46,44 @@ absl::Status ValidateOptions(const GatherOptions& o) {
   return absl::OkStatus();
 }
 
+// The cells j · res + i of a res × res grid in Morton (Z) order of (i, j): any aligned run of
+// 4^k cells is a compact square-ish patch, so the GPU's subgroups own compact cones of rays.
+std::vector<int> MortonCellOrder(int res) {
+  int side = 1;
+  while (side < res) side *= 2;
+  std::vector<int> out;
+  out.reserve(size_t(res) * size_t(res));
+  for (int m = 0; m < side * side; ++m) {
+    int i = 0, j = 0;
+    for (int bit = 0; (1 << bit) < side; ++bit) {
+      i |= ((m >> (2 * bit)) & 1) << bit;
+      j |= ((m >> (2 * bit + 1)) & 1) << bit;
+    }
+    if (i < res && j < res) out.push_back(j * res + i);
+  }
+  return out;
+}
+
+// Setup::nodes: breadth first, each inner node's children appended contiguously after jumping
+// every single-child chain to its end.
+std::vector<OctreeNode> CollapseChains(const Octree& tree) {
+  std::vector<OctreeNode> out;
+  if (tree.nodes.empty()) return out;
+  const auto chain_end = [&tree](uint32_t i) {
+    while (!tree.nodes[i].is_leaf() && tree.nodes[i].count == 1) i = tree.nodes[i].first;
+    return i;
+  };
+  out.reserve(tree.nodes.size());
+  out.push_back(tree.nodes[chain_end(0)]);
+  for (size_t k = 0; k < out.size(); ++k) {
+    if (out[k].is_leaf()) continue;
+    const uint32_t first = out[k].first, count = out[k].count;
+    out[k].first = uint32_t(out.size());
+    for (uint32_t c = first; c < first + count; ++c) out.push_back(tree.nodes[chain_end(c)]);
+  }
+  return out;
+}
+
 }  // namespace
 
 glm::vec3 ConcentricHemisphere(float u, float v) {
@@ -96,19 +134,24 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   for (const Surfel& sf : surfels) max_area = std::max(max_area, sf.area);
   s.pad = options.disk_factor * std::sqrt(max_area / kPi);
   s.offset = options.offset_factor * s.pad;
+  s.nodes = CollapseChains(tree);
   std::mt19937 rng(kJitterSeed);
   const auto unit = [&rng] { return float(rng() >> 8) * (1.0f / 16777216.0f); };
   s.dirs.reserve(size_t(s.patterns) * s.cells);
+  const std::vector<int> order = MortonCellOrder(s.resolution);
+  std::vector<glm::vec4> row_major;
   for (int p = 0; p < s.patterns; ++p) {
+    row_major.clear();
     for (int j = 0; j < s.resolution; ++j) {
       for (int i = 0; i < s.resolution; ++i) {
         const float du = options.jitter ? unit() : 0.5f;
         const float dv = options.jitter ? unit() : 0.5f;
         const glm::vec3 d = ConcentricHemisphere((float(i) + du) / float(s.resolution),
                                                  (float(j) + dv) / float(s.resolution));
-        s.dirs.push_back(glm::vec4(glm::normalize(d), 0.0f));
+        row_major.push_back(glm::vec4(glm::normalize(d), 0.0f));
       }
     }
+    for (int c : order) s.dirs.push_back(row_major[size_t(c)]);
   }
   return s;
 }
@@ -180,6 +223,7 @@ bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, El
     e->normal = d;
     e->r2 = s.disk_factor * s.disk_factor * area / kPi;
   }
+  e->plane = glm::dot(e->rel, e->normal);
   e->radiance = front > 1e-6f * node.area ? glm::max(power, glm::vec3(0.0f)) / (kPi * front)
                                           : glm::vec3(0.0f);
   return true;
@@ -197,6 +241,7 @@ bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element
   e->rel = rel;
   e->normal = surfel.normal;
   e->r2 = r2;
+  e->plane = glm::dot(rel, surfel.normal);
   // Lambertian front side; the back of a surfel is black (it only occludes).
   e->radiance = glm::dot(rel, surfel.normal) < 0.0f ? surfel.radiosity / kPi : glm::vec3(0.0f);
   return true;
@@ -205,12 +250,40 @@ bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element
 void TestDisk(const glm::vec3& w, const Element& e, float* depth, glm::vec3* radiance) {
   const float denom = glm::dot(w, e.normal);
   if (denom == 0.0f) return;
-  const float t = glm::dot(e.rel, e.normal) / denom;
+  const float t = e.plane / denom;
   if (!(t > 0.0f && t < *depth)) return;
   const glm::vec3 q = w * t - e.rel;
   if (glm::dot(q, q) > e.r2) return;
   *depth = t;
   *radiance = e.radiance;
+}
+
+namespace {
+
+void Cut(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
+         std::vector<Element>* out) {
+  const OctreeNode& node = s.nodes[index];
+  const NodeAction action = ClassifyNode(node, f, s);
+  if (action == NodeAction::kCull) return;
+  Element e;
+  if (action == NodeAction::kAggregate) {
+    if (AggregateElement(node, f, s, &e)) out->push_back(e);
+    return;
+  }
+  if (node.is_leaf()) {
+    for (uint32_t i = node.first; i < node.first + node.count; ++i) {
+      if (SurfelElement(sorted[i], f, s, &e)) out->push_back(e);
+    }
+    return;
+  }
+  for (uint32_t c = node.first; c < node.first + node.count; ++c) Cut(s, sorted, c, f, out);
+}
+
+}  // namespace
+
+void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f,
+                std::vector<Element>* out) {
+  if (!s.nodes.empty()) Cut(s, sorted, 0, f, out);
 }
 
 std::vector<Surfel> SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels) {

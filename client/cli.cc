@@ -48,6 +48,19 @@ absl::Status ApplyFlag(const std::string& flag, const std::string& value, BakeCo
     ASSIGN_OR_RETURN(cmd.settings.min_size, ParseSize(flag, value, 1));
   } else if (flag == "--max-size") {
     ASSIGN_OR_RETURN(cmd.settings.max_size, ParseSize(flag, value, 1));
+  } else if (flag == "--bounces") {
+    int v = 0;
+    if (!absl::SimpleAtoi(value, &v) || v < 0 || v > 16) {
+      return Usage(absl::StrCat("--bounces: expected an integer in [0, 16], got '", value, "'"));
+    }
+    cmd.settings.bounces = v;
+  } else if (flag == "--indirect-scale") {
+    float v = 0;
+    if (!absl::SimpleAtof(value, &v) || !(v > 0) || v > 1) {
+      return Usage(
+          absl::StrCat("--indirect-scale: expected a number in (0, 1], got '", value, "'"));
+    }
+    cmd.settings.indirect_resolution_scale = v;
   } else {
     return Usage(absl::StrCat("unknown option '", flag, "'"));
   }
@@ -99,6 +112,10 @@ std::string BakeUsage() {
       ")\n"
       "  --max-size N           largest lightmap side (default ",
       BakeSettings::kDefaultMaxSize,
+      ")\n"
+      "  --bounces N            indirect light bounces, 0..16 (default 0: direct light and sky)\n"
+      "  --indirect-scale F     surfel raster side / lightmap side, (0, 1] (default ",
+      BakeSettings::kDefaultIndirectResolutionScale,
       ")\n"
       "  -h, --help             show this help\n");
 }

@@ -77,6 +77,11 @@ struct BakeSettings {
   static constexpr int kDefaultMaxSize = 1024;
   static constexpr int kMaxSizeLimit = 8192;  // hard cap a request may ask for
   static constexpr int kDefaultSupersample = 1;
+  // Indirect light (surfels) is computed on a coarser raster: this fraction of the lightmap side.
+  static constexpr float kDefaultIndirectResolutionScale = 0.25f;
+  // CPU memory for the sun shadow map cache (all suns of a bake together, design §4.3): a map
+  // that would need more gets coarser shadow texels (with a warning).
+  static constexpr int64_t kDefaultSunShadowCacheBytes = int64_t{1} << 30;  // 1 GiB
 
   float texel_density = kDefaultTexelDensity;
   int resolution = 0;  // > 0: every model gets resolution x resolution
@@ -84,7 +89,12 @@ struct BakeSettings {
   int max_size = kDefaultMaxSize;
   int supersample = kDefaultSupersample;  // samples per texel per axis
   int bounces = 0;
+  float indirect_resolution_scale = kDefaultIndirectResolutionScale;  // in (0, 1]
   bool exact = false;
+  int64_t sun_shadow_cache_bytes = kDefaultSunShadowCacheBytes;  // >= 1 MiB
+  // Bake-internal: stitch lightmap seams (server/bake/seams.h). Not on the wire; tests turn it
+  // off to measure the unstitched seams.
+  bool stitch_seams = true;
 };
 
 }  // namespace cloudgi

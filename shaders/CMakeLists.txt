@@ -4,10 +4,13 @@ cloudgi_add_shaders(cloudgi_shaders
   gbuffer.frag
   direct.comp
   direct_shadowed.comp
+  direct_masked.comp
+  sun_mask.comp
   shadow.vert
   shadow.frag
   downsample.comp
   gutter_seed.comp
   gutter_jfa.comp
   gutter_resolve.comp
+  add_indirect.comp
 )

@@ -7,8 +7,8 @@
 // then PCF over a fixed disk of that angular radius. Bias (see Visibility): a normal offset of
 // the lookup point plus a bounded, one-sided receiver-plane term per tap, and a small distance
 // bias for rasterisation rounding. All texel quantities are angles (radians), so they scale
-// with the distance to the light. Loop: 16 + 32 taps per sample, far below lavapipe's
-// 65,535-iteration cut per invocation.
+// with the distance to the light. Loop: 16 + 32 taps per sample (each PCF tap fetches a 2x2
+// block, unrolled), far below lavapipe's 65,535-iteration cut per invocation.
 #include "common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -57,8 +57,8 @@ int FaceOf(vec3 w) {
   return w.z > 0.0 ? 4 : 5;
 }
 
-// The stored caster distance (metres) in direction w from the light; kNothing outside the
-// map (a spot light's frustum).
+// The stored caster distance (metres) in direction w from the light, negative where the caster
+// is BLEND (shadow.frag); kNothing outside the map (a spot light's frustum).
 float Stored(vec3 w) {
   const int face = FaceOf(w);
   const vec4 clip = g_view.view_proj[face] * vec4(g_light + w, 1.0);
@@ -68,6 +68,34 @@ float Stored(vec3 w) {
   const int res = int(g_view.params.y);
   const ivec2 texel = clamp(ivec2(floor((ndc * 0.5 + 0.5) * float(res))), ivec2(0), ivec2(res - 1));
   return imageLoad(shadow_map, ivec2(face * res + texel.x, texel.y)).r;
+}
+
+// Whether direction w is lit against `reference` (m): 0 or 1 from its own texel, except where
+// the even-aligned 2x2 block holding it (one period of the BLEND casters' ordered pattern in
+// shadow.frag) has a BLEND texel (stored negative): then the lit fraction of the whole block
+// (0, 1/4, ..., 1), so a tap on a BLEND caster passes 1 - alpha instead of dither noise.
+// Opaque casters keep single-texel taps (no acne from the block's extent).
+float Lit(vec3 w, float reference) {
+  const int face = FaceOf(w);
+  const vec4 clip = g_view.view_proj[face] * vec4(g_light + w, 1.0);
+  if (clip.w <= 0.0) return 1.0;
+  const vec2 ndc = clip.xy / clip.w;
+  if (any(greaterThan(abs(ndc), vec2(1.0)))) return 1.0;
+  const int res = int(g_view.params.y);
+  const ivec2 texel = clamp(ivec2(floor((ndc * 0.5 + 0.5) * float(res))), ivec2(0), ivec2(res - 1));
+  const ivec2 base = clamp(texel & ivec2(~1), ivec2(0), ivec2(res - 2));
+  const ivec2 origin = ivec2(face * res, 0);
+  vec4 s;  // the block, row-major
+  s.x = imageLoad(shadow_map, origin + base).r;
+  s.y = imageLoad(shadow_map, origin + base + ivec2(1, 0)).r;
+  s.z = imageLoad(shadow_map, origin + base + ivec2(0, 1)).r;
+  s.w = imageLoad(shadow_map, origin + base + ivec2(1, 1)).r;
+  if (any(lessThan(s, vec4(0.0)))) {
+    return dot(vec4(greaterThanEqual(abs(s), vec4(reference))), vec4(0.25));
+  }
+  const ivec2 q = texel - base;  // which of the four is the tap's own texel
+  const float own = q.y == 0 ? (q.x == 0 ? s.x : s.y) : (q.x == 0 ? s.z : s.w);
+  return own >= reference ? 1.0 : 0.0;
 }
 
 vec3 DiskDirection(vec3 w0, vec3 t, vec3 b, uint k, uint count, float radius) {
@@ -98,7 +126,7 @@ float Visibility(vec3 x, vec3 n) {
     float sum = 0.0, found = 0.0;
     for (uint k = 0u; k < kSearchTaps; ++k) {
       const float r = search * sqrt((float(k) + 0.5) / float(kSearchTaps));
-      const float stored = Stored(DiskDirection(w0, t, b, k, kSearchTaps, search));
+      const float stored = abs(Stored(DiskDirection(w0, t, b, k, kSearchTaps, search)));
       if (stored < reference - r * d) {
         sum += stored;
         found += 1.0;
@@ -130,7 +158,8 @@ float Visibility(vec3 x, vec3 n) {
     const float lateral = radius * sqrt((float(k) + 0.5) / float(kFilterTaps)) * centre;
     const float dn = dot(n, w);
     const float rise = dn < -1e-4 ? clamp(plane / dn - centre, -lateral, 0.0) : 0.0;
-    lit += Stored(w) >= centre + rise - kDistanceBias * texel * d ? 1.0 : 0.0;
+    const float reference = centre + rise - kDistanceBias * texel * d;
+    lit += Lit(w, reference);
   }
   return lit / float(kFilterTaps);
 }

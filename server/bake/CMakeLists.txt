@@ -2,15 +2,19 @@
 add_library(cloudgi_bake STATIC
   bake.cc
   shadow_maps.cc
+  sun_shadow.cc
   direct_light_pass.cc
   gbuffer_pass.cc
   gutter_pass.cc
+  indirect.cc
+  indirect_interpolate.cc
   lights.cc
+  seams.cc
   uv_analysis.cc
   validate.cc
 )
 target_include_directories(cloudgi_bake PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bake
   PUBLIC cloudgi_common absl::status absl::statusor glm::glm
-  PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_warnings absl::strings)
+  PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_octree cloudgi_warnings absl::strings)
 add_subdirectory(octree)

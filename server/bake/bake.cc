@@ -1,9 +1,11 @@
 // Bake(): validation and the UV overlap refusal (CPU), then the shadow maps of every shadowed
-// point/spot light (once per bake), then per model (in scene order) G-buffer -> direct light
-// (+ shadows) -> [downsample] -> gutter -> readback, on one Vulkan context per call.
+// point/spot light and the tiled, CPU-cached maps of every shadowed sun (once per bake), then
+// per model (in scene order) G-buffer -> [sun shadow masks] -> direct light (+ shadows) ->
+// [downsample] -> gutter -> readback, on one Vulkan context per call.
 #include "server/bake/bake.h"
 
 #include <cmath>
+#include <optional>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -11,8 +13,11 @@
 #include "server/bake/direct_light_pass.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/gutter_pass.h"
+#include "server/bake/indirect.h"
 #include "server/bake/lights.h"
+#include "server/bake/seams.h"
 #include "server/bake/shadow_maps.h"
+#include "server/bake/sun_shadow.h"
 #include "server/bake/uv_analysis.h"
 #include "server/bake/validate.h"
 #include "server/gpu/commands.h"
@@ -26,6 +31,7 @@ struct Passes {
   DownsamplePass downsample;
   GutterPass gutter;
   ShadowMapPass shadow;
+  SunShadowPass sun;
   TextureCache textures;
 };
 
@@ -35,9 +41,10 @@ absl::StatusOr<Passes> CreatePasses(const gpu::Context& ctx) {
   ASSIGN_OR_RETURN(DownsamplePass downsample, DownsamplePass::Create(ctx));
   ASSIGN_OR_RETURN(GutterPass gutter, GutterPass::Create(ctx));
   ASSIGN_OR_RETURN(ShadowMapPass shadow, ShadowMapPass::Create(ctx));
+  ASSIGN_OR_RETURN(SunShadowPass sun, SunShadowPass::Create(ctx));
   ASSIGN_OR_RETURN(TextureCache textures, TextureCache::Create(ctx));
-  return Passes{std::move(gbuffer), std::move(direct), std::move(downsample),
-                std::move(gutter),  std::move(shadow), std::move(textures)};
+  return Passes{std::move(gbuffer), std::move(direct), std::move(downsample), std::move(gutter),
+                std::move(shadow),  std::move(sun),    std::move(textures)};
 }
 
 // Reports one model's stages as fractions of the whole bake.
@@ -71,8 +78,11 @@ Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<flo
 }
 
 absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
-                                   const ShadowMapPass::Maps& shadows, const Model& model, int size,
-                                   const Reporter& report, std::vector<BakeWarning>* warnings) {
+                                   const ShadowMapPass::Maps& shadows,
+                                   const std::vector<SunShadowMap>& suns, const Model& model,
+                                   int size, const Reporter& report,
+                                   std::vector<BakeWarning>* warnings,
+                                   const IndirectLight* indirect) {
   const MeshData& mesh = input.meshes.at(model.mesh.hash);
   const std::string what = absl::StrCat("model '", model.id, "'");
   std::vector<const Material*> materials;
@@ -92,9 +102,19 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   report("direct", 0.3);
   ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, samples, samples, format, usage));
   std::vector<std::string> light_ids;
-  const std::vector<GpuLight> lights =
-      LightsFor(input.scene, WorldBounds(mesh.positions, model.world), &light_ids);
-  RETURN_IF_ERROR(passes.direct.Run(ctx, what, gbuffer, lights, light_ids, &shadows, radiance));
+  const Bounds bounds = WorldBounds(mesh.positions, model.world);
+  const std::vector<GpuLight> lights = LightsFor(input.scene, bounds, &light_ids);
+  std::vector<gpu::Image> mask_images;  // one per sun
+  mask_images.reserve(suns.size());
+  std::map<std::string, const gpu::Image*> masks;
+  for (const SunShadowMap& sun : suns) {
+    ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, what, sun, bounds, gbuffer));
+    mask_images.push_back(std::move(mask));
+    masks[sun.plan.light_id] = &mask_images.back();
+  }
+  RETURN_IF_ERROR(
+      passes.direct.Run(ctx, what, gbuffer, lights, light_ids, &shadows, masks, radiance));
+  if (indirect != nullptr) RETURN_IF_ERROR(indirect->AddTo(ctx, what, gbuffer, radiance));
   gpu::Image downsampled;
   const gpu::Image* lit = &radiance;
   if (factor > 1) {
@@ -119,15 +139,39 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   return lm;
 }
 
-// Shadows this baker does not compute yet, said once per light.
-void ShadowWarnings(const Scene& scene, std::vector<BakeWarning>* warnings) {
-  for (const auto& [id, light] : scene.lights) {
-    if (light.type == LightType::kDirectional && light.casts_shadows) {
-      warnings->push_back({id,
-                           "directional light shadows are not baked yet; this light is "
-                           "unshadowed"});
-    }
+// The tiled, CPU-cached shadow map of every sun that casts shadows (design §4.3). The cache
+// budget is shared equally by the bake's suns; a sun whose map had to be coarsened says so.
+absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, const Passes& passes,
+                                                     const BakeInput& input,
+                                                     const CasterGeometry& casters,
+                                                     const std::vector<ModelExtent>& extents,
+                                                     std::vector<BakeWarning>* warnings) {
+  std::vector<SunShadowPlan> plans;
+  int64_t suns = 0;
+  for (const auto& [id, light] : input.scene.lights) {
+    suns += light.type == LightType::kDirectional && light.casts_shadows;
   }
+  if (suns == 0) return std::vector<SunShadowMap>();
+  const int64_t budget = input.settings.sun_shadow_cache_bytes / suns;
+  for (const auto& [id, light] : input.scene.lights) {
+    SunShadowPlan plan = PlanSunShadow(light, extents, budget);
+    if (plan.width <= 0) continue;
+    if (plan.Reduced()) {
+      warnings->push_back(
+          {id, absl::StrCat(
+                   "sun shadow map reduced to ", plan.width, "x", plan.height, " texels of ",
+                   plan.texel, " m (the texel density asks for ", plan.wanted_texel,
+                   " m) to fit sun_shadow_cache_bytes = ", input.settings.sun_shadow_cache_bytes)});
+    }
+    plans.push_back(std::move(plan));
+  }
+  std::vector<SunShadowMap> maps;
+  if (plans.empty()) return maps;
+  for (const SunShadowPlan& plan : plans) {
+    ASSIGN_OR_RETURN(SunShadowMap map, passes.sun.Render(ctx, passes.shadow, casters, plan));
+    maps.push_back(std::move(map));
+  }
+  return maps;
 }
 
 }  // namespace
@@ -140,12 +184,6 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
 
   BakeOutput out;
-  if (input.settings.bounces > 0) {
-    out.warnings.push_back({"", absl::StrCat("bounces = ", input.settings.bounces,
-                                             " requested, but this baker computes direct light "
-                                             "only; indirect light is not baked")});
-  }
-  ShadowWarnings(input.scene, &out.warnings);
   std::vector<int> sizes;
   std::vector<ModelExtent> extents;
   for (const auto& [id, model] : input.scene.models) {
@@ -156,20 +194,51 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
                        input.settings.supersample * LightmapDensity(model, mesh, sizes.back(),
                                                                     input.settings.texel_density)});
   }
+  // Every shadow map (point, spot, sun) draws from the same caster geometry.
+  ASSIGN_OR_RETURN(const CasterGeometry casters,
+                   passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
+                                              passes.textures, extents));
   ASSIGN_OR_RETURN(const ShadowMapPass::Maps shadows,
-                   passes.shadow.Render(ctx, input.scene, input.meshes, extents));
+                   passes.shadow.Render(ctx, input.scene, casters, extents));
   for (const std::string& id : shadows.over_budget) {
     out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the bake's shadow maps "
                                              "exceed the budget of ",
                                              kShadowTexelBudget, " texels")});
   }
+  ASSIGN_OR_RETURN(const std::vector<SunShadowMap> suns,
+                   RenderSuns(ctx, passes, input, casters, extents, &out.warnings));
   if (progress) {
     std::string lights;
     for (const ShadowMapPass::Map& m : shadows.maps) {
       absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.plan.light_id, " ", m.plan.faces, "x",
                       m.plan.resolution, "^2");
     }
-    progress({"shadows", 0.0, absl::StrCat(shadows.maps.size(), " shadow maps: ", lights)});
+    for (const SunShadowMap& m : suns) {
+      absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.plan.light_id, " sun ", m.plan.width,
+                      "x", m.plan.height);
+    }
+    progress({"shadows", 0.0,
+              absl::StrCat(shadows.maps.size() + suns.size(), " shadow maps: ", lights)});
+  }
+  // Indirect light (server/bake/indirect.h): surfels of all models, bounces, then added to each
+  // model's direct samples before the down-sample and the gutter.
+  std::optional<IndirectLight> indirect;
+  if (NeedsIndirect(input)) {
+    const SunMaskFn sun_masks = [&](const Model& m, const GBuffer& g,
+                                    std::vector<gpu::Image>* images,
+                                    std::map<std::string, const gpu::Image*>* masks) {
+      const Bounds bounds = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
+      images->reserve(suns.size());  // the map keeps pointers into it
+      for (const SunShadowMap& sun : suns) {
+        ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, m.id, sun, bounds, g));
+        images->push_back(std::move(mask));
+        (*masks)[sun.plan.light_id] = &images->back();
+      }
+      return absl::OkStatus();
+    };
+    ASSIGN_OR_RETURN(
+        indirect, IndirectLight::Compute(ctx, passes.gbuffer, passes.direct, passes.textures, input,
+                                         shadows, sizes, progress, sun_masks));
   }
   const size_t count = input.scene.models.size();
   size_t index = 0;
@@ -178,11 +247,12 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
     const int size = sizes[index];
     for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
     const Reporter report{progress, index++, count, id};
-    ASSIGN_OR_RETURN(Lightmap lm,
-                     BakeModel(ctx, passes, input, shadows, model, size, report, &out.warnings));
+    ASSIGN_OR_RETURN(Lightmap lm, BakeModel(ctx, passes, input, shadows, suns, model, size, report,
+                                            &out.warnings, indirect ? &*indirect : nullptr));
     out.texels += static_cast<int64_t>(lm.width) * lm.height;
     out.lightmaps.push_back(std::move(lm));
   }
+  StitchBakedSeams(input, out);  // server/bake/seams.h, on the final lightmaps of all models
   if (progress) progress({"done", 1.0, absl::StrCat(count, " lightmaps")});
   return out;
 }

@@ -53,13 +53,24 @@ absl::StatusOr<DirectLightPass> DirectLightPass::Create(const gpu::Context& ctx)
   ASSIGN_OR_RETURN(p.shadowed_pipeline_, gpu::ComputePipeline::Create(ctx, p.shadowed_shader_,
                                                                       {p.shadowed_layout_.handle()},
                                                                       sizeof(ShadowedPush)));
+  ASSIGN_OR_RETURN(p.masked_layout_,
+                   gpu::DescriptorSetLayout::Create(
+                       ctx, {Binding(0, kImage), Binding(1, kImage), Binding(2, kImage),
+                             Binding(3, kBuffer), Binding(4, kImage)}));
+  ASSIGN_OR_RETURN(p.masked_shader_, gpu::ShaderModule::Create(ctx, spv::kSpv_direct_masked_comp,
+                                                               spv::kSpv_direct_masked_comp_words,
+                                                               "direct_masked.comp"));
+  ASSIGN_OR_RETURN(p.masked_pipeline_,
+                   gpu::ComputePipeline::Create(ctx, p.masked_shader_, {p.masked_layout_.handle()},
+                                                sizeof(ShadowedPush)));
   return p;
 }
 
 uint32_t DirectLightPass::Order(const std::vector<GpuLight>& lights,
                                 const std::vector<std::string>& light_ids,
-                                const ShadowMapPass::Maps* shadows, std::vector<GpuLight>* ordered,
-                                std::vector<Shadowed>* shadowed) {
+                                const ShadowMapPass::Maps* shadows,
+                                const std::map<std::string, const gpu::Image*>& masks,
+                                std::vector<GpuLight>* ordered, std::vector<Shadowed>* shadowed) {
   std::vector<size_t> sources;  // lights[] index of each shadowed light
   for (size_t i = 0; i < lights.size(); ++i) {
     bool has_map = false;
@@ -67,6 +78,14 @@ uint32_t DirectLightPass::Order(const std::vector<GpuLight>& lights,
       const auto it = shadows->by_light.find(light_ids[i]);
       if (it != shadows->by_light.end()) {
         shadowed->push_back({0, it->second});
+        sources.push_back(i);
+        has_map = true;
+      }
+    }
+    if (!has_map && i < light_ids.size()) {
+      const auto it = masks.find(light_ids[i]);
+      if (it != masks.end()) {
+        shadowed->push_back({0, 0, it->second});
         sources.push_back(i);
         has_map = true;
       }
@@ -85,10 +104,11 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
                                   const GBuffer& gbuffer, const std::vector<GpuLight>& lights,
                                   const std::vector<std::string>& light_ids,
                                   const ShadowMapPass::Maps* shadows,
+                                  const std::map<std::string, const gpu::Image*>& masks,
                                   const gpu::Image& radiance) const {
   std::vector<GpuLight> ordered;
   std::vector<Shadowed> shadowed;
-  const uint32_t unshadowed = Order(lights, light_ids, shadows, &ordered, &shadowed);
+  const uint32_t unshadowed = Order(lights, light_ids, shadows, masks, &ordered, &shadowed);
   const VkDeviceSize bytes = std::max<size_t>(1, ordered.size()) * sizeof(GpuLight);
   ASSIGN_OR_RETURN(gpu::Buffer light_buffer,
                    gpu::Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
@@ -114,6 +134,15 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
   bind_common(set).Update(ctx);
   std::vector<VkDescriptorSet> shadowed_sets;
   for (const Shadowed& s : shadowed) {
+    if (s.mask != nullptr) {
+      ASSIGN_OR_RETURN(VkDescriptorSet ms, pool.Allocate(masked_layout_));
+      bind_common(ms)
+          .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, s.mask->view(), VK_NULL_HANDLE,
+                     VK_IMAGE_LAYOUT_GENERAL)
+          .Update(ctx);
+      shadowed_sets.push_back(ms);
+      continue;
+    }
     ASSIGN_OR_RETURN(VkDescriptorSet ss, pool.Allocate(shadowed_layout_));
     bind_common(ss)
         .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, shadows->maps[s.map].distance.view(),
@@ -148,16 +177,16 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
 void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h,
                                      const std::vector<Shadowed>& shadowed,
                                      const std::vector<VkDescriptorSet>& sets) const {
-  if (shadowed.empty()) return;
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, shadowed_pipeline_.handle());
   for (size_t k = 0; k < shadowed.size(); ++k) {
+    const gpu::ComputePipeline& pipeline =
+        shadowed[k].mask != nullptr ? masked_pipeline_ : shadowed_pipeline_;
     gpu::ComputeToComputeBarrier(cmd);  // after the previous dispatch's writes
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, shadowed_pipeline_.layout(), 0, 1,
-                            &sets[k], 0, nullptr);
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &sets[k],
+                            0, nullptr);
     const ShadowedPush push{static_cast<int32_t>(w), static_cast<int32_t>(h), shadowed[k].light,
                             static_cast<uint32_t>(shadowed[k].map), 1u};
-    vkCmdPushConstants(cmd, shadowed_pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
-                       sizeof(push), &push);
+    vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);
     vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
   }
 }

@@ -1,9 +1,11 @@
 // Direct light (issues 2 and 3): point, spot and directional lights, Lambert, glTF range window
 // and spot falloff, evaluated per G-buffer sample into a radiance image (E/pi). Point and spot
-// lights with a shadow map are shadowed (soft, PCSS-style); directional lights are not yet.
+// lights with a shadow map are shadowed (soft, PCSS-style); a light with a visibility mask (a
+// sun, see sun_shadow.h) is multiplied by it.
 #ifndef CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_
 #define CLOUDGI_SERVER_BAKE_DIRECT_LIGHT_PASS_H_
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -29,23 +31,35 @@ class DirectLightPass {
   // Writes radiance (rgb cd/m^2, w = coverage) for every sample of `gbuffer` into `radiance`
   // (RGBA32F, same size, any layout before; GENERAL after). `what` names the model in errors.
   // `light_ids[i]` names lights[i]; a light found in `shadows` (may be null) is shadowed by
-  // its map. Unshadowed lights go first in batches, then one dispatch per shadowed light, all
-  // accumulated in that fixed order (deterministic, no atomics).
+  // its map; one found in `masks` (light id -> R32F visibility per sample, gbuffer size,
+  // GENERAL) by its mask. Unshadowed lights go first in batches, then one dispatch per
+  // shadowed or masked light in light order, all accumulated in that fixed order
+  // (deterministic, no atomics).
   absl::Status Run(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
                    const std::vector<GpuLight>& lights, const std::vector<std::string>& light_ids,
-                   const ShadowMapPass::Maps* shadows, const gpu::Image& radiance) const;
+                   const ShadowMapPass::Maps* shadows,
+                   const std::map<std::string, const gpu::Image*>& masks,
+                   const gpu::Image& radiance) const;
+  // The same without masks (suns unshadowed).
+  absl::Status Run(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
+                   const std::vector<GpuLight>& lights, const std::vector<std::string>& light_ids,
+                   const ShadowMapPass::Maps* shadows, const gpu::Image& radiance) const {
+    return Run(ctx, what, gbuffer, lights, light_ids, shadows, {}, radiance);
+  }
 
  private:
   struct Shadowed {
-    uint32_t light;  // index into the uploaded light buffer
-    size_t map;      // index into shadows->maps
+    uint32_t light;                    // index into the uploaded light buffer
+    size_t map;                        // index into shadows->maps (when mask is null)
+    const gpu::Image* mask = nullptr;  // the light's visibility mask
   };
   // Upload order: unshadowed lights (batched) first, then the shadowed ones (one dispatch
   // each, `shadowed` filled with their indices). Returns the unshadowed count.
   static uint32_t Order(const std::vector<GpuLight>& lights,
                         const std::vector<std::string>& light_ids,
-                        const ShadowMapPass::Maps* shadows, std::vector<GpuLight>* ordered,
-                        std::vector<Shadowed>* shadowed);
+                        const ShadowMapPass::Maps* shadows,
+                        const std::map<std::string, const gpu::Image*>& masks,
+                        std::vector<GpuLight>* ordered, std::vector<Shadowed>* shadowed);
   void RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h,
                       const std::vector<Shadowed>& shadowed,
                       const std::vector<VkDescriptorSet>& sets) const;
@@ -56,6 +70,9 @@ class DirectLightPass {
   gpu::DescriptorSetLayout shadowed_layout_;
   gpu::ShaderModule shadowed_shader_;
   gpu::ComputePipeline shadowed_pipeline_;
+  gpu::DescriptorSetLayout masked_layout_;
+  gpu::ShaderModule masked_shader_;
+  gpu::ComputePipeline masked_pipeline_;
 };
 
 // Averages super-sample blocks (factor x factor) of covered samples into texels.

@@ -18,9 +18,19 @@ constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
 constexpr float kNearDistance = 0.005f;  // metres: casters nearer the light than this are clipped
 constexpr float kNothing = 1e30f;        // distance stored where no caster was drawn
 
+// Mirrors the push block of shaders/shadow.vert and shadow.frag.
 struct ShadowPush {
   glm::mat4 view_proj;
-  glm::vec4 light;  // xyz position, w = far distance
+  glm::vec4 light;     // xyz origin, w = far distance
+  glm::vec4 sun;       // xyz travel direction, w = 1 for a planar (sun) distance
+  glm::vec4 material;  // CasterDraw::material
+};
+static_assert(sizeof(ShadowPush) == 112);
+
+// Mirrors the vertex inputs of shaders/shadow.vert.
+struct CasterVertex {
+  glm::vec3 world;  // metres
+  glm::vec2 uv;     // the base colour texture's texcoord set
 };
 
 float NearestDistance(const glm::vec3& p, const Bounds& b) {
@@ -129,6 +139,9 @@ std::vector<std::string> FitShadowBudget(std::vector<ShadowPlan>& plans, int64_t
 
 absl::StatusOr<ShadowMapPass> ShadowMapPass::Create(const gpu::Context& ctx) {
   ShadowMapPass p;
+  ASSIGN_OR_RETURN(p.layout_, gpu::DescriptorSetLayout::Create(
+                                  ctx, {{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1,
+                                         VK_SHADER_STAGE_FRAGMENT_BIT, nullptr}}));
   ASSIGN_OR_RETURN(
       p.vertex_, gpu::ShaderModule::Create(ctx, spv::kSpv_shadow_vert, spv::kSpv_shadow_vert_words,
                                            "shadow.vert"));
@@ -138,10 +151,12 @@ absl::StatusOr<ShadowMapPass> ShadowMapPass::Create(const gpu::Context& ctx) {
   gpu::GraphicsPipelineDesc desc;
   desc.vertex = &p.vertex_;
   desc.fragment = &p.fragment_;
-  desc.vertex_bindings = {{0, sizeof(glm::vec3), VK_VERTEX_INPUT_RATE_VERTEX}};
-  desc.vertex_attributes = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, 0}};
+  desc.vertex_bindings = {{0, sizeof(CasterVertex), VK_VERTEX_INPUT_RATE_VERTEX}};
+  desc.vertex_attributes = {{0, 0, VK_FORMAT_R32G32B32_SFLOAT, offsetof(CasterVertex, world)},
+                            {1, 0, VK_FORMAT_R32G32_SFLOAT, offsetof(CasterVertex, uv)}};
   desc.color_formats = {kDistanceFormat};
   desc.depth_format = kDepthFormat;
+  desc.sets = {p.layout_.handle()};
   desc.push_constant_bytes = sizeof(ShadowPush);
   ASSIGN_OR_RETURN(p.pipeline_, gpu::GraphicsPipeline::Create(ctx, desc));
   return p;
@@ -149,33 +164,92 @@ absl::StatusOr<ShadowMapPass> ShadowMapPass::Create(const gpu::Context& ctx) {
 
 namespace {
 
-struct CasterGeometry {
-  gpu::Buffer vertices;  // world-space triangle corners (vec3, metres) of every caster
-  std::map<std::string, std::pair<uint32_t, uint32_t>> ranges;  // model id -> first, count
-};
+// Appends the world-space corners of triangles [first_index, first_index + count) of `mesh`,
+// with texcoord set `texcoord` (0 or 1; zero when the mesh lacks it).
+void AppendCorners(const Model& model, const MeshData& mesh, uint32_t first_index,
+                   uint32_t index_count, int texcoord, std::vector<CasterVertex>* out) {
+  const std::vector<glm::vec2>& uvs = texcoord == 1 ? mesh.uv1 : mesh.uv0;
+  for (uint32_t i = first_index; i < first_index + index_count; ++i) {
+    const uint32_t v = mesh.indices[i];
+    out->push_back({glm::vec3(model.world * glm::vec4(mesh.positions[v], 1.0f)),
+                    v < uvs.size() ? uvs[v] : glm::vec2(0.0f)});
+  }
+}
 
-absl::StatusOr<CasterGeometry> BuildCasters(const gpu::Context& ctx,
-                                            const std::map<std::string, MeshData>& meshes,
-                                            const std::vector<ModelExtent>& models) {
-  std::vector<glm::vec3> corners;
+const Material* MaterialOf(const Scene& scene, const Model& model, size_t primitive) {
+  if (primitive >= model.material_ids.size() || model.material_ids[primitive].empty()) {
+    return nullptr;
+  }
+  const auto it = scene.materials.find(model.material_ids[primitive]);
+  return it == scene.materials.end() ? nullptr : &it->second;
+}
+
+}  // namespace
+
+absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
+    const gpu::Context& ctx, const Scene& scene, const std::map<std::string, MeshData>& meshes,
+    const std::map<std::string, Image8>& textures, TextureCache& cache,
+    const std::vector<ModelExtent>& models) const {
   CasterGeometry g;
+  std::vector<CasterVertex> corners;
+  // One set per distinct base colour texture ("" = white, for opaque draws).
+  std::map<std::string, VkDescriptorSet> sets;
+  uint32_t set_count = 1;
+  for (const ModelExtent& m : models) {
+    if (!m.model->casts_shadows) continue;
+    set_count += static_cast<uint32_t>(meshes.at(m.model->mesh.hash).primitives.size());
+  }
+  ASSIGN_OR_RETURN(g.pool,
+                   gpu::DescriptorPool::Create(
+                       ctx, set_count, {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, set_count}}));
+  const auto set_for = [&](const std::string& hash) -> absl::StatusOr<VkDescriptorSet> {
+    if (const auto it = sets.find(hash); it != sets.end()) return it->second;
+    ASSIGN_OR_RETURN(const gpu::Image* image, cache.Get(ctx, hash, textures));
+    ASSIGN_OR_RETURN(const VkDescriptorSet set, g.pool.Allocate(layout_));
+    gpu::DescriptorWriter(set)
+        .BindImage(0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, image->view(), cache.sampler(),
+                   VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)
+        .Update(ctx);
+    return sets[hash] = set;
+  };
   for (const ModelExtent& m : models) {
     if (!m.model->casts_shadows) continue;
     const MeshData& mesh = meshes.at(m.model->mesh.hash);
-    const uint32_t first = static_cast<uint32_t>(corners.size());
-    for (size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
-      for (size_t k = 0; k < 3; ++k) {
-        corners.push_back(
-            glm::vec3(m.model->world * glm::vec4(mesh.positions[mesh.indices[i + k]], 1.0f)));
-      }
+    std::vector<CasterDraw>& draws = g.draws[m.model->id];
+    // Opaque primitives first, as one draw.
+    CasterDraw opaque;
+    opaque.first = static_cast<uint32_t>(corners.size());
+    for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      const Material* mat = MaterialOf(scene, *m.model, p);
+      if (mat != nullptr && mat->alpha_mode != AlphaMode::kOpaque) continue;
+      AppendCorners(*m.model, mesh, mesh.primitives[p].first_index, mesh.primitives[p].index_count,
+                    0, &corners);
     }
-    g.ranges[m.model->id] = {first, static_cast<uint32_t>(corners.size()) - first};
+    opaque.count = static_cast<uint32_t>(corners.size()) - opaque.first;
+    ASSIGN_OR_RETURN(opaque.set, set_for(""));
+    if (opaque.count > 0) draws.push_back(opaque);
+    for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      const Material* mat = MaterialOf(scene, *m.model, p);
+      if (mat == nullptr || mat->alpha_mode == AlphaMode::kOpaque) continue;
+      CasterDraw d;
+      d.first = static_cast<uint32_t>(corners.size());
+      AppendCorners(*m.model, mesh, mesh.primitives[p].first_index, mesh.primitives[p].index_count,
+                    mat->base_color_texcoord, &corners);
+      d.count = static_cast<uint32_t>(corners.size()) - d.first;
+      const bool textured = !mat->base_color_texture.empty();
+      d.material = glm::vec4(mat->base_color_factor.a, static_cast<float>(mat->alpha_mode),
+                             mat->alpha_cutoff, textured ? 1.0f : 0.0f);
+      ASSIGN_OR_RETURN(d.set, set_for(textured ? mat->base_color_texture.hash : ""));
+      if (d.count > 0) draws.push_back(d);
+    }
   }
-  const VkDeviceSize bytes = std::max<size_t>(1, corners.size()) * sizeof(glm::vec3);
+  const VkDeviceSize bytes = std::max<size_t>(1, corners.size()) * sizeof(CasterVertex);
   ASSIGN_OR_RETURN(g.vertices, gpu::Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT));
-  g.vertices.Upload(corners.data(), corners.size() * sizeof(glm::vec3));
+  g.vertices.Upload(corners.data(), corners.size() * sizeof(CasterVertex));
   return g;
 }
+
+namespace {
 
 VkRenderingAttachmentInfo Attachment(const gpu::Image& image, VkImageLayout layout,
                                      VkClearValue clear) {
@@ -192,7 +266,7 @@ VkRenderingAttachmentInfo Attachment(const gpu::Image& image, VkImageLayout layo
 }  // namespace
 
 absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
-    const gpu::Context& ctx, const Scene& scene, const std::map<std::string, MeshData>& meshes,
+    const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
     const std::vector<ModelExtent>& models) const {
   Maps out;
   std::vector<ShadowPlan> plans;
@@ -209,7 +283,6 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
   ASSIGN_OR_RETURN(out.views,
                    gpu::Buffer::Create(ctx, view_bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
   if (out.maps.empty()) return out;
-  ASSIGN_OR_RETURN(const CasterGeometry casters, BuildCasters(ctx, meshes, models));
   for (size_t i = 0; i < out.maps.size(); ++i) {
     Map& map = out.maps[i];
     const ShadowPlan& plan = map.plan;
@@ -223,19 +296,26 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
                      gpu::Image::Create(ctx, width, res, kDepthFormat,
                                         VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
     const Light& light = scene.lights.at(plan.light_id);
-    RETURN_IF_ERROR(ctx.Submit(absl::StrCat("shadow map of light '", plan.light_id, "'"),
-                               [&](VkCommandBuffer cmd) {
-                                 Record(cmd, plan, light.position, casters.vertices.handle(),
-                                        casters.ranges, map.distance, depth);
-                               }));
+    std::vector<ShadowFace> faces;
+    for (int f = 0; f < plan.faces; ++f) {
+      // Each face has its own viewport: clipping to the face frustum keeps faces apart.
+      faces.push_back({plan.view.view_proj[f], res * static_cast<uint32_t>(f), 0, res, res});
+    }
+    ShadowMetric metric;
+    metric.origin = light.position;
+    metric.far_distance = plan.far_distance;
+    RETURN_IF_ERROR(ctx.Submit(
+        absl::StrCat("shadow map of light '", plan.light_id, "'"), [&](VkCommandBuffer cmd) {
+          RecordFaces(cmd, faces, metric, casters, plan.casters, map.distance, depth);
+        }));
   }
   return out;
 }
 
-void ShadowMapPass::Record(VkCommandBuffer cmd, const ShadowPlan& plan, const glm::vec3& light,
-                           VkBuffer vertices,
-                           const std::map<std::string, std::pair<uint32_t, uint32_t>>& ranges,
-                           const gpu::Image& distance, const gpu::Image& depth) const {
+void ShadowMapPass::RecordFaces(VkCommandBuffer cmd, const std::vector<ShadowFace>& faces,
+                                const ShadowMetric& metric, const CasterGeometry& geometry,
+                                const std::vector<std::string>& casters, const gpu::Image& distance,
+                                const gpu::Image& depth) const {
   gpu::ImageBarrier(cmd, distance, VK_IMAGE_LAYOUT_UNDEFINED,
                     VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL, VK_PIPELINE_STAGE_2_NONE,
                     VK_ACCESS_2_NONE, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
@@ -254,7 +334,6 @@ void ShadowMapPass::Record(VkCommandBuffer cmd, const ShadowPlan& plan, const gl
   VkRenderingAttachmentInfo depth_attachment =
       Attachment(depth, VK_IMAGE_LAYOUT_DEPTH_ATTACHMENT_OPTIMAL, far_depth);
   depth_attachment.storeOp = VK_ATTACHMENT_STORE_OP_DONT_CARE;
-  const uint32_t res = static_cast<uint32_t>(plan.resolution);
   VkRenderingInfo rendering{};
   rendering.sType = VK_STRUCTURE_TYPE_RENDERING_INFO;
   rendering.renderArea = {{0, 0}, {distance.width(), distance.height()}};
@@ -264,22 +343,34 @@ void ShadowMapPass::Record(VkCommandBuffer cmd, const ShadowPlan& plan, const gl
   rendering.pDepthAttachment = &depth_attachment;
   vkCmdBeginRendering(cmd, &rendering);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.handle());
+  const VkBuffer vertices = geometry.vertices.handle();
   const VkDeviceSize offset = 0;
   vkCmdBindVertexBuffers(cmd, 0, 1, &vertices, &offset);
-  for (int f = 0; f < plan.faces; ++f) {
-    // Each face has its own viewport: clipping to the face frustum keeps faces apart.
-    const VkViewport viewport{static_cast<float>(res * f), 0.0f, static_cast<float>(res),
-                              static_cast<float>(res),     0.0f, 1.0f};
-    const VkRect2D scissor{{static_cast<int32_t>(res * f), 0}, {res, res}};
+  for (const ShadowFace& face : faces) {
+    const VkViewport viewport{static_cast<float>(face.x),
+                              static_cast<float>(face.y),
+                              static_cast<float>(face.width),
+                              static_cast<float>(face.height),
+                              0.0f,
+                              1.0f};
+    const VkRect2D scissor{{static_cast<int32_t>(face.x), static_cast<int32_t>(face.y)},
+                           {face.width, face.height}};
     vkCmdSetViewport(cmd, 0, 1, &viewport);
     vkCmdSetScissor(cmd, 0, 1, &scissor);
-    const ShadowPush push{plan.view.view_proj[f], glm::vec4(light, plan.far_distance)};
-    vkCmdPushConstants(cmd, pipeline_.layout(),
-                       VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(push),
-                       &push);
-    for (const std::string& id : plan.casters) {
-      const auto& [first, count] = ranges.at(id);
-      if (count > 0) vkCmdDraw(cmd, count, 1, first, 0);
+    ShadowPush push{face.view_proj, glm::vec4(metric.origin, metric.far_distance),
+                    glm::vec4(metric.sun_direction, metric.planar ? 1.0f : 0.0f), glm::vec4(0)};
+    for (const std::string& id : casters) {
+      const auto it = geometry.draws.find(id);
+      if (it == geometry.draws.end()) continue;
+      for (const CasterDraw& draw : it->second) {
+        push.material = draw.material;
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.layout(), 0, 1,
+                                &draw.set, 0, nullptr);
+        vkCmdPushConstants(cmd, pipeline_.layout(),
+                           VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
+                           sizeof(push), &push);
+        vkCmdDraw(cmd, draw.count, 1, draw.first, 0);
+      }
     }
   }
   vkCmdEndRendering(cmd);

@@ -14,8 +14,10 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "common/image_io.h"
 #include "common/mesh_blob.h"
 #include "common/scene.h"
+#include "server/bake/gbuffer_pass.h"
 #include "server/bake/lights.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
@@ -72,10 +74,60 @@ std::vector<std::string> FitShadowBudget(std::vector<ShadowPlan>& plans, int64_t
 // directional light, casts_shadows off, no caster in range or no receiver it reaches).
 ShadowPlan PlanShadow(const Light& light, const std::vector<ModelExtent>& models);
 
+// One draw of caster triangles: the opaque triangles of a model together, or one alpha-tested
+// (MASK) or translucent (BLEND) primitive with its base colour texture.
+struct CasterDraw {
+  uint32_t first = 0, count = 0;  // vertices in CasterGeometry::vertices
+  // x = base colour alpha factor, y = alpha mode (0 opaque, 1 MASK, 2 BLEND), z = alpha
+  // cutoff, w = 1 when the texture's alpha is multiplied in (shaders/shadow.frag).
+  glm::vec4 material{1.0f, 0.0f, 0.5f, 0.0f};
+  VkDescriptorSet set = VK_NULL_HANDLE;  // the base colour texture (white where none)
+};
+
+// World-space triangle corners of every caster (models with casts_shadows) with the texture
+// coordinates of their base colour texture, in one vertex buffer.
+struct CasterGeometry {
+  gpu::Buffer vertices;                                  // CasterVertex per corner
+  gpu::DescriptorPool pool;                              // owns the draws' sets
+  std::map<std::string, std::vector<CasterDraw>> draws;  // model id -> its draws
+};
+
+// One viewport of a shadow render: its rectangle in the target and its world -> clip matrix.
+struct ShadowFace {
+  glm::mat4 view_proj;
+  uint32_t x = 0, y = 0, width = 0, height = 0;
+};
+
+// What a shadow texel stores: the distance (m) from `origin` to the nearest caster, Euclidean
+// (point/spot) or along `sun_direction` (a sun's orthographic map: depth below a plane through
+// origin). The depth test orders by the same distance / far_distance.
+struct ShadowMetric {
+  glm::vec3 origin{0.0f};
+  float far_distance = 1.0f;
+  bool planar = false;
+  glm::vec3 sun_direction{0.0f, -1.0f, 0.0f};  // unit; used when planar
+};
+
 // Renders planned shadow maps with a graphics pipeline (depth test on linear distance).
 class ShadowMapPass {
  public:
   static absl::StatusOr<ShadowMapPass> Create(const gpu::Context& ctx);
+
+  // The caster geometry of `models` (those with casts_shadows), materials from `scene`, base
+  // colour textures uploaded through `cache`. Built once per bake for every shadow map.
+  absl::StatusOr<CasterGeometry> BuildCasters(const gpu::Context& ctx, const Scene& scene,
+                                              const std::map<std::string, MeshData>& meshes,
+                                              const std::map<std::string, Image8>& textures,
+                                              TextureCache& cache,
+                                              const std::vector<ModelExtent>& models) const;
+
+  // Records one render of `casters` into `distance` (R32_SFLOAT colour; GENERAL after, ready
+  // for compute reads or a transfer) with `depth` (D32) as the depth buffer, one draw set per
+  // face. Both images are cleared first: distance to 1e30 ("nothing").
+  void RecordFaces(VkCommandBuffer cmd, const std::vector<ShadowFace>& faces,
+                   const ShadowMetric& metric, const CasterGeometry& geometry,
+                   const std::vector<std::string>& casters, const gpu::Image& distance,
+                   const gpu::Image& depth) const;
 
   struct Map {
     ShadowPlan plan;
@@ -93,14 +145,11 @@ class ShadowMapPass {
   // maps fit; lights that still do not fit (the last in scene order) stay unshadowed and are
   // listed in `over_budget`.
   absl::StatusOr<Maps> Render(const gpu::Context& ctx, const Scene& scene,
-                              const std::map<std::string, MeshData>& meshes,
+                              const CasterGeometry& casters,
                               const std::vector<ModelExtent>& models) const;
 
  private:
-  void Record(VkCommandBuffer cmd, const ShadowPlan& plan, const glm::vec3& light,
-              VkBuffer vertices, const std::map<std::string, std::pair<uint32_t, uint32_t>>& ranges,
-              const gpu::Image& distance, const gpu::Image& depth) const;
-
+  gpu::DescriptorSetLayout layout_;  // binding 0: base colour texture (fragment)
   gpu::ShaderModule vertex_;
   gpu::ShaderModule fragment_;
   gpu::GraphicsPipeline pipeline_;

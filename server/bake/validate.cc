@@ -78,6 +78,14 @@ absl::Status ValidateLight(const std::string& key, const Light& l) {
     return Bad("light", key, absl::StrCat("range must be finite and >= 0, got ", l.range));
   }
   if (!Finite(l.position)) return Bad("light", key, "position not finite");
+  // Radius (m) for point/spot; angular diameter (rad) for a sun, whose penumbra uses
+  // tan(source_size / 2): kept well below a hemisphere.
+  const float max_source = l.type == LightType::kDirectional ? 0.5f : 1e6f;
+  if (!Finite(l.source_size) || l.source_size < 0 || l.source_size > max_source) {
+    return Bad("light", key,
+               absl::StrCat("source_size must be finite and in [0, ", max_source, "], got ",
+                            l.source_size));
+  }
   if (l.type != LightType::kPoint && (!Finite(l.direction) || glm::length(l.direction) < 1e-6f)) {
     return Bad("light", key, "direction must be finite and non-zero");
   }
@@ -170,6 +178,14 @@ absl::Status ValidateBakeSettings(const BakeSettings& s) {
     return bad(absl::StrCat("supersample must be in [1, 8], got ", s.supersample));
   }
   if (s.bounces < 0) return bad(absl::StrCat("bounces must be >= 0, got ", s.bounces));
+  if (!(s.indirect_resolution_scale > 0.0f && s.indirect_resolution_scale <= 1.0f)) {
+    return bad(absl::StrCat("indirect_resolution_scale must be in (0, 1], got ",
+                            s.indirect_resolution_scale));
+  }
+  if (s.sun_shadow_cache_bytes < (int64_t{1} << 20)) {
+    return bad(
+        absl::StrCat("sun_shadow_cache_bytes must be >= 1 MiB, got ", s.sun_shadow_cache_bytes));
+  }
   return absl::OkStatus();
 }
 

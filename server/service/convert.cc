@@ -390,6 +390,8 @@ v1::BakeSettings ToProto(const BakeSettings& s) {
   p.set_supersample(s.supersample);
   p.set_bounces(s.bounces);
   p.set_exact(s.exact);
+  p.set_indirect_resolution_scale(s.indirect_resolution_scale);
+  p.set_sun_shadow_cache_mb(s.sun_shadow_cache_bytes >> 20);
   return p;
 }
 
@@ -426,6 +428,22 @@ absl::StatusOr<BakeSettings> FromProto(const v1::BakeSettings& p) {
   }
   s.bounces = p.bounces();
   s.exact = p.exact();
+  if (p.indirect_resolution_scale() != 0.0f) {
+    // > 0 and <= 1 (NaN fails both): the surfel raster is never finer than the lightmap.
+    if (!(p.indirect_resolution_scale() > 0.0f && p.indirect_resolution_scale() <= 1.0f)) {
+      return f.Error("indirect_resolution_scale",
+                     absl::StrCat("must be in (0, 1], got ", p.indirect_resolution_scale()));
+    }
+    s.indirect_resolution_scale = p.indirect_resolution_scale();
+  }
+  if (p.sun_shadow_cache_mb() != 0) {
+    constexpr int64_t kMinMb = 16, kMaxMb = int64_t{1} << 20;
+    if (p.sun_shadow_cache_mb() < kMinMb || p.sun_shadow_cache_mb() > kMaxMb) {
+      return f.Error("sun_shadow_cache_mb", absl::StrCat("must be in [", kMinMb, ", ", kMaxMb,
+                                                         "], got ", p.sun_shadow_cache_mb()));
+    }
+    s.sun_shadow_cache_bytes = p.sun_shadow_cache_mb() << 20;
+  }
   return s;
 }
 

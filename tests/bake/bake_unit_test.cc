@@ -135,6 +135,15 @@ TEST(ValidateTest, BadLightsAndSettings) {
   out = Bake(in, nullptr);
   EXPECT_THAT(out.status().message(), HasSubstr("light 'lamp': cone angles"));
   l.inner_cone_angle = 0.0f;
+  Light& sun = AddLight(in, "sun", LightType::kDirectional);
+  sun.source_size = 3.2f;  // an angular diameter beyond a hemisphere
+  out = Bake(in, nullptr);
+  EXPECT_THAT(out.status().message(), HasSubstr("light 'sun': source_size"));
+  sun.source_size = 0.0093f;
+  in.settings.sun_shadow_cache_bytes = 1000;
+  out = Bake(in, nullptr);
+  EXPECT_THAT(out.status().message(), HasSubstr("sun_shadow_cache_bytes"));
+  in.settings.sun_shadow_cache_bytes = BakeSettings::kDefaultSunShadowCacheBytes;
   in.settings.max_size = 1 << 20;
   out = Bake(in, nullptr);
   EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument);

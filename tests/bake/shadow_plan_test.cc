@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "server/bake/shadow_maps.h"
+#include "server/bake/sun_shadow.h"
 
 namespace cloudgi {
 namespace {
@@ -131,6 +132,65 @@ TEST(ShadowBudgetTest, HalvesThenDropsTheLastLights) {
   EXPECT_EQ(FitShadowBudget(plans, 800000), std::vector<std::string>({"l2"}));
   ASSERT_EQ(plans.size(), 2u);
   EXPECT_EQ(plans[1].resolution, kMinShadowResolution);
+}
+
+// The sun: two shadow texels per G-buffer sample of the finest receiver, the map covering every
+// model's bounds seen along the sun, and a map over the cache budget coarsened to fit it.
+TEST(PlanSunShadowTest, ResolutionFromDensityAndBudget) {
+  World w;
+  w.Add("ground", {-500, 0, -500}, {500, 0, 500}, 10);
+  w.Add("house", {0, 0, 0}, {10, 8, 10}, 20);
+  w.Add("glass", {20, 0, 20}, {21, 1, 21}, 40, /*casts=*/false);  // receivers count too
+  Light sun;
+  sun.id = "sun";
+  sun.type = LightType::kDirectional;
+  sun.direction = {0, -1, 0};
+  sun.source_size = 0.01f;
+  const SunShadowPlan plan = PlanSunShadow(sun, w.extents, int64_t{128} << 30);
+  EXPECT_EQ(plan.casters, std::vector<std::string>({"ground", "house"}));
+  EXPECT_DOUBLE_EQ(plan.wanted_texel, 1.0 / (40 * kSunShadowOversample));
+  EXPECT_FALSE(plan.Reduced());
+  EXPECT_EQ(plan.width, 160000 + 2 * kSunMapPad);  // 1000 m at 1/160 m
+  EXPECT_EQ(plan.height, 160000 + 2 * kSunMapPad);
+  EXPECT_FLOAT_EQ(plan.source_radius, 0.005f);
+  // The default 1 GiB: 2^28 texels at most, so the texel grows by about 160000 / 16384.
+  const SunShadowPlan small =
+      PlanSunShadow(sun, w.extents, BakeSettings::kDefaultSunShadowCacheBytes);
+  EXPECT_TRUE(small.Reduced());
+  EXPECT_LE(small.Bytes(), BakeSettings::kDefaultSunShadowCacheBytes);
+  EXPECT_GE(small.Bytes(), BakeSettings::kDefaultSunShadowCacheBytes * 0.98);
+  // The frame is orthonormal with forward along the sun.
+  EXPECT_NEAR(glm::dot(plan.forward, glm::vec3(0, -1, 0)), 1.0f, 1e-6f);
+  EXPECT_NEAR(glm::dot(plan.right, plan.up), 0.0f, 1e-6f);
+  EXPECT_NEAR(glm::dot(plan.right, plan.forward), 0.0f, 1e-6f);
+  // Every model's bounds project inside the map and the depth range.
+  for (const ModelExtent& m : w.extents) {
+    for (const glm::vec3 c : {m.bounds.lo, m.bounds.hi}) {
+      const double u = (glm::dot(plan.right, c) - plan.origin.x) / plan.texel;
+      const double v = (glm::dot(plan.up, c) - plan.origin.y) / plan.texel;
+      const double z = glm::dot(plan.forward, c) - plan.depth_origin;
+      EXPECT_GE(u, 0);
+      EXPECT_LE(u, plan.width);
+      EXPECT_GE(v, 0);
+      EXPECT_LE(v, plan.height);
+      EXPECT_GT(z, 0);
+      EXPECT_LT(z, plan.depth_range);
+    }
+  }
+}
+
+TEST(PlanSunShadowTest, NoMapWithoutCastersOrShadows) {
+  World w;
+  w.Add("glass", {-1, 0, -1}, {1, 0, 1}, 10, /*casts=*/false);
+  Light sun;
+  sun.type = LightType::kDirectional;
+  EXPECT_EQ(PlanSunShadow(sun, w.extents, int64_t{1} << 30).width, 0);
+  w.Add("floor", {-1, 0, -1}, {1, 0, 1}, 10);
+  EXPECT_GT(PlanSunShadow(sun, w.extents, int64_t{1} << 30).width, 0);
+  sun.casts_shadows = false;
+  EXPECT_EQ(PlanSunShadow(sun, w.extents, int64_t{1} << 30).width, 0);
+  Light point;
+  EXPECT_EQ(PlanSunShadow(point, w.extents, int64_t{1} << 30).width, 0);
 }
 
 }  // namespace

@@ -213,5 +213,41 @@ TEST(ConvertTest, SettingsDefaultsAndLimits) {
   EXPECT_THAT(std::string(FromProto(bad).status().message()), HasSubstr("field texel_density"));
 }
 
+TEST(ConvertTest, SunShadowCacheSizeRoundTripsInMebibytes) {
+  auto s = FromProto(v1::BakeSettings());
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->sun_shadow_cache_bytes, BakeSettings::kDefaultSunShadowCacheBytes);
+  BakeSettings custom;
+  custom.sun_shadow_cache_bytes = int64_t{96} << 20;
+  EXPECT_EQ(ToProto(custom).sun_shadow_cache_mb(), 96);
+  auto back = FromProto(ToProto(custom));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->sun_shadow_cache_bytes, int64_t{96} << 20);
+  v1::BakeSettings bad;
+  bad.set_sun_shadow_cache_mb(4);
+  EXPECT_THAT(std::string(FromProto(bad).status().message()),
+              HasSubstr("field sun_shadow_cache_mb"));
+}
+
+TEST(ConvertTest, IndirectResolutionScaleRoundTripsAndIsChecked) {
+  auto s = FromProto(v1::BakeSettings());
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->indirect_resolution_scale, BakeSettings::kDefaultIndirectResolutionScale);
+  BakeSettings custom;
+  custom.indirect_resolution_scale = 0.5f;
+  custom.bounces = 16;
+  auto back = FromProto(ToProto(custom));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->indirect_resolution_scale, 0.5f);
+  EXPECT_EQ(back->bounces, 16);
+  for (const float bad_scale : {-0.25f, 1.5f, NAN}) {
+    v1::BakeSettings bad;
+    bad.set_indirect_resolution_scale(bad_scale);
+    EXPECT_THAT(std::string(FromProto(bad).status().message()),
+                HasSubstr("field indirect_resolution_scale"))
+        << bad_scale;
+  }
+}
+
 }  // namespace
 }  // namespace cloudgi

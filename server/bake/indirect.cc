@@ -1,0 +1,276 @@
+// Indirect light: surfels from a coarse G-buffer + direct pass per model, bounces through the
+// octree gather (server/bake/octree/), K-nearest interpolation on a CPU grid, and a small compute
+// pass adding E_indirect/π to the lightmap samples. Everything runs in a fixed order: bakes stay
+// bit-identical.
+#include "server/bake/indirect.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "common/status_macros.h"
+#include "server/bake/lights.h"
+#include "server/bake/octree/gather.h"
+#include "server/bake/octree/octree.h"
+#include "server/gpu/commands.h"
+
+namespace cloudgi {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+// Twice the signed area of (a, b, p), from the endpoints in a canonical order so that the
+// reversed edge gives exactly the negated value (shared edges agree bit for bit).
+double EdgeFn(glm::dvec2 a, glm::dvec2 b, glm::dvec2 p) {
+  const bool swap = b.x < a.x || (b.x == a.x && b.y < a.y);
+  if (swap) std::swap(a, b);
+  const double e = (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
+  return swap ? -e : e;
+}
+
+// Centres on an edge belong to exactly one of its two directions (top-left style rule).
+bool CoversEdge(double e, glm::dvec2 a, glm::dvec2 b) {
+  if (e != 0) return e > 0;
+  const double dy = b.y - a.y;
+  return dy > 0 || (dy == 0 && b.x - a.x < 0);
+}
+
+absl::StatusOr<std::vector<glm::vec4>> Download(const gpu::Context& ctx, const gpu::Image& image) {
+  std::vector<glm::vec4> texels(static_cast<size_t>(image.width()) * image.height());
+  RETURN_IF_ERROR(gpu::DownloadImage(ctx, image, VK_IMAGE_LAYOUT_GENERAL,
+                                     VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
+                                     texels.size() * sizeof(glm::vec4)));
+  return texels;
+}
+
+// Area factor of a G-buffer texel for its material: alpha for BLEND (translucency lets light
+// through in proportion), the cutoff test for MASK, 1 for OPAQUE.
+float AlphaFactor(const Material* material, float alpha) {
+  if (material == nullptr) return 1.0f;
+  switch (material->alpha_mode) {
+    case AlphaMode::kBlend:
+      return std::clamp(alpha, 0.0f, 1.0f);
+    case AlphaMode::kMask:
+      return alpha >= material->alpha_cutoff ? 1.0f : 0.0f;
+    case AlphaMode::kOpaque:
+      break;
+  }
+  return 1.0f;
+}
+
+struct ModelSurfels {
+  std::vector<Surfel> surfels;
+  std::vector<glm::vec3> direct;  // E_direct per surfel, lux
+};
+
+struct SurfelPasses {
+  const GBufferPass& gbuffer;
+  const DirectLightPass& direct;
+  TextureCache& textures;
+  const ShadowMapPass::Maps& shadows;
+  const SunMaskFn& sun_masks;
+};
+
+// Rasterises `model` at size² (no supersampling), lights it with the direct pass and makes one
+// surfel per covered texel. Texels the GPU covers but the CPU raster misses (edge centres the
+// two rules split differently) take the model's mean area per texel and count as opaque.
+absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const SurfelPasses& passes,
+                                              const BakeInput& input, const Model& model,
+                                              int size) {
+  const MeshData& mesh = input.meshes.at(model.mesh.hash);
+  const std::string what = absl::StrCat("model '", model.id, "' (indirect surfels)");
+  std::vector<const Material*> materials;
+  for (const std::string& id : model.material_ids) {
+    materials.push_back(id.empty() ? nullptr : &input.scene.materials.at(id));
+  }
+  const uint32_t n = static_cast<uint32_t>(size);
+  ASSIGN_OR_RETURN(GBuffer gbuffer, GBuffer::Create(ctx, n, n));
+  RETURN_IF_ERROR(
+      passes.gbuffer.Run(ctx, model, mesh, materials, input.textures, passes.textures, gbuffer));
+  ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, n, n, GBuffer::kFormat,
+                                                           VK_IMAGE_USAGE_STORAGE_BIT |
+                                                               VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
+  std::vector<std::string> light_ids;
+  const std::vector<GpuLight> lights =
+      LightsFor(input.scene, WorldBounds(mesh.positions, model.world), &light_ids);
+  std::vector<gpu::Image> mask_images;
+  std::map<std::string, const gpu::Image*> masks;
+  if (passes.sun_masks) RETURN_IF_ERROR(passes.sun_masks(model, gbuffer, &mask_images, &masks));
+  RETURN_IF_ERROR(
+      passes.direct.Run(ctx, what, gbuffer, lights, light_ids, &passes.shadows, masks, radiance));
+  ASSIGN_OR_RETURN(const std::vector<glm::vec4> pos, Download(ctx, gbuffer.position));
+  ASSIGN_OR_RETURN(const std::vector<glm::vec4> nrm, Download(ctx, gbuffer.normal));
+  ASSIGN_OR_RETURN(const std::vector<glm::vec4> alb, Download(ctx, gbuffer.albedo));
+  ASSIGN_OR_RETURN(const std::vector<glm::vec4> emi, Download(ctx, gbuffer.emission));
+  ASSIGN_OR_RETURN(const std::vector<glm::vec4> dir, Download(ctx, radiance));
+
+  const std::vector<TexelArea> areas = RasteriseTexelAreas(mesh, model.world, size);
+  double covered_area = 0;
+  int covered = 0;
+  for (const TexelArea& t : areas) {
+    if (t.primitive >= 0) covered_area += t.area, ++covered;
+  }
+  const float mean_area = covered > 0 ? static_cast<float>(covered_area / covered) : 0.0f;
+  ModelSurfels out;
+  for (size_t i = 0; i < pos.size(); ++i) {
+    const float len = glm::length(glm::vec3(nrm[i]));
+    if (!(pos[i].w > 0) || !(len > 0.5f)) continue;
+    const TexelArea& t = areas[i];
+    const Material* material = t.primitive >= 0 ? materials[t.primitive] : nullptr;
+    const float area = (t.primitive >= 0 ? t.area : mean_area) * std::min(pos[i].w, 1.0f) *
+                       AlphaFactor(material, alb[i].a);
+    if (!(area > 0)) continue;
+    Surfel s;
+    s.position = glm::vec3(pos[i]);
+    s.normal = glm::vec3(nrm[i]) / len;
+    s.area = area;
+    s.albedo = glm::vec3(alb[i]);
+    s.emission = kPi * glm::vec3(emi[i]);  // radiance (cd/m²) -> exitance (lm/m²)
+    out.surfels.push_back(s);
+    out.direct.push_back(kPi * glm::vec3(dir[i]));  // the pass writes E/π
+  }
+  return out;
+}
+
+// Bounds of the surfel positions, padded so none sits on the quantisation cube's far faces.
+Bounds SurfelBounds(const std::vector<Surfel>& surfels) {
+  Bounds b{surfels.front().position, surfels.front().position};
+  for (const Surfel& s : surfels) {
+    b.lo = glm::min(b.lo, s.position);
+    b.hi = glm::max(b.hi, s.position);
+  }
+  const glm::vec3 pad(1e-3f * std::max(1e-3f, glm::length(b.hi - b.lo)));
+  return {b.lo - pad, b.hi + pad};
+}
+
+// The bounces (design §4 step 6). B₀ = emission + ρ·E_direct; bounce k gathers E_k from B_{k−1}
+// and sets B_k = emission + ρ·(E_direct + E_k), so E_k holds the light that bounced 1..k times
+// (and the sky). E_indirect = E_N. bounces = 0 gathers once with B = emission: sky (with its
+// occlusion) and emissive surfaces, seen directly.
+absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx,
+                                                    std::vector<Surfel>& surfels,
+                                                    const std::vector<glm::vec3>& direct,
+                                                    const BakeInput& input,
+                                                    const BakeProgressFn& progress) {
+  std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
+  if (surfels.empty()) return e_in;
+  const Bounds bounds = SurfelBounds(surfels);
+  std::vector<Receiver> receivers;
+  receivers.reserve(surfels.size());
+  for (const Surfel& s : surfels) receivers.push_back({s.position, s.normal});
+  GatherOptions options;
+  options.sky_radiance = input.scene.environment.sky_radiance;
+  const int bounces = input.settings.bounces;
+  for (size_t i = 0; i < surfels.size(); ++i) {
+    surfels[i].radiosity =
+        surfels[i].emission + (bounces > 0 ? surfels[i].albedo * direct[i] : glm::vec3(0.0f));
+  }
+  const int gathers = std::max(1, bounces);
+  for (int k = 1; k <= gathers; ++k) {
+    if (progress) {
+      progress({"indirect", 0.0,
+                absl::StrCat("bounce ", k, " of ", gathers, ": ", surfels.size(), " surfels")});
+    }
+    ASSIGN_OR_RETURN(const Octree tree, BuildOctree(ctx, surfels, bounds));
+    ASSIGN_OR_RETURN(e_in, GatherIrradiance(ctx, tree, surfels, receivers, options));
+    for (size_t i = 0; i < surfels.size(); ++i) {
+      surfels[i].radiosity = surfels[i].emission + surfels[i].albedo * (direct[i] + e_in[i]);
+    }
+  }
+  return e_in;
+}
+
+}  // namespace
+
+bool NeedsIndirect(const BakeInput& input) {
+  const glm::vec3 sky = input.scene.environment.sky_radiance;
+  return input.settings.bounces > 0 || sky.r > 0 || sky.g > 0 || sky.b > 0;
+}
+
+int IndirectSizeFor(int lightmap_size, const BakeSettings& settings) {
+  const int size =
+      static_cast<int>(std::lround(lightmap_size * settings.indirect_resolution_scale));
+  return std::max(4, size);
+}
+
+std::vector<TexelArea> RasteriseTexelAreas(const MeshData& mesh, const glm::mat4& world, int size) {
+  std::vector<TexelArea> texels(static_cast<size_t>(size) * size);
+  if (mesh.uv1.empty() || size <= 0) return texels;
+  const double texel_uv_area = 1.0 / (static_cast<double>(size) * size);
+  for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const MeshPrimitiveRange& range = mesh.primitives[p];
+    for (uint32_t i = range.first_index; i + 2 < range.first_index + range.index_count; i += 3) {
+      glm::dvec2 v[3];
+      glm::dvec3 w[3];
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t index = mesh.indices[i + k];
+        v[k] = glm::dvec2(mesh.uv1[index]) * static_cast<double>(size);
+        w[k] = glm::dvec3(world * glm::vec4(mesh.positions[index], 1.0f));
+      }
+      double area2 = EdgeFn(v[0], v[1], v[2]);
+      if (!(area2 != 0) || !std::isfinite(area2)) continue;  // degenerate in UV: no texels
+      if (area2 < 0) std::swap(v[1], v[2]), area2 = -area2;  // counter-clockwise from here on
+      const double uv_area = 0.5 * area2 * texel_uv_area;    // in units of the unit square
+      const double world_area = 0.5 * glm::length(glm::cross(w[1] - w[0], w[2] - w[0]));
+      const float texel_area = static_cast<float>(world_area / uv_area * texel_uv_area);
+      const glm::dvec2 lo = glm::min(v[0], glm::min(v[1], v[2]));
+      const glm::dvec2 hi = glm::max(v[0], glm::max(v[1], v[2]));
+      const int x0 = std::max(0, static_cast<int>(std::floor(lo.x - 0.5)));
+      const int y0 = std::max(0, static_cast<int>(std::floor(lo.y - 0.5)));
+      const int x1 = std::min(size - 1, static_cast<int>(std::ceil(hi.x - 0.5)));
+      const int y1 = std::min(size - 1, static_cast<int>(std::ceil(hi.y - 0.5)));
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+          const glm::dvec2 c(x + 0.5, y + 0.5);
+          if (!CoversEdge(EdgeFn(v[0], v[1], c), v[0], v[1]) ||
+              !CoversEdge(EdgeFn(v[1], v[2], c), v[1], v[2]) ||
+              !CoversEdge(EdgeFn(v[2], v[0], c), v[2], v[0])) {
+            continue;
+          }
+          TexelArea& t = texels[static_cast<size_t>(y) * size + x];
+          if (t.primitive < 0) t = {texel_area, static_cast<int32_t>(p)};  // first one wins
+        }
+      }
+    }
+  }
+  return texels;
+}
+
+absl::StatusOr<IndirectLight> IndirectLight::Compute(
+    const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
+    TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+    const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
+    const SunMaskFn& sun_masks) {
+  const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
+  std::vector<Surfel> surfels;
+  std::vector<glm::vec3> direct;
+  size_t index = 0;
+  for (const auto& [id, model] : input.scene.models) {
+    const int size = IndirectSizeFor(lightmap_sizes.at(index++), input.settings);
+    ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, model, size));
+    surfels.insert(surfels.end(), m.surfels.begin(), m.surfels.end());
+    direct.insert(direct.end(), m.direct.begin(), m.direct.end());
+  }
+  ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
+                   SolveBounces(ctx, surfels, direct, input, progress));
+  return FromSurfels(ctx, std::move(surfels), std::move(e_in));
+}
+
+absl::StatusOr<IndirectLight> IndirectLight::FromSurfels(const gpu::Context& ctx,
+                                                         std::vector<Surfel> surfels,
+                                                         std::vector<glm::vec3> indirect) {
+  if (surfels.size() != indirect.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("indirect light: ", surfels.size(),
+                                                   " surfels but ", indirect.size(),
+                                                   " irradiance values"));
+  }
+  IndirectLight light;
+  light.surfels_ = std::move(surfels);
+  light.indirect_ = std::move(indirect);
+  light.BuildGrid();
+  RETURN_IF_ERROR(light.CreatePipeline(ctx));
+  return light;
+}
+
+}  // namespace cloudgi

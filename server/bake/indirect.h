@@ -1,0 +1,109 @@
+// Indirect light in the bake (issue 4; design §4 steps 4-7): surfels at a coarser indirect
+// resolution, bounces through the octree gather, K-nearest interpolation to lightmap samples.
+//
+// Units (design "Units, once"): surfel emission and radiosity B are exitance (lm/m²); the
+// G-buffer's emission and the direct pass's output are radiance (cd/m²) and E/π, so both are
+// multiplied by π here. Irradiance E is lux. What goes into the lightmap is E_indirect / π.
+#ifndef CLOUDGI_SERVER_BAKE_INDIRECT_H_
+#define CLOUDGI_SERVER_BAKE_INDIRECT_H_
+
+#include <cstdint>
+#include <functional>
+#include <glm/glm.hpp>
+#include <map>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "server/bake/bake.h"
+#include "server/bake/direct_light_pass.h"
+#include "server/bake/gbuffer_pass.h"
+#include "server/bake/octree/surfel.h"
+#include "server/bake/shadow_maps.h"
+#include "server/gpu/context.h"
+#include "server/gpu/pipeline.h"
+
+namespace cloudgi {
+
+// True when a bake needs the indirect stage: bounces > 0 or a non-black sky.
+bool NeedsIndirect(const BakeInput& input);
+
+// Side of a model's indirect (surfel) raster for a lightmap of side `lightmap_size`:
+// round(lightmap_size · indirect_resolution_scale), at least 4.
+int IndirectSizeFor(int lightmap_size, const BakeSettings& settings);
+
+// One texel of the CPU raster of a model's TEXCOORD_1 triangles (centre sampling, the same
+// top-left rule as the overlap check): the world area the texel stands for,
+// (world triangle area / UV triangle area) · (1/size)², and the primitive that covers it.
+struct TexelArea {
+  float area = 0.0f;       // m²; 0 where no triangle covers the centre
+  int32_t primitive = -1;  // index into mesh.primitives, -1 = uncovered
+};
+// size x size texels, row-major, v down (texel (x, y) centre at ((x + ½)/size, (y + ½)/size)).
+std::vector<TexelArea> RasteriseTexelAreas(const MeshData& mesh, const glm::mat4& world, int size);
+
+// Sun shadow masks of one model's surfel G-buffer, for DirectLightPass::Run: fills `images` (kept
+// alive by the caller) and `masks` (light id -> image). Null: suns light the surfels unshadowed.
+using SunMaskFn = std::function<absl::Status(const Model& model, const GBuffer& gbuffer,
+                                             std::vector<gpu::Image>* images,
+                                             std::map<std::string, const gpu::Image*>* masks)>;
+
+// Options of the interpolation from surfels to lightmap samples.
+struct InterpolationOptions {
+  int k = 8;                      // nearest surfels blended
+  float min_normal_dot = 0.7f;    // dot(n, n_s) a surfel needs to count
+  float normal_power = 4.0f;      // w = dot(n, n_s)^p / (d² + ε)
+  float search_radius_cells = 3;  // grid cells searched around the sample, each way
+};
+
+// Surfels and their indirect irradiance, with a uniform grid for K-nearest queries (CPU).
+class IndirectLight {
+ public:
+  // Surfels of every model (scene order), then `settings.bounces` gathers (at least one when
+  // the sky is not black). `lightmap_sizes[i]` is the i-th model's lightmap side.
+  static absl::StatusOr<IndirectLight> Compute(
+      const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
+      TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+      const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
+      const SunMaskFn& sun_masks = nullptr);
+
+  // Builds the interpolation grid over given surfels and their E_indirect (lux) (tests).
+  static absl::StatusOr<IndirectLight> FromSurfels(const gpu::Context& ctx,
+                                                   std::vector<Surfel> surfels,
+                                                   std::vector<glm::vec3> indirect);
+
+  // E_indirect (lux) at a point with unit normal n: the K nearest agreeing surfels weighted
+  // by normal agreement and distance, else the nearest with any agreement, else 0.
+  glm::vec3 Interpolate(const glm::vec3& p, const glm::vec3& n) const;
+
+  // Adds E_indirect / π to the rgb of every covered sample (w > 0) of `radiance` (RGBA32F,
+  // GENERAL, the size of `gbuffer`), before down-sampling and the gutter.
+  absl::Status AddTo(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
+                     const gpu::Image& radiance) const;
+
+  const std::vector<Surfel>& surfels() const { return surfels_; }
+  const std::vector<glm::vec3>& indirect() const { return indirect_; }  // lux per surfel
+  InterpolationOptions& options() { return options_; }
+
+ private:
+  absl::Status CreatePipeline(const gpu::Context& ctx);
+  void BuildGrid();
+  int64_t CellKey(const glm::ivec3& c) const;
+
+  std::vector<Surfel> surfels_;
+  std::vector<glm::vec3> indirect_;
+  InterpolationOptions options_;
+  glm::vec3 grid_lo_{0.0f};
+  float cell_ = 1.0f;   // m
+  float eps2_ = 1e-6f;  // m², ε of the weight: (half a surfel spacing)²
+  std::unordered_map<int64_t, std::vector<uint32_t>> grid_;  // cell -> surfels, index order
+  gpu::DescriptorSetLayout layout_;
+  gpu::ShaderModule shader_;
+  gpu::ComputePipeline pipeline_;
+};
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_INDIRECT_H_

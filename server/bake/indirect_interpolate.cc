@@ -1,0 +1,174 @@
+// K-nearest interpolation of surfel irradiance to lightmap samples (design §4 step 7) on a CPU
+// uniform grid, and the compute pass that adds the result to the direct radiance.
+//
+// Grid: cubic cells of two surfel spacings (spacing = sqrt(mean surfel area)), stored sparsely
+// by cell key, each cell's surfels in index order. A query visits shells of cells around the
+// sample's cell (Chebyshev radius r = 0, 1, ...); after shell r every surfel within r cells of
+// the sample has been seen, so it stops once K agreeing surfels lie within that distance.
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "cloudgi_shaders.h"
+#include "common/status_macros.h"
+#include "server/bake/indirect.h"
+#include "server/gpu/commands.h"
+
+namespace cloudgi {
+namespace {
+
+constexpr float kInvPi = 0.318309886183791f;
+
+struct Candidate {
+  float d2;
+  uint32_t index;
+  float dot;
+  bool operator<(const Candidate& o) const {
+    return d2 < o.d2 || (d2 == o.d2 && index < o.index);  // stable: ties by surfel index
+  }
+};
+
+VkDescriptorSetLayoutBinding Binding(uint32_t binding, VkDescriptorType type) {
+  return {binding, type, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+}
+
+struct AddPush {
+  int32_t width, height;
+};
+
+}  // namespace
+
+int64_t IndirectLight::CellKey(const glm::ivec3& c) const {
+  // 21 bits per axis (offset so negative cells stay distinct); cells are bounded by the scene.
+  constexpr int64_t kOff = 1 << 20, kMask = (1 << 21) - 1;
+  return ((c.x + kOff) & kMask) | (((c.y + kOff) & kMask) << 21) | (((c.z + kOff) & kMask) << 42);
+}
+
+void IndirectLight::BuildGrid() {
+  grid_.clear();
+  if (surfels_.empty()) return;
+  double area = 0;
+  glm::vec3 lo = surfels_.front().position, hi = lo;
+  for (const Surfel& s : surfels_) {
+    area += s.area;
+    lo = glm::min(lo, s.position);
+    hi = glm::max(hi, s.position);
+  }
+  const float spacing = static_cast<float>(std::sqrt(area / static_cast<double>(surfels_.size())));
+  // At least 1/2^20 of the scene extent per cell, so the 21-bit cell keys never wrap.
+  cell_ = std::max({2.0f * spacing, glm::length(hi - lo) * 1e-6f, 1e-6f});
+  eps2_ = 0.25f * spacing * spacing;
+  grid_lo_ = lo;
+  for (uint32_t i = 0; i < surfels_.size(); ++i) {
+    const glm::ivec3 c(glm::floor((surfels_[i].position - grid_lo_) / cell_));
+    grid_[CellKey(c)].push_back(i);
+  }
+}
+
+glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n) const {
+  if (surfels_.empty()) return glm::vec3(0.0f);
+  const glm::ivec3 centre(glm::floor((p - grid_lo_) / cell_));
+  const int max_r = std::max(1, static_cast<int>(options_.search_radius_cells));
+  const size_t k = static_cast<size_t>(std::max(1, options_.k));
+  std::vector<Candidate> agreeing;
+  Candidate fallback{INFINITY, 0, -1.0f};  // nearest with any agreement (dot > 0)
+  for (int r = 0; r <= max_r; ++r) {
+    for (int dz = -r; dz <= r; ++dz) {
+      for (int dy = -r; dy <= r; ++dy) {
+        for (int dx = -r; dx <= r; ++dx) {
+          if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;  // shell only
+          const auto it = grid_.find(CellKey(centre + glm::ivec3(dx, dy, dz)));
+          if (it == grid_.end()) continue;
+          for (const uint32_t i : it->second) {
+            const Surfel& s = surfels_[i];
+            const glm::vec3 d = s.position - p;
+            const Candidate c{glm::dot(d, d), i, glm::dot(n, s.normal)};
+            if (c.dot >= options_.min_normal_dot) agreeing.push_back(c);
+            if (c.dot > 0 && c < fallback) fallback = c;
+          }
+        }
+      }
+    }
+    const float reach = static_cast<float>(r) * cell_;
+    const size_t near = static_cast<size_t>(
+        std::count_if(agreeing.begin(), agreeing.end(),
+                      [&](const Candidate& c) { return c.d2 <= reach * reach; }));
+    if (near >= k) break;
+  }
+  if (agreeing.empty()) {
+    return fallback.dot > 0 ? indirect_[fallback.index] : glm::vec3(0.0f);
+  }
+  const size_t take = std::min(k, agreeing.size());
+  std::partial_sort(agreeing.begin(), agreeing.begin() + static_cast<ptrdiff_t>(take),
+                    agreeing.end());
+  glm::dvec3 sum(0.0);
+  double weights = 0;
+  for (size_t j = 0; j < take; ++j) {
+    const Candidate& c = agreeing[j];
+    const double w = std::pow(static_cast<double>(c.dot), options_.normal_power) / (c.d2 + eps2_);
+    sum += w * glm::dvec3(indirect_[c.index]);
+    weights += w;
+  }
+  return glm::vec3(sum / weights);
+}
+
+absl::Status IndirectLight::CreatePipeline(const gpu::Context& ctx) {
+  ASSIGN_OR_RETURN(layout_, gpu::DescriptorSetLayout::Create(
+                                ctx, {Binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
+                                      Binding(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER)}));
+  ASSIGN_OR_RETURN(
+      shader_, gpu::ShaderModule::Create(ctx, spv::kSpv_add_indirect_comp,
+                                         spv::kSpv_add_indirect_comp_words, "add_indirect.comp"));
+  ASSIGN_OR_RETURN(pipeline_,
+                   gpu::ComputePipeline::Create(ctx, shader_, {layout_.handle()}, sizeof(AddPush)));
+  return absl::OkStatus();
+}
+
+absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view what,
+                                  const GBuffer& gbuffer, const gpu::Image& radiance) const {
+  const uint32_t w = radiance.width(), h = radiance.height();
+  if (gbuffer.position.width() != w || gbuffer.position.height() != h) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "indirect light for ", std::string(what), ": G-buffer ", gbuffer.position.width(), "x",
+        gbuffer.position.height(), " but radiance ", w, "x", h));
+  }
+  const size_t count = static_cast<size_t>(w) * h;
+  std::vector<glm::vec4> pos(count), nrm(count);
+  for (auto [image, out] : {std::pair{&gbuffer.position, &pos}, {&gbuffer.normal, &nrm}}) {
+    RETURN_IF_ERROR(gpu::DownloadImage(ctx, *image, VK_IMAGE_LAYOUT_GENERAL,
+                                       VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, out->data(),
+                                       count * sizeof(glm::vec4)));
+  }
+  std::vector<glm::vec4> add(count, glm::vec4(0.0f));
+  for (size_t i = 0; i < count; ++i) {
+    const float len = glm::length(glm::vec3(nrm[i]));
+    if (!(pos[i].w > 0) || !(len > 0.5f)) continue;
+    add[i] = glm::vec4(Interpolate(glm::vec3(pos[i]), glm::vec3(nrm[i]) / len) * kInvPi, 0.0f);
+  }
+  ASSIGN_OR_RETURN(gpu::Buffer buffer, gpu::Buffer::Create(ctx, count * sizeof(glm::vec4),
+                                                           VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
+  buffer.Upload(add.data(), count * sizeof(glm::vec4));
+  ASSIGN_OR_RETURN(
+      gpu::DescriptorPool pool,
+      gpu::DescriptorPool::Create(
+          ctx, 1, {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}}));
+  ASSIGN_OR_RETURN(VkDescriptorSet set, pool.Allocate(layout_));
+  gpu::DescriptorWriter(set)
+      .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, radiance.view(), VK_NULL_HANDLE,
+                 VK_IMAGE_LAYOUT_GENERAL)
+      .BindBuffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, buffer.handle())
+      .Update(ctx);
+  return ctx.Submit(absl::StrCat("indirect light of ", std::string(what)),
+                    [&](VkCommandBuffer cmd) {
+                      gpu::ComputeToComputeBarrier(cmd);  // after the direct pass's writes
+                      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
+                      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE,
+                                              pipeline_.layout(), 0, 1, &set, 0, nullptr);
+                      const AddPush push{static_cast<int32_t>(w), static_cast<int32_t>(h)};
+                      vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+                                         sizeof(push), &push);
+                      vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
+                    });
+}
+
+}  // namespace cloudgi

@@ -1,0 +1,76 @@
+// Seam stitching (issue 3, "Sampling and seams"): where one continuous surface is cut into two
+// TEXCOORD_1 segments (a UV island border inside a model, or coplanar faces of two models that
+// touch), bilinear lookups on both sides of the cut must return the same value. Detection runs
+// on the CPU once per bake from the meshes; stitching runs on the CPU on the final (down-sampled,
+// gutter-filled) lightmaps, which are small enough for that.
+#ifndef CLOUDGI_SERVER_BAKE_SEAMS_H_
+#define CLOUDGI_SERVER_BAKE_SEAMS_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <vector>
+
+#include "common/lightmap.h"
+#include "server/bake/bake.h"
+
+namespace cloudgi {
+
+// Shading normals on both sides must agree within this angle (degrees) for the cut to count as
+// a continuous surface; beyond it the edge is a crease and stays sharp.
+inline constexpr float kSeamMaxNormalAngleDeg = 10.0f;
+// World positions match within this fraction of the larger model's bounding-box diagonal.
+inline constexpr float kSeamRelativeTolerance = 1e-4f;
+
+// One side of a seam: a segment in the TEXCOORD_1 space ([0, 1]^2, v down) of one model.
+struct SeamSide {
+  size_t model = 0;  // index into the scene's models in map order (= BakeOutput::lightmaps)
+  glm::vec2 uv0{0.0f};
+  glm::vec2 uv1{0.0f};
+};
+
+// A stretch of world-space edge seen from two sides: a.uv0 and b.uv0 are the same world point,
+// as are a.uv1 and b.uv1; points in between correspond linearly.
+struct SeamEdge {
+  SeamSide a;
+  SeamSide b;
+};
+
+struct SeamOptions {
+  float max_normal_angle_deg = kSeamMaxNormalAngleDeg;
+  float relative_tolerance = kSeamRelativeTolerance;
+};
+
+// Every seam of the scene, in a deterministic order (by model, then triangle). Edges whose UVs
+// leave [0, 1] (not baked) are skipped. `input` must be validated.
+std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& options = {});
+
+// Bilinear lookup with clamp-to-edge addressing at `uv`, as a GPU sampler does with the
+// lightmap's texel centres at ((x + 0.5) / w, (y + 0.5) / h).
+glm::vec3 SampleBilinear(const Lightmap& lm, glm::vec2 uv);
+
+struct SeamMismatch {
+  int64_t samples = 0;       // matched point pairs along all seams (all channels together)
+  double mean_abs_diff = 0;  // mean |sample_a - sample_b| over samples and rgb channels
+  double mean_value = 0;     // mean of (sample_a + sample_b) / 2, same points and channels
+};
+
+// Walks every seam at sub-texel steps (4 per texel of the longer side) and compares the two
+// sides' bilinear samples at corresponding points. `lightmaps` is indexed by SeamSide::model.
+SeamMismatch MeasureSeams(const std::vector<SeamEdge>& seams,
+                          const std::vector<Lightmap>& lightmaps);
+
+// Changes the texels that the bilinear taps along the seams touch (the rows on and just
+// outside each edge) as little as possible, in the least-squares sense, so that both sides'
+// samples agree at every step along each seam. All seams and models are solved together, so
+// texels shared by several seams (corners) stay consistent. Deterministic. Texels not touched
+// by a seam keep their exact bits.
+void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps);
+
+// Bake()'s single call after all models are baked: FindSeams + StitchSeams over the output
+// (a no-op when settings.stitch_seams is false).
+void StitchBakedSeams(const BakeInput& input, BakeOutput& output);
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_SEAMS_H_

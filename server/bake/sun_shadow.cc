@@ -1,0 +1,279 @@
+#include "server/bake/sun_shadow.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "cloudgi_shaders.h"
+#include "common/status_macros.h"
+#include "server/bake/direct_light_pass.h"
+#include "server/gpu/commands.h"
+
+namespace cloudgi {
+namespace {
+
+constexpr float kNothing = 1e30f;  // as shadow.frag clears it: no caster along that texel
+int g_tile_override = 0;
+
+// std430/push mirror of Push in shaders/sun_mask.comp.
+struct SunMaskPush {
+  glm::vec4 axis_u;  // u (texels) = dot(xyz, p) + w
+  glm::vec4 axis_v;
+  glm::vec4 axis_z;   // depth (m) = dot(xyz, p) + w
+  glm::vec4 params;   // x = texel (m), y = tan(source radius)
+  glm::ivec4 region;  // uploaded cache region: origin x, y; size x, y (map texels)
+  glm::ivec4 core;    // samples projecting into [x0, x1) x [y0, y1) are computed here
+  glm::ivec2 size;    // G-buffer size
+  int32_t first;      // 1: also write 1 (lit) to samples outside the core
+  int32_t pad;
+};
+static_assert(sizeof(SunMaskPush) == 112);
+
+struct Chunk {
+  glm::ivec4 core;    // x0, y0, x1, y1 (exclusive)
+  glm::ivec4 region;  // x, y, width, height
+};
+
+// Rows of an affine map into a glm (column-major) matrix.
+glm::mat4 FromRows(const glm::vec4& r0, const glm::vec4& r1, const glm::vec4& r2) {
+  return glm::transpose(glm::mat4(r0, r1, r2, glm::vec4(0, 0, 0, 1)));
+}
+
+// World -> Vulkan clip of the tile of texels [x0, x0 + w) x [y0, y0 + h): clip x, y span the
+// tile (row 0 = clip y -1 = the smallest v), clip z = depth / depth_range.
+glm::mat4 TileViewProj(const SunShadowPlan& p, int x0, int y0, int w, int h) {
+  const double left = p.origin.x + x0 * p.texel, top = p.origin.y + y0 * p.texel;
+  const double sx = 2.0 / (w * p.texel), sy = 2.0 / (h * p.texel);
+  return FromRows(
+      glm::vec4(glm::vec3(glm::dvec3(p.right) * sx), -left * sx - 1.0),
+      glm::vec4(glm::vec3(glm::dvec3(p.up) * sy), -top * sy - 1.0),
+      glm::vec4(glm::vec3(glm::dvec3(p.forward) / p.depth_range), -p.depth_origin / p.depth_range));
+}
+
+void Corners(const Bounds& b, glm::vec3 out[8]) {
+  for (int k = 0; k < 8; ++k) {
+    out[k] = {(k & 1) ? b.hi.x : b.lo.x, (k & 2) ? b.hi.y : b.lo.y, (k & 4) ? b.hi.z : b.lo.z};
+  }
+}
+
+// The chunks (cores of at most SunTileSize() - 2 margins, regions with the margins) covering
+// the footprint of `bounds` in the map.
+std::vector<Chunk> ChunksFor(const SunShadowPlan& p, const Bounds& bounds) {
+  glm::vec3 corners[8];
+  Corners(bounds, corners);
+  double lo_u = std::numeric_limits<double>::max(), lo_v = lo_u, hi_u = -lo_u, hi_v = -lo_u;
+  for (const glm::vec3& c : corners) {
+    const double u = (glm::dot(glm::dvec3(p.right), glm::dvec3(c)) - p.origin.x) / p.texel;
+    const double v = (glm::dot(glm::dvec3(p.up), glm::dvec3(c)) - p.origin.y) / p.texel;
+    lo_u = std::min(lo_u, u), hi_u = std::max(hi_u, u);
+    lo_v = std::min(lo_v, v), hi_v = std::max(hi_v, v);
+  }
+  const auto clamp_to = [](double x, int n) {
+    return static_cast<int>(std::clamp(x, 0.0, static_cast<double>(n)));
+  };
+  const int x0 = clamp_to(std::floor(lo_u) - 1, p.width),
+            x1 = clamp_to(std::ceil(hi_u) + 1, p.width);
+  const int y0 = clamp_to(std::floor(lo_v) - 1, p.height),
+            y1 = clamp_to(std::ceil(hi_v) + 1, p.height);
+  const int step = std::max(64, SunTileSize() - 2 * kSunMaskMargin);
+  std::vector<Chunk> chunks;
+  for (int cy = y0; cy < y1; cy += step) {
+    for (int cx = x0; cx < x1; cx += step) {
+      const glm::ivec4 core(cx, cy, std::min(cx + step, x1), std::min(cy + step, y1));
+      const int rx = std::max(0, cx - kSunMaskMargin), ry = std::max(0, cy - kSunMaskMargin);
+      const int rx1 = std::min(p.width, core.z + kSunMaskMargin);
+      const int ry1 = std::min(p.height, core.w + kSunMaskMargin);
+      chunks.push_back({core, glm::ivec4(rx, ry, rx1 - rx, ry1 - ry)});
+    }
+  }
+  // Nothing of the model projects into the map: one pass that only writes "lit".
+  if (chunks.empty()) chunks.push_back({glm::ivec4(0), glm::ivec4(0, 0, 1, 1)});
+  return chunks;
+}
+
+}  // namespace
+
+void SetSunTileSizeForTesting(int texels) { g_tile_override = std::max(0, texels); }
+int SunTileSize() { return g_tile_override > 0 ? g_tile_override : kSunTileSize; }
+
+SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
+                            int64_t cache_bytes) {
+  SunShadowPlan plan;
+  plan.light_id = light.id;
+  if (light.type != LightType::kDirectional || !light.casts_shadows) return plan;
+  plan.forward = glm::normalize(light.direction);
+  const glm::vec3 helper =
+      std::abs(plan.forward.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+  plan.right = glm::normalize(glm::cross(helper, plan.forward));
+  plan.up = glm::cross(plan.forward, plan.right);
+  plan.source_radius = 0.5f * light.source_size;
+  const double inf = std::numeric_limits<double>::infinity();
+  glm::dvec3 lo(inf), hi(-inf);
+  double density = 0;
+  for (const ModelExtent& m : models) {
+    glm::vec3 corners[8];
+    Corners(m.bounds, corners);
+    for (const glm::vec3& c : corners) {
+      const glm::dvec3 q(glm::dot(plan.right, c), glm::dot(plan.up, c), glm::dot(plan.forward, c));
+      lo = glm::min(lo, q);
+      hi = glm::max(hi, q);
+    }
+    density = std::max(density, m.density);
+    if (m.model->casts_shadows) plan.casters.push_back(m.model->id);
+  }
+  if (plan.casters.empty()) return plan;
+  const glm::dvec3 extent = hi - lo;
+  double texel = 1.0 / (density * kSunShadowOversample);
+  if (!std::isfinite(texel) || texel <= 0) texel = std::max(extent.x, extent.y) / 1024.0;
+  texel = std::max(texel, 1e-5);
+  plan.wanted_texel = texel;
+  const double budget = static_cast<double>(std::max<int64_t>(cache_bytes, 1 << 20));
+  const auto side = [&](double e, double t) { return std::ceil(e / t) + 2.0 * kSunMapPad; };
+  for (int i = 0; i < 200; ++i) {
+    const double bytes = side(extent.x, texel) * side(extent.y, texel) * sizeof(float);
+    if (bytes <= budget) break;
+    texel *= std::max(1.001, std::sqrt(bytes / budget));
+  }
+  plan.texel = texel;
+  plan.width = static_cast<int>(side(extent.x, texel));
+  plan.height = static_cast<int>(side(extent.y, texel));
+  plan.origin = glm::dvec2(lo.x, lo.y) - kSunMapPad * texel;
+  const double margin = 0.01 + 0.01 * extent.z;  // metres: nothing clips at the depth range ends
+  plan.depth_origin = lo.z - margin;
+  plan.depth_range = extent.z + 2.0 * margin;
+  return plan;
+}
+
+absl::StatusOr<SunShadowPass> SunShadowPass::Create(const gpu::Context& ctx) {
+  SunShadowPass p;
+  const auto binding = [](uint32_t b, VkDescriptorType type) {
+    return VkDescriptorSetLayoutBinding{b, type, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+  };
+  ASSIGN_OR_RETURN(p.layout_, gpu::DescriptorSetLayout::Create(
+                                  ctx, {binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
+                                        binding(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
+                                        binding(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
+                                        binding(3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER)}));
+  ASSIGN_OR_RETURN(p.shader_,
+                   gpu::ShaderModule::Create(ctx, spv::kSpv_sun_mask_comp,
+                                             spv::kSpv_sun_mask_comp_words, "sun_mask.comp"));
+  ASSIGN_OR_RETURN(p.pipeline_, gpu::ComputePipeline::Create(ctx, p.shader_, {p.layout_.handle()},
+                                                             sizeof(SunMaskPush)));
+  ASSIGN_OR_RETURN(p.sampler_, gpu::Sampler::Create(ctx, VK_FILTER_NEAREST,
+                                                    VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
+  return p;
+}
+
+absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
+                                                   const ShadowMapPass& shadow,
+                                                   const CasterGeometry& casters,
+                                                   const SunShadowPlan& plan) const {
+  SunShadowMap map;
+  map.plan = plan;
+  map.depth.assign(static_cast<size_t>(plan.width) * plan.height, kNothing);
+  const int tile = SunTileSize();
+  ShadowMetric metric;
+  metric.origin = glm::vec3(glm::dvec3(plan.forward) * plan.depth_origin);
+  metric.far_distance = static_cast<float>(plan.depth_range);
+  metric.planar = true;
+  metric.sun_direction = plan.forward;
+  std::vector<float> texels;
+  for (int y0 = 0; y0 < plan.height; y0 += tile) {
+    for (int x0 = 0; x0 < plan.width; x0 += tile) {
+      const uint32_t w = static_cast<uint32_t>(std::min(tile, plan.width - x0));
+      const uint32_t h = static_cast<uint32_t>(std::min(tile, plan.height - y0));
+      ASSIGN_OR_RETURN(const gpu::Image distance,
+                       gpu::Image::Create(
+                           ctx, w, h, VK_FORMAT_R32_SFLOAT,
+                           VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
+      ASSIGN_OR_RETURN(const gpu::Image depth,
+                       gpu::Image::Create(ctx, w, h, VK_FORMAT_D32_SFLOAT,
+                                          VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
+      const std::vector<ShadowFace> faces = {
+          {TileViewProj(plan, x0, y0, static_cast<int>(w), static_cast<int>(h)), 0, 0, w, h}};
+      const std::string what =
+          absl::StrCat("sun shadow tile ", x0, ",", y0, " of light '", plan.light_id, "'");
+      RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {
+        shadow.RecordFaces(cmd, faces, metric, casters, plan.casters, distance, depth);
+      }));
+      texels.resize(static_cast<size_t>(w) * h);
+      RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
+                                         VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
+                                         texels.size() * sizeof(float)));
+      for (uint32_t j = 0; j < h; ++j) {
+        std::copy_n(&texels[static_cast<size_t>(j) * w], w,
+                    &map.depth[static_cast<size_t>(y0 + j) * plan.width + x0]);
+      }
+    }
+  }
+  return map;
+}
+
+absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::string_view what,
+                                               const SunShadowMap& map, const Bounds& bounds,
+                                               const GBuffer& gbuffer) const {
+  const SunShadowPlan& p = map.plan;
+  const uint32_t w = gbuffer.position.width(), h = gbuffer.position.height();
+  ASSIGN_OR_RETURN(gpu::Image mask, gpu::Image::Create(ctx, w, h, VK_FORMAT_R32_SFLOAT,
+                                                       VK_IMAGE_USAGE_STORAGE_BIT |
+                                                           VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
+  SunMaskPush push{};
+  const float inv = static_cast<float>(1.0 / p.texel);
+  push.axis_u = glm::vec4(p.right * inv, static_cast<float>(-p.origin.x / p.texel));
+  push.axis_v = glm::vec4(p.up * inv, static_cast<float>(-p.origin.y / p.texel));
+  push.axis_z = glm::vec4(p.forward, static_cast<float>(-p.depth_origin));
+  push.params = glm::vec4(static_cast<float>(p.texel), std::tan(p.source_radius), 0, 0);
+  push.size = glm::ivec2(static_cast<int>(w), static_cast<int>(h));
+  const std::vector<Chunk> chunks = ChunksFor(p, bounds);
+  std::vector<float> region;
+  for (size_t c = 0; c < chunks.size(); ++c) {
+    const Chunk& chunk = chunks[c];
+    region.resize(static_cast<size_t>(chunk.region.z) * chunk.region.w);
+    for (int j = 0; j < chunk.region.w; ++j) {
+      std::copy_n(&map.depth[static_cast<size_t>(chunk.region.y + j) * p.width + chunk.region.x],
+                  chunk.region.z, &region[static_cast<size_t>(j) * chunk.region.z]);
+    }
+    ASSIGN_OR_RETURN(
+        const gpu::Image image,
+        gpu::Image::Create(ctx, static_cast<uint32_t>(chunk.region.z),
+                           static_cast<uint32_t>(chunk.region.w), VK_FORMAT_R32_SFLOAT,
+                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT));
+    RETURN_IF_ERROR(gpu::UploadImage(ctx, image, region.data(), region.size() * sizeof(float)));
+    ASSIGN_OR_RETURN(const gpu::DescriptorPool pool,
+                     gpu::DescriptorPool::Create(ctx, 1,
+                                                 {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3},
+                                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1}}));
+    ASSIGN_OR_RETURN(const VkDescriptorSet set, pool.Allocate(layout_));
+    gpu::DescriptorWriter(set)
+        .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.position.view(), VK_NULL_HANDLE,
+                   VK_IMAGE_LAYOUT_GENERAL)
+        .BindImage(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.normal.view(), VK_NULL_HANDLE,
+                   VK_IMAGE_LAYOUT_GENERAL)
+        .BindImage(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mask.view(), VK_NULL_HANDLE,
+                   VK_IMAGE_LAYOUT_GENERAL)
+        .BindImage(3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, image.view(), sampler_.handle(),
+                   VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)
+        .Update(ctx);
+    push.region = chunk.region;
+    push.core = chunk.core;
+    push.first = c == 0 ? 1 : 0;
+    RETURN_IF_ERROR(ctx.Submit(absl::StrCat("sun shadow mask of ", what), [&](VkCommandBuffer cmd) {
+      if (c == 0) {
+        gpu::DiscardToGeneral(cmd, mask);
+      } else {
+        gpu::ComputeToComputeBarrier(cmd);
+      }
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout(), 0, 1, &set,
+                              0, nullptr);
+      vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push),
+                         &push);
+      vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
+    }));
+  }
+  return mask;
+}
+
+}  // namespace cloudgi

@@ -1,0 +1,102 @@
+// Sun (directional light) shadows (issue 3, design §4.3). One scene-wide orthographic map per
+// sun covers every caster and receiver seen along the sun's direction; it can be larger than
+// one GPU image, so it is rendered in tiles and each tile is read back into a CPU cache
+// (R32F: metres along the sun direction below the map's near plane, 1e30 where no caster).
+// Per receiver model, a shadow MASK (visibility 0..1 per G-buffer sample, PCSS-soft from the
+// sun's angular diameter) is computed from the cache region the model's footprint touches,
+// uploaded in chunks no larger than one tile; the lighting pass then reads the mask.
+#ifndef CLOUDGI_SERVER_BAKE_SUN_SHADOW_H_
+#define CLOUDGI_SERVER_BAKE_SUN_SHADOW_H_
+
+#include <cstdint>
+#include <glm/glm.hpp>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "common/scene.h"
+#include "server/bake/gbuffer_pass.h"
+#include "server/bake/shadow_maps.h"
+#include "server/gpu/context.h"
+#include "server/gpu/pipeline.h"
+#include "server/gpu/resources.h"
+
+namespace cloudgi {
+
+// Side (texels) of one rendered tile and of one uploaded mask chunk (core + margins).
+inline constexpr int kSunTileSize = 4096;
+// Texels of cache around a mask chunk's core: covers the normal-offset lift plus the widest
+// PCF/blocker-search disk (see sun_mask.comp), so every tap of a core sample is uploaded.
+inline constexpr int kSunMaskMargin = 80;
+// Shadow texels per G-buffer sample (per axis) of the finest receiver. Finer than point/spot
+// maps (kShadowOversample): a sample next to a contact (a floor meeting a wall in the wall's
+// shadow) is half a sample from the wall, and its lifted lookup must stay over two shadow
+// texels from the wall's silhouette edge so no PCF tap reads past it.
+inline constexpr double kSunShadowOversample = 4.0;
+// Texels of empty map kept around the projected scene bounds.
+inline constexpr int kSunMapPad = 2;
+
+// Tests force small tiles (and chunks) with this; 0 restores kSunTileSize.
+void SetSunTileSizeForTesting(int texels);
+int SunTileSize();
+
+// The orthographic frame of one sun's map. Map texel (i, j) covers
+//   u = dot(right, p) in [origin.x + i texel, origin.x + (i + 1) texel), v likewise with up;
+// depth (m) = dot(forward, p) - depth_origin, in [0, depth_range] for the whole scene.
+struct SunShadowPlan {
+  std::string light_id;
+  glm::vec3 forward{0, -1, 0};  // unit: the way the light travels
+  glm::vec3 right{1, 0, 0}, up{0, 0, 1};
+  glm::dvec2 origin{0.0};  // metres, along right / up
+  double depth_origin = 0, depth_range = 1;
+  double texel = 0;           // metres per shadow texel
+  double wanted_texel = 0;    // what the density rule asked for (> texel: reduced to fit memory)
+  int width = 0, height = 0;  // texels; 0 = no map (no caster)
+  float source_radius = 0;    // half the angular diameter (rad)
+  std::vector<std::string> casters;  // model ids, scene order
+
+  int64_t Bytes() const { return int64_t{width} * height * int64_t{sizeof(float)}; }
+  bool Reduced() const { return texel > wanted_texel * 1.0001; }
+};
+
+// The plan of `light` (directional, casts_shadows) over `models`, or width == 0 when no model
+// casts shadows. Resolution rule: shadow texel = 1 / (kSunShadowOversample x the largest
+// G-buffer density of a receiver), i.e. four shadow texels per G-buffer sample of the finest
+// receiver; when the map would exceed `cache_bytes` (R32F), the texel grows until it fits.
+SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
+                            int64_t cache_bytes);
+
+struct SunShadowMap {
+  SunShadowPlan plan;
+  std::vector<float> depth;  // width x height, row-major (row j = v), metres; 1e30 = nothing
+};
+
+// Renders planned sun maps tile by tile into CPU caches, and computes shadow masks from them.
+class SunShadowPass {
+ public:
+  static absl::StatusOr<SunShadowPass> Create(const gpu::Context& ctx);
+
+  // Tiles of SunTileSize()^2 rendered with `shadow`'s pipeline from `casters`.
+  absl::StatusOr<SunShadowMap> Render(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                                      const CasterGeometry& casters,
+                                      const SunShadowPlan& plan) const;
+
+  // The visibility of the sun for every G-buffer sample of one model: R32F, gbuffer size,
+  // GENERAL after (1 where the sample is uncovered or outside the map). `bounds` = the model's
+  // world bounds (which cache region to upload); `what` names the model in errors.
+  absl::StatusOr<gpu::Image> Mask(const gpu::Context& ctx, absl::string_view what,
+                                  const SunShadowMap& map, const Bounds& bounds,
+                                  const GBuffer& gbuffer) const;
+
+ private:
+  gpu::DescriptorSetLayout layout_;
+  gpu::ShaderModule shader_;
+  gpu::ComputePipeline pipeline_;
+  gpu::Sampler sampler_;
+};
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_SUN_SHADOW_H_

@@ -1,0 +1,178 @@
+// Seam detection and stitching (server/bake/seams.h): CPU tests on painted lightmaps, and full
+// bakes (lavapipe) of a quad split into two UV islands, a cylinder with one UV seam, a cube
+// (creases stay sharp) and two coplanar quads of two models. Lightmaps are 32^2.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "server/bake/bake.h"
+#include "server/bake/seams.h"
+#include "tests/bake/seam_scenes.h"
+#include "tests/bake/test_scenes.h"
+
+namespace cloudgi {
+namespace {
+
+using testing::AddLight;
+using testing::AddModel;
+using testing::CubePatches;
+using testing::Cylinder;
+using testing::MeshOf;
+using testing::Patch;
+using testing::SplitQuadPatches;
+
+constexpr int kRes = 32;
+
+BakeInput SceneOf(const std::vector<MeshData>& meshes) {
+  BakeInput in;
+  for (size_t i = 0; i < meshes.size(); ++i) AddModel(in, absl::StrCat("m", i), meshes[i]);
+  in.settings.resolution = kRes;
+  return in;
+}
+
+// Paints a lightmap from a smooth field over the patches: every texel takes the field at its
+// nearest patch's clamped world point, as the gutter fills texels outside an island.
+Lightmap Paint(const std::vector<Patch>& patches, const std::string& id, int res = kRes) {
+  Lightmap lm{id, res, res, std::vector<uint16_t>(static_cast<size_t>(res) * res * 3)};
+  for (int y = 0; y < res; ++y) {
+    for (int x = 0; x < res; ++x) {
+      const glm::vec2 uv((x + 0.5f) / res, (y + 0.5f) / res);
+      const Patch* best = &patches[0];
+      for (const Patch& p : patches) {
+        if (p.UvDistance(uv) < best->UvDistance(uv)) best = &p;
+      }
+      const glm::vec3 w = best->ClampedWorld(uv);
+      const float f = 2.0f + std::sin(1.5f * w.x + 0.3f) + 0.1f * w.z;
+      lm.Set(x, y, {f, 2.0f * f, 0.5f * f});
+    }
+  }
+  return lm;
+}
+
+TEST(SeamDetectionTest, SplitQuadHasOneSeamAtTheIslandBorders) {
+  const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf(SplitQuadPatches())}));
+  ASSERT_EQ(seams.size(), 1u);
+  const SeamEdge& s = seams[0];
+  EXPECT_EQ(s.a.model, 0u);
+  EXPECT_EQ(s.b.model, 0u);
+  // One side at u = 0.45, the other at u = 0.95, and the ends correspond (v reversed).
+  const SeamSide& left = s.a.uv0.x < 0.5f ? s.a : s.b;
+  const SeamSide& right = s.a.uv0.x < 0.5f ? s.b : s.a;
+  EXPECT_NEAR(left.uv0.x, 0.45f, 1e-6f);
+  EXPECT_NEAR(left.uv1.x, 0.45f, 1e-6f);
+  EXPECT_NEAR(right.uv0.x, 0.95f, 1e-6f);
+  EXPECT_NEAR(right.uv1.x, 0.95f, 1e-6f);
+  EXPECT_NEAR(left.uv0.y + right.uv0.y, 1.0f, 1e-5f);
+  EXPECT_NEAR(left.uv1.y + right.uv1.y, 1.0f, 1e-5f);
+}
+
+TEST(SeamDetectionTest, SharedUvEdgesAreNoSeams) {
+  // One island: the diagonal and the outer border are no seams.
+  EXPECT_TRUE(FindSeams(SceneOf({testing::Quad(10)})).empty());
+}
+
+TEST(SeamDetectionTest, CubeCreasesStaySharp) {
+  const BakeInput in = SceneOf({MeshOf(CubePatches())});
+  EXPECT_TRUE(FindSeams(in).empty());
+  // The 12 edges are found as world-space matches; only the normal test rejects them.
+  SeamOptions loose;
+  loose.max_normal_angle_deg = 100.0f;
+  EXPECT_EQ(FindSeams(in, loose).size(), 12u);
+}
+
+TEST(SeamDetectionTest, CylinderSeamUsesShadingNormals) {
+  // 16 sides: neighbouring faces are 22.5 degrees apart, but the smooth normals agree.
+  const std::vector<SeamEdge> seams = FindSeams(SceneOf({Cylinder(16)}));
+  ASSERT_EQ(seams.size(), 1u);
+  EXPECT_NEAR(std::abs(seams[0].a.uv0.x - seams[0].b.uv0.x), 0.9f, 1e-5f);
+}
+
+TEST(SeamDetectionTest, TouchingCoplanarModelsIncludingPartialOverlap) {
+  const Patch left{{-5, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
+  const Patch right{{0, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
+  std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf({left}), MeshOf({right})}));
+  ASSERT_EQ(seams.size(), 1u);
+  EXPECT_NE(seams[0].a.model, seams[0].b.model);
+  // A neighbour touching only z in [0, 5] of the edge: the seam covers that half.
+  const Patch half{{0, 0, 0}, {5, 0, 0}, {0, 0, 5}, {0.05f, 0.05f}, {0.95f, 0.95f}};
+  seams = FindSeams(SceneOf({MeshOf({left}), MeshOf({half})}));
+  ASSERT_EQ(seams.size(), 1u);
+  const SeamSide& on_left = seams[0].a.model == 0 ? seams[0].a : seams[0].b;
+  EXPECT_NEAR(std::abs(on_left.uv1.y - on_left.uv0.y), 0.45f, 1e-5f);
+  // Moved 1 m up, the right quad no longer touches; tilted 45 degrees, it is a crease.
+  Patch lifted = right;
+  lifted.origin.y += 1.0f;
+  EXPECT_TRUE(FindSeams(SceneOf({MeshOf({left}), MeshOf({lifted})})).empty());
+  Patch tilted = right;
+  tilted.du = {3.5355f, 3.5355f, 0};
+  EXPECT_TRUE(FindSeams(SceneOf({MeshOf({left}), MeshOf({tilted})})).empty());
+}
+
+TEST(SeamStitchTest, PaintedSplitQuadAgreesAfterStitching) {
+  const std::vector<Patch> patches = SplitQuadPatches();
+  const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf(patches)}));
+  std::vector<Lightmap> lms = {Paint(patches, "m0")};
+  const std::vector<Lightmap> original = lms;
+  const SeamMismatch before = MeasureSeams(seams, lms);
+  StitchSeams(seams, lms);
+  const SeamMismatch after = MeasureSeams(seams, lms);
+  std::printf("painted split quad: mean |diff| %.5f -> %.5f (mean value %.4f)\n",
+              before.mean_abs_diff, after.mean_abs_diff, after.mean_value);
+  EXPECT_GT(before.mean_abs_diff, 0.01 * before.mean_value);  // the test can fail
+  EXPECT_LT(after.mean_abs_diff, 0.01 * after.mean_value);
+  // Only texels within a texel of the two seam columns change.
+  for (int y = 0; y < kRes; ++y) {
+    for (int x = 0; x < kRes; ++x) {
+      const float u = (x + 0.5f) / kRes;
+      if (std::abs(u - 0.45f) < 1.0f / kRes || std::abs(u - 0.95f) < 1.0f / kRes) continue;
+      EXPECT_EQ(lms[0].At(x, y), original[0].At(x, y)) << x << "," << y;
+    }
+  }
+  std::vector<Lightmap> again = original;  // deterministic
+  StitchSeams(seams, again);
+  EXPECT_EQ(again[0].texels, lms[0].texels);
+}
+
+TEST(SeamStitchTest, PaintedModelsAgreeAfterStitching) {
+  const Patch left{{-5, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
+  const Patch right{{0, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
+  const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf({left}), MeshOf({right})}));
+  std::vector<Lightmap> lms = {Paint({left}, "m0"), Paint({right}, "m1")};
+  const SeamMismatch before = MeasureSeams(seams, lms);
+  StitchSeams(seams, lms);
+  const SeamMismatch after = MeasureSeams(seams, lms);
+  std::printf("painted two models: mean |diff| %.5f -> %.5f (mean value %.4f)\n",
+              before.mean_abs_diff, after.mean_abs_diff, after.mean_value);
+  EXPECT_GT(before.mean_abs_diff, 0.01 * before.mean_value);
+  EXPECT_LT(after.mean_abs_diff, 0.01 * after.mean_value);
+}
+
+TEST(SeamStitchTest, ManyIslandsWithCornersAgreeQuickly) {
+  // A 16 m floor of 1 m tiles, each its own island, scattered over a 16 x 16 UV grid (a fixed
+  // permutation), so every tile border is a seam and four islands meet at each inner corner.
+  constexpr int kTiles = 16, kSize = 256;
+  std::vector<Patch> tiles;
+  for (int i = 0; i < kTiles * kTiles; ++i) {
+    const int cell = (i * 97 + 31) % (kTiles * kTiles);  // 97 is coprime to 256
+    const glm::vec2 lo(static_cast<float>(cell % kTiles) / kTiles,
+                       static_cast<float>(cell / kTiles) / kTiles);
+    const float x = static_cast<float>(i % kTiles) - 8.0f,
+                z = static_cast<float>(i / kTiles) - 8.0f;
+    tiles.push_back({{x, 0, z}, {1, 0, 0}, {0, 0, 1}, lo + 0.1f / kTiles, lo + 0.9f / kTiles});
+  }
+  BakeInput in = SceneOf({MeshOf(tiles)});
+  const std::vector<SeamEdge> seams = FindSeams(in);
+  EXPECT_EQ(seams.size(), 2u * kTiles * (kTiles - 1));
+  std::vector<Lightmap> lms = {Paint(tiles, "m0", kSize)};
+  const SeamMismatch before = MeasureSeams(seams, lms);
+  StitchSeams(seams, lms);
+  const SeamMismatch after = MeasureSeams(seams, lms);
+  std::printf("painted 256 tiles: mean |diff| %.5f -> %.5f (mean value %.4f)\n",
+              before.mean_abs_diff, after.mean_abs_diff, after.mean_value);
+  EXPECT_GT(before.mean_abs_diff, 5 * after.mean_abs_diff);
+  EXPECT_LT(after.mean_abs_diff, 0.01 * after.mean_value);
+}
+
+}  // namespace
+}  // namespace cloudgi

@@ -54,6 +54,12 @@ absl::Status ApplyFlag(const std::string& flag, const std::string& value, BakeCo
       return Usage(absl::StrCat("--bounces: expected an integer in [0, 16], got '", value, "'"));
     }
     cmd.settings.bounces = v;
+  } else if (flag == "--supersample") {
+    int v = 0;
+    if (!absl::SimpleAtoi(value, &v) || v < 1 || v > 8) {
+      return Usage(absl::StrCat("--supersample: expected an integer in [1, 8], got '", value, "'"));
+    }
+    cmd.settings.supersample = v;
   } else if (flag == "--indirect-scale") {
     float v = 0;
     if (!absl::SimpleAtof(value, &v) || !(v > 0) || v > 1) {
@@ -112,6 +118,9 @@ std::string BakeUsage() {
       ")\n"
       "  --max-size N           largest lightmap side (default ",
       BakeSettings::kDefaultMaxSize,
+      ")\n"
+      "  --supersample N        G-buffer samples per texel per axis, 1..8 (default ",
+      BakeSettings::kDefaultSupersample,
       ")\n"
       "  --bounces N            indirect light bounces, 0..16 (default 0: direct light and sky)\n"
       "  --indirect-scale F     surfel raster side / lightmap side, (0, 1] (default ",

@@ -30,9 +30,10 @@ TEST(ParseBakeArgsTest, AllFlagsBothSpellings) {
   EXPECT_EQ(c->settings.min_size, 8);
   EXPECT_EQ(c->settings.max_size, 64);
   EXPECT_EQ(c->store, "st");
-  absl::StatusOr<BakeCommand> indirect =
-      ParseBakeArgs({"a.gltf", "-o", "o", "--bounces", "3", "--indirect-scale=0.5"}, "/s");
+  absl::StatusOr<BakeCommand> indirect = ParseBakeArgs(
+      {"a.gltf", "-o", "o", "--bounces", "3", "--indirect-scale=0.5", "--supersample", "4"}, "/s");
   ASSERT_TRUE(indirect.ok()) << indirect.status();
+  EXPECT_EQ(indirect->settings.supersample, 4);
   EXPECT_EQ(indirect->settings.bounces, 3);
   EXPECT_FLOAT_EQ(indirect->settings.indirect_resolution_scale, 0.5f);
 }
@@ -58,6 +59,8 @@ TEST(ParseBakeArgsTest, UsageErrorsNameTheProblem) {
   EXPECT_NE(message({"a.gltf", "-o", "o", "--frobnicate", "1"}).find("--frobnicate"),
             std::string::npos);
   EXPECT_NE(message({"a.gltf", "-o", "o", "--bounces", "17"}).find("--bounces"), std::string::npos);
+  EXPECT_NE(message({"a.gltf", "-o", "o", "--supersample", "9"}).find("--supersample"),
+            std::string::npos);
   EXPECT_NE(message({"a.gltf", "-o", "o", "--indirect-scale", "2"}).find("--indirect-scale"),
             std::string::npos);
   EXPECT_NE(message({"a.gltf", "-o"}).find("missing value"), std::string::npos);

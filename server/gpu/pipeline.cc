@@ -94,14 +94,7 @@ DescriptorWriter& DescriptorWriter::BindBuffer(uint32_t binding, VkDescriptorTyp
                                                VkBuffer buffer, VkDeviceSize offset,
                                                VkDeviceSize range) {
   buffers_.push_back({buffer, offset, range});
-  VkWriteDescriptorSet w{};
-  w.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
-  w.dstSet = set_;
-  w.dstBinding = binding;
-  w.descriptorCount = 1;
-  w.descriptorType = type;
-  w.pBufferInfo = &buffers_.back();
-  writes_.push_back(w);
+  AddWrite(binding, type).pBufferInfo = &buffers_.back();
   return *this;
 }
 
@@ -109,15 +102,18 @@ DescriptorWriter& DescriptorWriter::BindImage(uint32_t binding, VkDescriptorType
                                               VkImageView view, VkSampler sampler,
                                               VkImageLayout layout) {
   images_.push_back({sampler, view, layout});
-  VkWriteDescriptorSet w{};
+  AddWrite(binding, type).pImageInfo = &images_.back();
+  return *this;
+}
+
+VkWriteDescriptorSet& DescriptorWriter::AddWrite(uint32_t binding, VkDescriptorType type) {
+  VkWriteDescriptorSet& w = writes_.emplace_back();
   w.sType = VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET;
   w.dstSet = set_;
   w.dstBinding = binding;
   w.descriptorCount = 1;
   w.descriptorType = type;
-  w.pImageInfo = &images_.back();
-  writes_.push_back(w);
-  return *this;
+  return w;
 }
 
 void DescriptorWriter::Update(const Context& ctx) {

@@ -92,6 +92,9 @@ class DescriptorWriter {
 
  private:
   VkDescriptorSet set_;
+  // One descriptor of `type` at `binding`; the caller points it at its buffer or image info.
+  VkWriteDescriptorSet& AddWrite(uint32_t binding, VkDescriptorType type);
+
   std::deque<VkDescriptorBufferInfo> buffers_;  // deque: stable addresses for the writes
   std::deque<VkDescriptorImageInfo> images_;
   std::vector<VkWriteDescriptorSet> writes_;

@@ -23,21 +23,13 @@ namespace {
 
 using testing::AddLight;
 using testing::AddModel;
+using testing::BakeAll;
 using testing::PointRadiance;
 using testing::Quad;
 using testing::QuadTexelCentre;
 
 constexpr float kSide = 8.0f;  // ground quad, metres
 constexpr int kRes = 64;
-
-std::map<std::string, Lightmap> BakeAll(const BakeInput& in) {
-  std::map<std::string, Lightmap> out;
-  absl::StatusOr<BakeOutput> baked = Bake(in, nullptr);
-  EXPECT_TRUE(baked.ok()) << baked.status();
-  if (!baked.ok()) return out;
-  for (Lightmap& lm : baked->lightmaps) out[lm.model_id] = std::move(lm);
-  return out;
-}
 
 // A caster quad (side 1.6 m, facing up) at height 1, centred on (x, 1, 0), with `material`.
 void AddCaster(BakeInput& in, const std::string& id, float x, const Material& material) {

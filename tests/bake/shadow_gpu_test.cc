@@ -20,39 +20,14 @@ namespace {
 
 using testing::AddLight;
 using testing::AddModel;
+using testing::BakeAll;
+using testing::BoxWalls;
 using testing::PointRadiance;
 using testing::Quad;
 using testing::QuadTexelCentre;
+using testing::Wall;
 
-constexpr float kHalfPi = 1.5707963f;
 constexpr int kBoxRes = 32;
-
-std::map<std::string, Lightmap> BakeAll(const BakeInput& in) {
-  std::map<std::string, Lightmap> out;
-  absl::StatusOr<BakeOutput> baked = Bake(in, nullptr);
-  EXPECT_TRUE(baked.ok()) << baked.status();
-  if (!baked.ok()) return out;
-  for (Lightmap& lm : baked->lightmaps) out[lm.model_id] = std::move(lm);
-  return out;
-}
-
-// The unit cube [-0.5, 0.5] x [0, 1] x [-0.5, 0.5] as six single-sided walls facing inwards.
-struct Wall {
-  const char* id;
-  glm::mat4 world;
-};
-std::vector<Wall> BoxWalls() {
-  const glm::mat4 I(1.0f);
-  const auto rz = [&](float a) { return glm::rotate(I, a, glm::vec3(0, 0, 1)); };
-  const auto rx = [&](float a) { return glm::rotate(I, a, glm::vec3(1, 0, 0)); };
-  const auto at = [&](float x, float y, float z) { return glm::translate(I, glm::vec3(x, y, z)); };
-  return {{"floor", I},
-          {"ceiling", at(0, 1, 0) * rx(2 * kHalfPi)},
-          {"wall_left", at(-0.5f, 0.5f, 0) * rz(-kHalfPi)},
-          {"wall_right", at(0.5f, 0.5f, 0) * rz(kHalfPi)},
-          {"wall_back", at(0, 0.5f, -0.5f) * rx(kHalfPi)},
-          {"wall_front", at(0, 0.5f, 0.5f) * rx(-kHalfPi)}};
-}
 
 BakeInput BoxScene(bool with_ceiling, glm::vec3 light = {0.3f, 3.0f, 0.2f}, int supersample = 1) {
   BakeInput in;

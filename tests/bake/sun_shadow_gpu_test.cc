@@ -22,22 +22,13 @@ namespace {
 
 using testing::AddLight;
 using testing::AddModel;
+using testing::BakeAll;
+using testing::BoxWalls;
 using testing::Quad;
 using testing::QuadTexelCentre;
+using testing::Wall;
 
 constexpr float kPiF = 3.14159265f;
-constexpr float kHalfPi = 1.5707963f;
-
-std::map<std::string, Lightmap> BakeAll(const BakeInput& in,
-                                        std::vector<BakeWarning>* warnings = nullptr) {
-  std::map<std::string, Lightmap> out;
-  absl::StatusOr<BakeOutput> baked = Bake(in, nullptr);
-  EXPECT_TRUE(baked.ok()) << baked.status();
-  if (!baked.ok()) return out;
-  if (warnings) *warnings = baked->warnings;
-  for (Lightmap& lm : baked->lightmaps) out[lm.model_id] = std::move(lm);
-  return out;
-}
 
 // Unshadowed radiance (cd/m^2) of a white Lambertian texel with normal n under a sun.
 float SunRadiance(const Light& sun, glm::vec3 n) {
@@ -231,24 +222,6 @@ TEST(SunShadowTest, LitPlaneHasNoAcne) {
                         << " want " << want;
     }
   }
-}
-
-// The unit box as six single-sided walls facing inwards (as in shadow_gpu_test.cc).
-struct Wall {
-  const char* id;
-  glm::mat4 world;
-};
-std::vector<Wall> BoxWalls() {
-  const glm::mat4 I(1.0f);
-  const auto rz = [&](float a) { return glm::rotate(I, a, glm::vec3(0, 0, 1)); };
-  const auto rx = [&](float a) { return glm::rotate(I, a, glm::vec3(1, 0, 0)); };
-  const auto at = [&](float x, float y, float z) { return glm::translate(I, glm::vec3(x, y, z)); };
-  return {{"floor", I},
-          {"ceiling", at(0, 1, 0) * rx(2 * kHalfPi)},
-          {"wall_left", at(-0.5f, 0.5f, 0) * rz(-kHalfPi)},
-          {"wall_right", at(0.5f, 0.5f, 0) * rz(kHalfPi)},
-          {"wall_back", at(0, 0.5f, -0.5f) * rx(kHalfPi)},
-          {"wall_front", at(0, 0.5f, 0.5f) * rx(-kHalfPi)}};
 }
 
 // A closed box under the sun against the same box without the wall facing the sun: every inner

@@ -2,10 +2,15 @@
 #ifndef CLOUDGI_TESTS_BAKE_TEST_SCENES_H_
 #define CLOUDGI_TESTS_BAKE_TEST_SCENES_H_
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "common/digest.h"
 #include "common/mesh_blob.h"
@@ -69,6 +74,38 @@ inline float PointRadiance(const Light& l, glm::vec3 p, glm::vec3 n) {
     e *= t * t;
   }
   return e / 3.14159265358979f;
+}
+
+// Bakes `in`, expecting success; the lightmaps by model id, and the bake's warnings when asked.
+inline std::map<std::string, Lightmap> BakeAll(const BakeInput& in,
+                                               std::vector<BakeWarning>* warnings = nullptr) {
+  std::map<std::string, Lightmap> out;
+  absl::StatusOr<BakeOutput> baked = Bake(in, nullptr);
+  EXPECT_TRUE(baked.ok()) << baked.status();
+  if (!baked.ok()) return out;
+  if (warnings) *warnings = baked->warnings;
+  for (Lightmap& lm : baked->lightmaps) out[lm.model_id] = std::move(lm);
+  return out;
+}
+
+// The unit cube [-0.5, 0.5] x [0, 1] x [-0.5, 0.5] as six single-sided walls facing inwards:
+// each wall is the y = 0 Quad(1) placed by `world`.
+struct Wall {
+  const char* id;
+  glm::mat4 world;
+};
+inline std::vector<Wall> BoxWalls() {
+  constexpr float kHalfPi = 1.5707963f;
+  const glm::mat4 I(1.0f);
+  const auto rz = [&](float a) { return glm::rotate(I, a, glm::vec3(0, 0, 1)); };
+  const auto rx = [&](float a) { return glm::rotate(I, a, glm::vec3(1, 0, 0)); };
+  const auto at = [&](float x, float y, float z) { return glm::translate(I, glm::vec3(x, y, z)); };
+  return {{"floor", I},
+          {"ceiling", at(0, 1, 0) * rx(2 * kHalfPi)},
+          {"wall_left", at(-0.5f, 0.5f, 0) * rz(-kHalfPi)},
+          {"wall_right", at(0.5f, 0.5f, 0) * rz(kHalfPi)},
+          {"wall_back", at(0, 0.5f, -0.5f) * rx(kHalfPi)},
+          {"wall_front", at(0, 0.5f, 0.5f) * rx(-kHalfPi)}};
 }
 
 }  // namespace cloudgi::testing

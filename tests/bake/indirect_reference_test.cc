@@ -17,6 +17,7 @@
 
 #include "common/gltf_import.h"
 #include "server/bake/bake.h"
+#include "tests/bake/test_scenes.h"
 
 namespace cloudgi {
 namespace {
@@ -178,26 +179,10 @@ struct Texel {
 std::vector<int> CoverTexels(const MeshData& mesh, int size, std::vector<glm::vec3>* local_pos) {
   std::vector<int> cover(static_cast<size_t>(size) * size, -1);
   local_pos->assign(cover.size(), glm::vec3(0.0f));
-  for (size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
-    const glm::vec2 a = mesh.uv1[mesh.indices[i]] * float(size);
-    const glm::vec2 b = mesh.uv1[mesh.indices[i + 1]] * float(size);
-    const glm::vec2 c = mesh.uv1[mesh.indices[i + 2]] * float(size);
-    const float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-    if (area == 0) continue;
-    for (int y = 0; y < size; ++y) {
-      for (int x = 0; x < size; ++x) {
-        const glm::vec2 p(x + 0.5f, y + 0.5f);
-        const float u = ((c.x - b.x) * (p.y - b.y) - (c.y - b.y) * (p.x - b.x)) / area;
-        const float v = ((a.x - c.x) * (p.y - c.y) - (a.y - c.y) * (p.x - c.x)) / area;
-        if (u < 0 || v < 0 || u + v > 1) continue;
-        const size_t t = static_cast<size_t>(y) * size + x;
-        cover[t] = static_cast<int>(i / 3);
-        (*local_pos)[t] = u * mesh.positions[mesh.indices[i]] +
-                          v * mesh.positions[mesh.indices[i + 1]] +
-                          (1 - u - v) * mesh.positions[mesh.indices[i + 2]];
-      }
-    }
-  }
+  testing::ForEachCoveredTexel(mesh, size, [&](size_t t, int tri, glm::vec3 q) {
+    cover[t] = tri;
+    (*local_pos)[t] = q;
+  });
   return cover;
 }
 

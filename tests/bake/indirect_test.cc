@@ -160,25 +160,9 @@ TEST(IndirectSkyTest, SealedBoxDoesNotLeak) {
 // World position of each texel centre covered by a TEXCOORD_1 triangle (w = 1), else w = 0.
 std::vector<glm::vec4> TexelPositions(const MeshData& mesh, const glm::mat4& world, int size) {
   std::vector<glm::vec4> out(static_cast<size_t>(size) * size, glm::vec4(0.0f));
-  for (size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
-    const glm::vec2 a = mesh.uv1[mesh.indices[i]] * float(size);
-    const glm::vec2 b = mesh.uv1[mesh.indices[i + 1]] * float(size);
-    const glm::vec2 c = mesh.uv1[mesh.indices[i + 2]] * float(size);
-    const float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
-    if (area == 0) continue;
-    for (int y = 0; y < size; ++y) {
-      for (int x = 0; x < size; ++x) {
-        const glm::vec2 p(x + 0.5f, y + 0.5f);
-        const float u = ((c.x - b.x) * (p.y - b.y) - (c.y - b.y) * (p.x - b.x)) / area;
-        const float v = ((a.x - c.x) * (p.y - c.y) - (a.y - c.y) * (p.x - c.x)) / area;
-        if (u < 0 || v < 0 || u + v > 1) continue;
-        const glm::vec3 q = u * mesh.positions[mesh.indices[i]] +
-                            v * mesh.positions[mesh.indices[i + 1]] +
-                            (1 - u - v) * mesh.positions[mesh.indices[i + 2]];
-        out[static_cast<size_t>(y) * size + x] = glm::vec4(glm::vec3(world * glm::vec4(q, 1)), 1);
-      }
-    }
-  }
+  testing::ForEachCoveredTexel(mesh, size, [&](size_t t, int, glm::vec3 q) {
+    out[t] = glm::vec4(glm::vec3(world * glm::vec4(q, 1)), 1);
+  });
   return out;
 }
 

@@ -22,6 +22,7 @@ using testing::AddLight;
 using testing::AddModel;
 using testing::BakeAll;
 using testing::BoxWalls;
+using testing::ExpectDarkAgainstControl;
 using testing::PointRadiance;
 using testing::Quad;
 using testing::QuadTexelCentre;
@@ -51,27 +52,9 @@ void ExpectClosedBoxDark(glm::vec3 light, const char* removed, int supersample) 
   BakeInput closed_in = BoxScene(true, light, supersample);
   BakeInput open_in = closed_in;
   open_in.scene.models.erase(removed);
-  const std::map<std::string, Lightmap> closed = BakeAll(closed_in);
-  const std::map<std::string, Lightmap> open = BakeAll(open_in);
-  ASSERT_EQ(closed.size(), 6u);
-  ASSERT_EQ(open.size(), 5u);
-  int lit_walls = 0;
-  for (const auto& [id, lit] : open) {
-    const Lightmap& dark = closed.at(id);
-    float lit_max = 0;
-    for (int y = 0; y < kBoxRes; ++y) {
-      for (int x = 0; x < kBoxRes; ++x) lit_max = std::max(lit_max, lit.At(x, y).r);
-    }
-    lit_walls += lit_max > 0.1f;
-    for (int y = 0; y < kBoxRes; ++y) {
-      for (int x = 0; x < kBoxRes; ++x) {
-        EXPECT_LE(dark.At(x, y).r, 1e-3f * lit.At(x, y).r + 1e-7f)
-            << id << " texel " << x << "," << y << " lit control " << lit.At(x, y).r << " light at "
-            << light.x << "," << light.y << "," << light.z << " supersample " << supersample;
-      }
-    }
-  }
-  EXPECT_GE(lit_walls, 3) << "the control must light most of the inside";
+  ExpectDarkAgainstControl(
+      BakeAll(closed_in), BakeAll(open_in), 0.1f, 1e-7f, 3,
+      absl::StrCat("light at ", light.x, ",", light.y, ",", light.z, " supersample ", supersample));
 }
 
 TEST(ShadowTest, ClosedBoxIsDarkInsideIncludingCorners) {

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "common/lightmap.h"
 #include "server/bake/bake.h"
 #include "server/bake/sun_shadow.h"
@@ -24,6 +25,7 @@ using testing::AddLight;
 using testing::AddModel;
 using testing::BakeAll;
 using testing::BoxWalls;
+using testing::ExpectDarkAgainstControl;
 using testing::Quad;
 using testing::QuadTexelCentre;
 using testing::Wall;
@@ -245,27 +247,8 @@ TEST(SunShadowTest, ClosedBoxIsDarkInside) {
       sun.source_size = 0.0093f;
       BakeInput open_in = closed_in;
       open_in.scene.models.erase(c.removed);
-      const std::map<std::string, Lightmap> closed = BakeAll(closed_in);
-      const std::map<std::string, Lightmap> open = BakeAll(open_in);
-      ASSERT_EQ(closed.size(), 6u);
-      ASSERT_EQ(open.size(), 5u);
-      int lit_walls = 0;
-      for (const auto& [id, lit] : open) {
-        const Lightmap& dark = closed.at(id);
-        float lit_max = 0;
-        for (int y = 0; y < kRes; ++y) {
-          for (int x = 0; x < kRes; ++x) lit_max = std::max(lit_max, lit.At(x, y).r);
-        }
-        lit_walls += lit_max > 1.0f;
-        for (int y = 0; y < kRes; ++y) {
-          for (int x = 0; x < kRes; ++x) {
-            EXPECT_LE(dark.At(x, y).r, 1e-3f * lit.At(x, y).r + 1e-6f)
-                << id << " texel " << x << "," << y << " lit control " << lit.At(x, y).r
-                << " removed " << c.removed << " supersample " << supersample;
-          }
-        }
-      }
-      EXPECT_GE(lit_walls, 2) << "the control must light the inside";
+      ExpectDarkAgainstControl(BakeAll(closed_in), BakeAll(open_in), 1.0f, 1e-6f, 2,
+                               absl::StrCat("removed ", c.removed, " supersample ", supersample));
     }
   }
 }

@@ -108,6 +108,59 @@ inline std::vector<Wall> BoxWalls() {
           {"wall_front", at(0, 0.5f, 0.5f) * rx(-kHalfPi)}};
 }
 
+// Calls fn(texel index, triangle index, mesh-space position) for every texel centre
+// ((x + 1/2)/size, (y + 1/2)/size) of a size x size lightmap that a TEXCOORD_1 triangle covers
+// (rows are v down, as Lightmap::At reads them). A brute-force reference raster for tests.
+template <typename Fn>
+void ForEachCoveredTexel(const MeshData& mesh, int size, Fn&& fn) {
+  for (size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
+    const glm::vec2 a = mesh.uv1[mesh.indices[i]] * float(size);
+    const glm::vec2 b = mesh.uv1[mesh.indices[i + 1]] * float(size);
+    const glm::vec2 c = mesh.uv1[mesh.indices[i + 2]] * float(size);
+    const float area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    if (area == 0) continue;
+    for (int y = 0; y < size; ++y) {
+      for (int x = 0; x < size; ++x) {
+        const glm::vec2 p(x + 0.5f, y + 0.5f);
+        const float u = ((c.x - b.x) * (p.y - b.y) - (c.y - b.y) * (p.x - b.x)) / area;
+        const float v = ((a.x - c.x) * (p.y - c.y) - (a.y - c.y) * (p.x - c.x)) / area;
+        if (u < 0 || v < 0 || u + v > 1) continue;
+        fn(static_cast<size_t>(y) * size + x, static_cast<int>(i / 3),
+           u * mesh.positions[mesh.indices[i]] + v * mesh.positions[mesh.indices[i + 1]] +
+               (1 - u - v) * mesh.positions[mesh.indices[i + 2]]);
+      }
+    }
+  }
+}
+
+// A closed box (`closed`, 6 walls) against the same box with one wall removed (`open`, the lit
+// control): every texel of every remaining wall is below 0.1% of the control (+ `abs_floor`),
+// and at least `min_lit_walls` control walls are lit (max texel above `lit_level`).
+inline void ExpectDarkAgainstControl(const std::map<std::string, Lightmap>& closed,
+                                     const std::map<std::string, Lightmap>& open, float lit_level,
+                                     float abs_floor, int min_lit_walls,
+                                     const std::string& context) {
+  ASSERT_EQ(closed.size(), 6u);
+  ASSERT_EQ(open.size(), 5u);
+  int lit_walls = 0;
+  for (const auto& [id, lit] : open) {
+    const Lightmap& dark = closed.at(id);
+    float lit_max = 0;
+    for (int y = 0; y < lit.height; ++y) {
+      for (int x = 0; x < lit.width; ++x) lit_max = std::max(lit_max, lit.At(x, y).r);
+    }
+    lit_walls += lit_max > lit_level;
+    for (int y = 0; y < lit.height; ++y) {
+      for (int x = 0; x < lit.width; ++x) {
+        EXPECT_LE(dark.At(x, y).r, 1e-3f * lit.At(x, y).r + abs_floor)
+            << id << " texel " << x << "," << y << " lit control " << lit.At(x, y).r << " "
+            << context;
+      }
+    }
+  }
+  EXPECT_GE(lit_walls, min_lit_walls) << "the control must light the inside; " << context;
+}
+
 }  // namespace cloudgi::testing
 
 #endif  // CLOUDGI_TESTS_BAKE_TEST_SCENES_H_

@@ -20,3 +20,20 @@ if(CLOUDGI_BUILD_TESTS)
                              BENCH_BINARY="$<TARGET_FILE:bench_direct_lights>")
   add_dependencies(bench_direct_lights_smoke_test bench_direct_lights)
 endif()
+
+# Indirect light on the Cornell box at several lightmap resolutions (issue 4).
+add_executable(bench_indirect indirect.cc)
+target_compile_definitions(bench_indirect PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}"
+                           CLOUDGI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_indirect PRIVATE cloudgi_bake cloudgi_common cloudgi_warnings
+                      absl::strings nlohmann_json::nlohmann_json)
+
+if(CLOUDGI_BUILD_TESTS)
+  # Smoke run (--quick: 16² and 32² per model, 1 bounce, a few seconds on lavapipe): checks the
+  # JSON and that surfels grow with the resolution, not the timings.
+  cloudgi_test(bench_indirect_smoke_test LABELS integration
+               SOURCES indirect_smoke_test.cc LIBS nlohmann_json::nlohmann_json)
+  target_compile_definitions(bench_indirect_smoke_test PRIVATE
+                             BENCH_BINARY="$<TARGET_FILE:bench_indirect>")
+  add_dependencies(bench_indirect_smoke_test bench_indirect)
+endif()

@@ -4,12 +4,11 @@
 #define CLOUDGI_COMMON_SCENE_H_
 
 #include <cstdint>
+#include <glm/glm.hpp>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <glm/glm.hpp>
 
 #include "common/digest.h"
 
@@ -25,7 +24,7 @@ struct Material {
   glm::vec3 emissive_factor{0.0f};    // linear RGB
   Digest emissive_texture;            // sRGB
   int emissive_texcoord = 0;
-  float emissive_strength = 1.0f;     // KHR_materials_emissive_strength multiplier
+  float emissive_strength = 1.0f;  // KHR_materials_emissive_strength multiplier
   AlphaMode alpha_mode = AlphaMode::kOpaque;
   float alpha_cutoff = 0.5f;
   bool double_sided = false;
@@ -48,14 +47,14 @@ enum class LightType { kPoint = 0, kSpot = 1, kDirectional = 2 };
 struct Light {
   std::string id;
   LightType type = LightType::kPoint;
-  glm::vec3 color{1.0f};        // linear RGB
-  float intensity = 1.0f;       // point/spot: cd; directional: lux (illuminance at normal incidence)
-  float range = 0.0f;           // metres; 0 = unbounded (glTF: undefined)
-  float inner_cone_angle = 0.0f;              // radians
-  float outer_cone_angle = 0.7853981634f;     // radians (glTF default pi/4)
-  float source_size = 0.0f;     // radius (m) for point/spot; angular diameter (rad) for the sun
+  glm::vec3 color{1.0f};   // linear RGB
+  float intensity = 1.0f;  // point/spot: cd; directional: lux (illuminance at normal incidence)
+  float range = 0.0f;      // metres; 0 = unbounded (glTF: undefined)
+  float inner_cone_angle = 0.0f;           // radians
+  float outer_cone_angle = 0.7853981634f;  // radians (glTF default pi/4)
+  float source_size = 0.0f;  // radius (m) for point/spot; angular diameter (rad) for the sun
   bool casts_shadows = true;
-  glm::vec3 position{0.0f};     // world space
+  glm::vec3 position{0.0f};                // world space
   glm::vec3 direction{0.0f, 0.0f, -1.0f};  // world space, unit: the way the light travels
 };
 
@@ -75,8 +74,12 @@ struct BakeSettings {
   static constexpr float kDefaultTexelDensity = 16.0f;  // texels per metre
   static constexpr int kDefaultMinSize = 16;
   static constexpr int kDefaultMaxSize = 1024;
-  static constexpr int kMaxSizeLimit = 8192;  // hard cap a request may ask for
-  static constexpr int kDefaultSupersample = 1;
+  static constexpr int kMaxSizeLimit = 8192;     // hard cap a request may ask for
+  static constexpr int kDefaultSupersample = 4;  // the seed's 4x4 (issue 3)
+  // A model's super-sampled raster is baked in chunks of at most this many samples per side
+  // (4 RGBA32F G-buffer images + radiance = 80 MiB per chunk), so memory and every GPU binding
+  // stay bounded whatever the lightmap size.
+  static constexpr int kChunkSamples = 1024;
   // Indirect light (surfels) is computed on a coarser raster: this fraction of the lightmap side.
   static constexpr float kDefaultIndirectResolutionScale = 0.25f;
   // CPU memory for the sun shadow map cache (all suns of a bake together, design §4.3): a map
@@ -95,6 +98,8 @@ struct BakeSettings {
   // Bake-internal: stitch lightmap seams (server/bake/seams.h). Not on the wire; tests turn it
   // off to measure the unstitched seams.
   bool stitch_seams = true;
+  // Bake-internal: chunk side in samples (0 = kChunkSamples). Tests make it small.
+  int chunk_samples = 0;
 };
 
 }  // namespace cloudgi

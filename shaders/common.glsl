@@ -9,6 +9,28 @@ const uint kNoSeed = 0xFFFFFFFFu;
 uint PackTexel(ivec2 p) { return (uint(p.y) << 16) | uint(p.x); }
 ivec2 UnpackTexel(uint s) { return ivec2(int(s & 0xFFFFu), int(s >> 16)); }
 
+// Super-sample tap interleaving (issue 3). With f x f G-buffer samples per texel, the shadow
+// filters of one sample take every (f^2)-th tap of a Vogel disk f^2 times as large, starting at
+// the sample's index inside its texel, so the down-sampled texel sees the whole disk while each
+// sample pays 1/f^2 of it (with a floor of kMinTapsPerSample). `p` is the sample's coordinate
+// in the whole model's G-buffer (chunks start on texel boundaries, so p % f is chunk-free).
+const uint kMinTapsPerSample = 4u;
+struct Taps {
+  uint count;   // taps this sample evaluates
+  uint first;   // index of its first tap on the big disk
+  uint stride;  // f^2
+  uint total;   // taps on the big disk
+};
+Taps InterleavedTaps(uint taps_per_texel_sample, ivec2 p, int f) {
+  Taps t;
+  t.stride = uint(f * f);
+  t.count = max(kMinTapsPerSample, taps_per_texel_sample / t.stride);
+  t.first = uint((p.y % f) * f + (p.x % f));
+  t.total = t.count * t.stride;
+  return t;
+}
+uint TapIndex(Taps t, uint k) { return t.first + k * t.stride; }
+
 // Per-draw data of the G-buffer pass (std140; mirrored by GBufferDraw in gbuffer_pass.cc).
 #define CLOUDGI_GBUFFER_DRAW_BLOCK                                                            \
   layout(set = 0, binding = 0, std140) uniform Draw {                                         \

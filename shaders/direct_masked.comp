@@ -12,11 +12,13 @@ layout(set = 0, binding = 2, rgba32f) uniform image2D radiance;  // rgb, w = cov
 layout(set = 0, binding = 3, std430) readonly buffer Lights { GpuLight lights[]; };
 layout(set = 0, binding = 4, r32f) uniform readonly image2D visibility;
 
-layout(push_constant) uniform Push {
+layout(push_constant) uniform Push {  // the layout of direct_shadowed.comp's
   ivec2 size;
-  uint light;       // index into lights
-  uint view;        // unused (same push layout as direct_shadowed.comp)
+  ivec2 origin;  // unused
+  uint light;    // index into lights
+  uint view;     // unused
   uint accumulate;  // 0: overwrite
+  int supersample;  // unused
 }
 pc;
 

@@ -7,8 +7,9 @@
 // then PCF over a fixed disk of that angular radius. Bias (see Visibility): a normal offset of
 // the lookup point plus a bounded, one-sided receiver-plane term per tap, and a small distance
 // bias for rasterisation rounding. All texel quantities are angles (radians), so they scale
-// with the distance to the light. Loop: 16 + 32 taps per sample (each PCF tap fetches a 2x2
-// block, unrolled), far below lavapipe's 65,535-iteration cut per invocation.
+// with the distance to the light. Loop: at most 16 + 32 taps per sample (each PCF tap fetches a
+// 2x2 block, unrolled), fewer when super-sampled (InterleavedTaps), far below lavapipe's
+// 65,535-iteration cut per invocation.
 #include "common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
@@ -29,12 +30,16 @@ layout(set = 0, binding = 5, std430) readonly buffer Views { ShadowView views[];
 
 layout(push_constant) uniform Push {
   ivec2 size;
+  ivec2 origin;     // this chunk's first sample in the model's G-buffer
   uint light;       // index into lights
   uint view;        // index into views
   uint accumulate;  // 0: overwrite
+  int supersample;  // G-buffer samples per texel per axis (tap interleaving, common.glsl)
 }
 pc;
 
+// The blocker search is not interleaved: each sample's penumbra estimate needs all of its taps
+// (a sample whose few taps missed the blocker would fall back to a hard edge).
 const uint kSearchTaps = 16u;
 const uint kFilterTaps = 32u;
 const float kGoldenAngle = 2.39996323;
@@ -46,6 +51,7 @@ const float kNothing = 1e30;          // stored where no caster was drawn
 
 vec3 g_light;  // light position (world)
 ShadowView g_view;
+Taps g_search, g_filter;  // this sample's share of the two disks
 
 // Face of direction w (from the light): cube faces by major axis (+X -X +Y -Y +Z -Z), matching
 // the frusta PlanShadow builds; a spot light has one face.
@@ -124,9 +130,10 @@ float Visibility(vec3 x, vec3 n) {
     const vec3 w0 = normalize(x_search - g_light);
     const float reference = length(x_search - g_light) - kDistanceBias * texel * d;
     float sum = 0.0, found = 0.0;
-    for (uint k = 0u; k < kSearchTaps; ++k) {
-      const float r = search * sqrt((float(k) + 0.5) / float(kSearchTaps));
-      const float stored = abs(Stored(DiskDirection(w0, t, b, k, kSearchTaps, search)));
+    for (uint k = 0u; k < g_search.count; ++k) {
+      const uint i = TapIndex(g_search, k);
+      const float r = search * sqrt((float(i) + 0.5) / float(g_search.total));
+      const float stored = abs(Stored(DiskDirection(w0, t, b, i, g_search.total, search)));
       if (stored < reference - r * d) {
         sum += stored;
         found += 1.0;
@@ -153,15 +160,16 @@ float Visibility(vec3 x, vec3 n) {
   const float centre = length(lookup - g_light);
   const float plane = dot(n, lookup - g_light);  // < 0: the plane faces the light
   float lit = 0.0;
-  for (uint k = 0u; k < kFilterTaps; ++k) {
-    const vec3 w = DiskDirection(w0, t, b, k, kFilterTaps, radius);
-    const float lateral = radius * sqrt((float(k) + 0.5) / float(kFilterTaps)) * centre;
+  for (uint k = 0u; k < g_filter.count; ++k) {
+    const uint i = TapIndex(g_filter, k);
+    const vec3 w = DiskDirection(w0, t, b, i, g_filter.total, radius);
+    const float lateral = radius * sqrt((float(i) + 0.5) / float(g_filter.total)) * centre;
     const float dn = dot(n, w);
     const float rise = dn < -1e-4 ? clamp(plane / dn - centre, -lateral, 0.0) : 0.0;
     const float reference = centre + rise - kDistanceBias * texel * d;
     lit += Lit(w, reference);
   }
-  return lit / float(kFilterTaps);
+  return lit / float(g_filter.count);
 }
 
 void main() {
@@ -173,6 +181,8 @@ void main() {
     const GpuLight light = lights[pc.light];
     g_view = views[pc.view];
     g_light = light.position_type.xyz;
+    g_search = InterleavedTaps(kSearchTaps, pc.origin + p, 1);  // see kSearchTaps
+    g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample);
     const vec3 n = imageLoad(g_normal, p).xyz;
     vec3 to_light;
     const vec3 unshadowed = LightRadiance(light, position.xyz, n, to_light);

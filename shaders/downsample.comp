@@ -1,14 +1,16 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Super-sample -> texel: the mean radiance of the covered samples of each factor x factor block;
-// w = the covered fraction (0 = uncovered, filled later by the gutter).
+// w = the covered fraction (0 = uncovered, filled later by the gutter). One dispatch per G-buffer
+// chunk, written at the chunk's place in the model's texel image.
 #include "common.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D samples;
 layout(set = 0, binding = 1, rgba32f) uniform writeonly image2D texels;
 layout(push_constant) uniform Push {
-  ivec2 size;  // of `texels`
+  ivec2 size;    // texels of this chunk (samples' size / factor)
+  ivec2 origin;  // where the chunk's first texel goes in `texels`
   int factor;
 }
 pc;
@@ -28,5 +30,5 @@ void main() {
     }
   }
   const float n = float(pc.factor * pc.factor);
-  imageStore(texels, p, covered > 0 ? vec4(sum / float(covered), float(covered) / n) : vec4(0.0));
+  imageStore(texels, pc.origin + p, covered > 0 ? vec4(sum / float(covered), float(covered) / n) : vec4(0.0));
 }

@@ -7,7 +7,11 @@
 // Visibility is PCSS-style like direct_shadowed.comp, but all rays are parallel: lateral
 // quantities are map texels, depths metres. A blocker `depth` metres above the receiver hides
 // part of a sun of angular radius a within depth * tan(a) of it. Loop: 16 + 32 x 4 (block
-// fetches, see Lit) = 144 iterations per sample, far below lavapipe's 65,535.
+// fetches, see Lit) = 144 iterations per sample at most (fewer when super-sampled, see
+// InterleavedTaps), far below lavapipe's 65,535.
+#extension GL_GOOGLE_include_directive : require
+#include "common.glsl"
+
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
@@ -24,10 +28,13 @@ layout(push_constant) uniform Push {
   ivec4 core;    // samples projecting into [x0, x1) x [y0, y1) belong to this dispatch
   ivec2 size;    // G-buffer size
   int first;     // 1: samples outside the core get 1 (lit); later chunks overwrite theirs
-  int pad;
+  int supersample;  // G-buffer samples per texel per axis (tap interleaving, common.glsl)
+  ivec2 origin;   // this G-buffer chunk's first sample in the model's G-buffer
 }
 pc;
 
+// The blocker search is not interleaved: each sample's penumbra estimate needs all of its taps
+// (a sample whose few taps missed the blocker would fall back to a hard edge).
 const uint kSearchTaps = 16u;
 const uint kFilterTaps = 32u;
 const float kGoldenAngle = 2.39996323;
@@ -69,6 +76,8 @@ vec2 MapUv(vec3 p) {
 }
 float Depth(vec3 p) { return dot(pc.axis_z.xyz, p) + pc.axis_z.w; }
 
+Taps g_search, g_filter;  // this sample's share of the two disks
+
 // Tap k of `count` on a fixed Vogel disk of radius `radius` (texels).
 vec2 Disk(uint k, uint count, float radius) {
   const float r = radius * sqrt((float(k) + 0.5) / float(count));
@@ -89,8 +98,8 @@ float Visibility(vec3 x, vec3 n) {
     const vec2 uv = MapUv(x_search);
     const float reference = Depth(x_search) - kDistanceBias * texel;
     float sum = 0.0, found = 0.0;
-    for (uint k = 0u; k < kSearchTaps; ++k) {
-      const vec2 o = Disk(k, kSearchTaps, kMaxFilterTexels);
+    for (uint k = 0u; k < g_search.count; ++k) {
+      const vec2 o = Disk(TapIndex(g_search, k), g_search.total, kMaxFilterTexels);
       const float stored = Stored(uv + o);
       if (stored < reference - max(length(o) * texel / tan_source, length(o) * texel)) {
         sum += stored;
@@ -113,14 +122,14 @@ float Visibility(vec3 x, vec3 n) {
   const float centre = Depth(lookup);
   const float dn = dot(n, d);  // < 0: the receiver faces the sun
   float lit = 0.0;
-  for (uint k = 0u; k < kFilterTaps; ++k) {
-    const vec2 o = Disk(k, kFilterTaps, radius);
+  for (uint k = 0u; k < g_filter.count; ++k) {
+    const vec2 o = Disk(TapIndex(g_filter, k), g_filter.total, radius);
     const float lateral = length(o) * texel;
     const vec3 o_world = (o.x * right + o.y * up) * texel;
     const float rise = dn < -1e-4 ? clamp(-dot(n, o_world) / dn, -lateral, 0.0) : 0.0;
     lit += Lit(uv + o, centre + rise - kDistanceBias * texel);
   }
-  return lit / float(kFilterTaps);
+  return lit / float(g_filter.count);
 }
 
 void main() {
@@ -130,6 +139,8 @@ void main() {
   const ivec2 t = ivec2(floor(MapUv(position.xyz)));
   const bool mine = all(greaterThanEqual(t, pc.core.xy)) && all(lessThan(t, pc.core.zw));
   if (position.w > 0.0 && mine) {
+    g_search = InterleavedTaps(kSearchTaps, pc.origin + p, 1);  // see kSearchTaps
+    g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample);
     imageStore(mask, p, vec4(Visibility(position.xyz, imageLoad(g_normal, p).xyz)));
   } else if (pc.first != 0) {
     // Uncovered samples, and those outside every chunk, stay lit; a later chunk that owns a

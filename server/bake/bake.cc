@@ -1,9 +1,11 @@
 // Bake(): validation and the UV overlap refusal (CPU), then the shadow maps of every shadowed
 // point/spot light and the tiled, CPU-cached maps of every shadowed sun (once per bake), then
-// per model (in scene order) G-buffer -> [sun shadow masks] -> direct light (+ shadows) ->
-// [downsample] -> gutter -> readback, on one Vulkan context per call.
+// per model (in scene order) and per chunk of its super-sampled raster G-buffer -> [sun shadow
+// masks] -> direct light (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on
+// one Vulkan context per call.
 #include "server/bake/bake.h"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <utility>
@@ -47,6 +49,13 @@ absl::StatusOr<Passes> CreatePasses(const gpu::Context& ctx) {
                 std::move(shadow),  std::move(sun),    std::move(textures)};
 }
 
+// Shadow map texels per lightmap texel (per axis): the supersample factor, but at most 2. A map
+// finer than twice the texel grid buys nothing after the down-sample (the interleaved PCF taps
+// of a texel's 4x4 samples filter it anyway) and would cost 4x the memory and raster time.
+float ShadowSamplesPerTexel(const BakeSettings& settings) {
+  return static_cast<float>(std::min(settings.supersample, 2));
+}
+
 // Reports one model's stages as fractions of the whole bake.
 struct Reporter {
   const BakeProgressFn& fn;
@@ -77,30 +86,44 @@ Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<flo
   return lm;
 }
 
-absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
-                                   const ShadowMapPass::Maps& shadows,
-                                   const std::vector<SunShadowMap>& suns, const Model& model,
-                                   int size, const Reporter& report,
-                                   std::vector<BakeWarning>* warnings,
-                                   const IndirectLight* indirect) {
+// One chunk of a model's super-sampled raster (samples), as BakeModel processes it.
+struct SampleChunk {
+  glm::ivec2 origin;  // first sample
+  glm::ivec2 size;    // samples, a multiple of the supersample factor
+};
+
+// The model's samples x samples raster cut into chunks of at most `limit`² samples on texel
+// boundaries, row-major (the order is fixed: results do not depend on it anyway).
+std::vector<SampleChunk> SampleChunks(int samples, int factor, int limit) {
+  const int side = std::max(1, limit / factor) * factor;
+  std::vector<SampleChunk> chunks;
+  for (int y = 0; y < samples; y += side) {
+    for (int x = 0; x < samples; x += side) {
+      chunks.push_back({{x, y}, {std::min(side, samples - x), std::min(side, samples - y)}});
+    }
+  }
+  return chunks;
+}
+
+// G-buffer -> [sun masks] -> direct -> [indirect] -> down-sample of one chunk of a model, into
+// its place in `texels` (the model's RGBA32F texel image).
+absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
+                       const ShadowMapPass::Maps& shadows, const std::vector<SunShadowMap>& suns,
+                       const Model& model, const std::vector<const Material*>& materials,
+                       const SampleChunk& chunk, int samples, const IndirectLight* indirect,
+                       const gpu::Image& texels) {
   const MeshData& mesh = input.meshes.at(model.mesh.hash);
   const std::string what = absl::StrCat("model '", model.id, "'");
-  std::vector<const Material*> materials;
-  for (const std::string& id : model.material_ids) {
-    materials.push_back(id.empty() ? nullptr : &input.scene.materials.at(id));
-  }
   const int factor = input.settings.supersample;
-  const uint32_t samples = static_cast<uint32_t>(size * factor);
-  const uint32_t texels = static_cast<uint32_t>(size);
-  const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
-  const VkFormat format = GBuffer::kFormat;
-
-  report("gbuffer", 0.0);
-  ASSIGN_OR_RETURN(GBuffer gbuffer, GBuffer::Create(ctx, samples, samples));
+  const uint32_t w = static_cast<uint32_t>(chunk.size.x), h = static_cast<uint32_t>(chunk.size.y);
+  ASSIGN_OR_RETURN(GBuffer gbuffer, GBuffer::Create(ctx, w, h));
+  gbuffer.origin = chunk.origin;
+  gbuffer.extent = glm::ivec2(samples);
+  gbuffer.supersample = factor;
   RETURN_IF_ERROR(
       passes.gbuffer.Run(ctx, model, mesh, materials, input.textures, passes.textures, gbuffer));
-  report("direct", 0.3);
-  ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, samples, samples, format, usage));
+  const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, w, h, GBuffer::kFormat, usage));
   std::vector<std::string> light_ids;
   const Bounds bounds = WorldBounds(mesh.positions, model.world);
   const std::vector<GpuLight> lights = LightsFor(input.scene, bounds, &light_ids);
@@ -115,16 +138,47 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   RETURN_IF_ERROR(
       passes.direct.Run(ctx, what, gbuffer, lights, light_ids, &shadows, masks, radiance));
   if (indirect != nullptr) RETURN_IF_ERROR(indirect->AddTo(ctx, what, gbuffer, radiance));
-  gpu::Image downsampled;
-  const gpu::Image* lit = &radiance;
-  if (factor > 1) {
-    ASSIGN_OR_RETURN(downsampled, gpu::Image::Create(ctx, texels, texels, format, usage));
-    RETURN_IF_ERROR(passes.downsample.Run(ctx, what, radiance, factor, downsampled));
-    lit = &downsampled;
+  return passes.downsample.Run(ctx, what, radiance, factor, chunk.origin / factor, texels);
+}
+
+absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
+                                   const ShadowMapPass::Maps& shadows,
+                                   const std::vector<SunShadowMap>& suns, const Model& model,
+                                   int size, const Reporter& report,
+                                   std::vector<BakeWarning>* warnings,
+                                   const IndirectLight* indirect) {
+  const std::string what = absl::StrCat("model '", model.id, "'");
+  std::vector<const Material*> materials;
+  for (const std::string& id : model.material_ids) {
+    materials.push_back(id.empty() ? nullptr : &input.scene.materials.at(id));
   }
-  report("gutter", 0.7);
+  const int factor = input.settings.supersample;
+  const int samples = size * factor;
+  const uint32_t texels = static_cast<uint32_t>(size);
+  const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  const VkFormat format = GBuffer::kFormat;
+
+  const uint32_t max_viewport = std::min(ctx.properties().limits.maxViewportDimensions[0],
+                                         ctx.properties().limits.maxViewportDimensions[1]);
+  if (static_cast<uint32_t>(samples) > max_viewport) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, ": lightmap size x supersample = ", samples,
+                     " samples per side exceeds this "
+                     "device's viewport limit of ",
+                     max_viewport, " (lower --supersample or the lightmap size)"));
+  }
+  ASSIGN_OR_RETURN(gpu::Image lit, gpu::Image::Create(ctx, texels, texels, format, usage));
+  const int limit =
+      input.settings.chunk_samples > 0 ? input.settings.chunk_samples : BakeSettings::kChunkSamples;
+  const std::vector<SampleChunk> chunks = SampleChunks(samples, factor, limit);
+  for (size_t c = 0; c < chunks.size(); ++c) {
+    report("direct", 0.8 * static_cast<double>(c) / static_cast<double>(chunks.size()));
+    RETURN_IF_ERROR(BakeChunk(ctx, passes, input, shadows, suns, model, materials, chunks[c],
+                              samples, indirect, lit));
+  }
+  report("gutter", 0.8);
   ASSIGN_OR_RETURN(gpu::Image result, gpu::Image::Create(ctx, texels, texels, format, usage));
-  RETURN_IF_ERROR(passes.gutter.Run(ctx, what, *lit, result));
+  RETURN_IF_ERROR(passes.gutter.Run(ctx, what, lit, result));
   report("readback", 0.9);
   std::vector<float> rgba(static_cast<size_t>(texels) * texels * 4);
   RETURN_IF_ERROR(gpu::DownloadImage(ctx, result, VK_IMAGE_LAYOUT_GENERAL,
@@ -189,10 +243,10 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   for (const auto& [id, model] : input.scene.models) {
     const MeshData& mesh = input.meshes.at(model.mesh.hash);
     sizes.push_back(LightmapSizeFor(model, mesh, input.settings));
-    // Shadow maps resolve G-buffer samples, not texels: supersample x the texel density.
-    extents.push_back({&model, WorldBounds(mesh.positions, model.world),
-                       input.settings.supersample * LightmapDensity(model, mesh, sizes.back(),
-                                                                    input.settings.texel_density)});
+    extents.push_back(
+        {&model, WorldBounds(mesh.positions, model.world),
+         ShadowSamplesPerTexel(input.settings) *
+             LightmapDensity(model, mesh, sizes.back(), input.settings.texel_density)});
   }
   // Every shadow map (point, spot, sun) draws from the same caster geometry.
   ASSIGN_OR_RETURN(const CasterGeometry casters,

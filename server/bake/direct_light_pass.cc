@@ -15,14 +15,21 @@ struct DirectPush {
   uint32_t first_light, light_count, accumulate;
 };
 
+// Mirror of Push in shaders/direct_shadowed.comp (and direct_masked.comp).
 struct ShadowedPush {
   int32_t width, height;
+  glm::ivec2 origin;  // the G-buffer chunk's first sample in the model's raster
   uint32_t light, view, accumulate;
+  int32_t supersample;
 };
+static_assert(sizeof(ShadowedPush) == 32);
 
 struct DownsamplePush {
-  int32_t width, height, factor;
+  int32_t width, height;  // of the chunk, in texels
+  glm::ivec2 origin;      // texels
+  int32_t factor;
 };
+static_assert(sizeof(DownsamplePush) == 20);
 
 VkDescriptorSetLayoutBinding Binding(uint32_t binding, VkDescriptorType type) {
   return {binding, type, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
@@ -170,13 +177,14 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
       vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
       first += count;
     } while (first < unshadowed);
-    RecordShadowed(cmd, w, h, shadowed, shadowed_sets);
+    RecordShadowed(cmd, gbuffer, shadowed, shadowed_sets);
   });
 }
 
-void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h,
+void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, const GBuffer& gbuffer,
                                      const std::vector<Shadowed>& shadowed,
                                      const std::vector<VkDescriptorSet>& sets) const {
+  const uint32_t w = gbuffer.position.width(), h = gbuffer.position.height();
   for (size_t k = 0; k < shadowed.size(); ++k) {
     const gpu::ComputePipeline& pipeline =
         shadowed[k].mask != nullptr ? masked_pipeline_ : shadowed_pipeline_;
@@ -184,8 +192,13 @@ void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.handle());
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.layout(), 0, 1, &sets[k],
                             0, nullptr);
-    const ShadowedPush push{static_cast<int32_t>(w), static_cast<int32_t>(h), shadowed[k].light,
-                            static_cast<uint32_t>(shadowed[k].map), 1u};
+    const ShadowedPush push{static_cast<int32_t>(w),
+                            static_cast<int32_t>(h),
+                            gbuffer.origin,
+                            shadowed[k].light,
+                            static_cast<uint32_t>(shadowed[k].map),
+                            1u,
+                            gbuffer.supersample};
     vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);
     vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
   }
@@ -205,7 +218,7 @@ absl::StatusOr<DownsamplePass> DownsamplePass::Create(const gpu::Context& ctx) {
 }
 
 absl::Status DownsamplePass::Run(const gpu::Context& ctx, absl::string_view what,
-                                 const gpu::Image& samples, int factor,
+                                 const gpu::Image& samples, int factor, glm::ivec2 origin,
                                  const gpu::Image& texels) const {
   ASSIGN_OR_RETURN(gpu::DescriptorPool pool,
                    gpu::DescriptorPool::Create(ctx, 1, {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 2}}));
@@ -216,13 +229,18 @@ absl::Status DownsamplePass::Run(const gpu::Context& ctx, absl::string_view what
       .BindImage(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, texels.view(), VK_NULL_HANDLE,
                  VK_IMAGE_LAYOUT_GENERAL)
       .Update(ctx);
-  const uint32_t w = texels.width(), h = texels.height();
+  const uint32_t w = samples.width() / static_cast<uint32_t>(factor);
+  const uint32_t h = samples.height() / static_cast<uint32_t>(factor);
   return ctx.Submit(absl::StrCat("downsample of ", what), [&](VkCommandBuffer cmd) {
-    gpu::DiscardToGeneral(cmd, texels);
+    if (origin == glm::ivec2(0)) {
+      gpu::DiscardToGeneral(cmd, texels);
+    } else {
+      gpu::ComputeToComputeBarrier(cmd);
+    }
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout(), 0, 1, &set, 0,
                             nullptr);
-    const DownsamplePush push{static_cast<int32_t>(w), static_cast<int32_t>(h), factor};
+    const DownsamplePush push{static_cast<int32_t>(w), static_cast<int32_t>(h), origin, factor};
     vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push),
                        &push);
     vkCmdDispatch(cmd, Groups(w), Groups(h), 1);

@@ -60,7 +60,7 @@ class DirectLightPass {
                         const ShadowMapPass::Maps* shadows,
                         const std::map<std::string, const gpu::Image*>& masks,
                         std::vector<GpuLight>* ordered, std::vector<Shadowed>* shadowed);
-  void RecordShadowed(VkCommandBuffer cmd, uint32_t w, uint32_t h,
+  void RecordShadowed(VkCommandBuffer cmd, const GBuffer& gbuffer,
                       const std::vector<Shadowed>& shadowed,
                       const std::vector<VkDescriptorSet>& sets) const;
 
@@ -79,10 +79,11 @@ class DirectLightPass {
 class DownsamplePass {
  public:
   static absl::StatusOr<DownsamplePass> Create(const gpu::Context& ctx);
-  // `samples` in GENERAL; `texels` (RGBA32F, samples' size / factor) any layout before,
-  // GENERAL after.
+  // Writes one chunk: the samples' size / factor texels at `origin` of `texels` (RGBA32F, in
+  // GENERAL after). `samples` in GENERAL. The chunk at origin (0, 0) goes first: it takes
+  // `texels` from any layout (contents discarded); later chunks keep what earlier ones wrote.
   absl::Status Run(const gpu::Context& ctx, absl::string_view what, const gpu::Image& samples,
-                   int factor, const gpu::Image& texels) const;
+                   int factor, glm::ivec2 origin, const gpu::Image& texels) const;
 
  private:
   gpu::DescriptorSetLayout layout_;

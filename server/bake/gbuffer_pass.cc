@@ -209,7 +209,14 @@ void GBufferPass::Record(VkCommandBuffer cmd, const MeshData& mesh, const DrawRe
   rendering.pColorAttachments = attachments;
   vkCmdBeginRendering(cmd, &rendering);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.handle());
-  const VkViewport viewport{0.0f, 0.0f, static_cast<float>(w), static_cast<float>(h), 0.0f, 1.0f};
+  // The whole raster's viewport, shifted so this chunk's samples land on the images.
+  const glm::ivec2 extent = target.extent.x > 0 ? target.extent : glm::ivec2(w, h);
+  const VkViewport viewport{static_cast<float>(-target.origin.x),
+                            static_cast<float>(-target.origin.y),
+                            static_cast<float>(extent.x),
+                            static_cast<float>(extent.y),
+                            0.0f,
+                            1.0f};
   const VkRect2D scissor{{0, 0}, {w, h}};
   vkCmdSetViewport(cmd, 0, 1, &viewport);
   vkCmdSetScissor(cmd, 0, 1, &scissor);

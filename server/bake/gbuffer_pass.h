@@ -3,6 +3,7 @@
 #ifndef CLOUDGI_SERVER_BAKE_GBUFFER_PASS_H_
 #define CLOUDGI_SERVER_BAKE_GBUFFER_PASS_H_
 
+#include <glm/glm.hpp>
 #include <map>
 #include <string>
 #include <vector>
@@ -26,6 +27,14 @@ struct GBuffer {
   gpu::Image normal;    // unit world normal
   gpu::Image albedo;    // linear rgb, alpha
   gpu::Image emission;  // linear rgb (cd/m^2)
+
+  // Where these images sit in the model's whole super-sampled raster: big lightmaps are baked
+  // in chunks of at most kChunkSamples² samples, so no image or buffer grows with the lightmap
+  // (lavapipe binds at most 128 MiB of storage buffer). Sample (x, y) here is sample
+  // origin + (x, y) of a raster of `extent` samples; extent 0 = these images are the raster.
+  glm::ivec2 origin{0};
+  glm::ivec2 extent{0};
+  int supersample = 1;  // samples per texel per axis
 };
 
 // Decoded textures uploaded once per bake as R8G8B8A8_SRGB (sampling linearises them), plus a

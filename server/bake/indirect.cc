@@ -168,11 +168,16 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx,
   }
   const int gathers = std::max(1, bounces);
   for (int k = 1; k <= gathers; ++k) {
+    // One "octree" and one "gather" event per bounce: benchmarks time the stages by them.
     if (progress) {
-      progress({"indirect", 0.0,
+      progress({"octree", 0.0,
                 absl::StrCat("bounce ", k, " of ", gathers, ": ", surfels.size(), " surfels")});
     }
     ASSIGN_OR_RETURN(const Octree tree, BuildOctree(ctx, surfels, bounds));
+    if (progress) {
+      progress({"gather", 0.0,
+                absl::StrCat("bounce ", k, " of ", gathers, ": ", surfels.size(), " receivers")});
+    }
     ASSIGN_OR_RETURN(e_in, GatherIrradiance(ctx, tree, surfels, receivers, options));
     for (size_t i = 0; i < surfels.size(); ++i) {
       surfels[i].radiosity = surfels[i].emission + surfels[i].albedo * (direct[i] + e_in[i]);
@@ -254,6 +259,7 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   }
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
                    SolveBounces(ctx, surfels, direct, input, progress));
+  if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
   return FromSurfels(ctx, std::move(surfels), std::move(e_in));
 }
 

@@ -79,7 +79,8 @@ class IndirectLight {
   glm::vec3 Interpolate(const glm::vec3& p, const glm::vec3& n) const;
 
   // Adds E_indirect / π to the rgb of every covered sample (w > 0) of `radiance` (RGBA32F,
-  // GENERAL, the size of `gbuffer`), before down-sampling and the gutter.
+  // GENERAL, the size of `gbuffer`), before down-sampling and the gutter: one value per texel
+  // (gbuffer.supersample² samples), interpolated at their mean position and normal.
   absl::Status AddTo(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
                      const gpu::Image& radiance) const;
 

@@ -139,11 +139,35 @@ absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view wha
                                        VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, out->data(),
                                        count * sizeof(glm::vec4)));
   }
+  // Indirect light is smooth at texel scale: one interpolation per texel, at the mean position
+  // and normal of its covered samples, shared by them (chunks start on texel boundaries).
+  const uint32_t f = static_cast<uint32_t>(std::max(1, gbuffer.supersample));
   std::vector<glm::vec4> add(count, glm::vec4(0.0f));
-  for (size_t i = 0; i < count; ++i) {
-    const float len = glm::length(glm::vec3(nrm[i]));
-    if (!(pos[i].w > 0) || !(len > 0.5f)) continue;
-    add[i] = glm::vec4(Interpolate(glm::vec3(pos[i]), glm::vec3(nrm[i]) / len) * kInvPi, 0.0f);
+  for (uint32_t ty = 0; ty * f < h; ++ty) {
+    for (uint32_t tx = 0; tx * f < w; ++tx) {
+      glm::dvec3 p_sum(0.0), n_sum(0.0);
+      int covered = 0;
+      for (uint32_t y = ty * f; y < std::min(h, ty * f + f); ++y) {
+        for (uint32_t x = tx * f; x < std::min(w, tx * f + f); ++x) {
+          const size_t i = static_cast<size_t>(y) * w + x;
+          if (!(pos[i].w > 0) || !(glm::length(glm::vec3(nrm[i])) > 0.5f)) continue;
+          p_sum += glm::dvec3(pos[i]);
+          n_sum += glm::dvec3(nrm[i]);
+          ++covered;
+        }
+      }
+      const double len = glm::length(n_sum);
+      if (covered == 0 || !(len > 1e-6)) continue;
+      const glm::vec4 e(
+          Interpolate(glm::vec3(p_sum / static_cast<double>(covered)), glm::vec3(n_sum / len)) *
+              kInvPi,
+          0.0f);
+      for (uint32_t y = ty * f; y < std::min(h, ty * f + f); ++y) {
+        for (uint32_t x = tx * f; x < std::min(w, tx * f + f); ++x) {
+          add[static_cast<size_t>(y) * w + x] = e;
+        }
+      }
+    }
   }
   ASSIGN_OR_RETURN(gpu::Buffer buffer, gpu::Buffer::Create(ctx, count * sizeof(glm::vec4),
                                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));

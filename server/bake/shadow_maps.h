@@ -37,7 +37,7 @@ inline constexpr int64_t kShadowTexelBudget = int64_t{64} << 20;
 struct ModelExtent {
   const Model* model = nullptr;
   Bounds bounds;         // world, metres
-  double density = 0.0;  // G-buffer samples per metre on its surface (texels x supersample)
+  double density = 0.0;  // shadow samples per metre on its surface (texels x min(supersample, 2))
 };
 
 // std430 mirror of ShadowView in shaders/direct_shadowed.comp.

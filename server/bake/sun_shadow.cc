@@ -21,15 +21,16 @@ int g_tile_override = 0;
 struct SunMaskPush {
   glm::vec4 axis_u;  // u (texels) = dot(xyz, p) + w
   glm::vec4 axis_v;
-  glm::vec4 axis_z;   // depth (m) = dot(xyz, p) + w
-  glm::vec4 params;   // x = texel (m), y = tan(source radius)
-  glm::ivec4 region;  // uploaded cache region: origin x, y; size x, y (map texels)
-  glm::ivec4 core;    // samples projecting into [x0, x1) x [y0, y1) are computed here
-  glm::ivec2 size;    // G-buffer size
-  int32_t first;      // 1: also write 1 (lit) to samples outside the core
-  int32_t pad;
+  glm::vec4 axis_z;     // depth (m) = dot(xyz, p) + w
+  glm::vec4 params;     // x = texel (m), y = tan(source radius)
+  glm::ivec4 region;    // uploaded cache region: origin x, y; size x, y (map texels)
+  glm::ivec4 core;      // samples projecting into [x0, x1) x [y0, y1) are computed here
+  glm::ivec2 size;      // G-buffer size
+  int32_t first;        // 1: also write 1 (lit) to samples outside the core
+  int32_t supersample;  // G-buffer samples per texel per axis
+  glm::ivec2 origin;    // the G-buffer chunk's first sample in the model's raster
 };
-static_assert(sizeof(SunMaskPush) == 112);
+static_assert(sizeof(SunMaskPush) == 120);
 
 struct Chunk {
   glm::ivec4 core;    // x0, y0, x1, y1 (exclusive)
@@ -226,6 +227,8 @@ absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::st
   push.axis_z = glm::vec4(p.forward, static_cast<float>(-p.depth_origin));
   push.params = glm::vec4(static_cast<float>(p.texel), std::tan(p.source_radius), 0, 0);
   push.size = glm::ivec2(static_cast<int>(w), static_cast<int>(h));
+  push.supersample = gbuffer.supersample;
+  push.origin = gbuffer.origin;
   const std::vector<Chunk> chunks = ChunksFor(p, bounds);
   std::vector<float> region;
   for (size_t c = 0; c < chunks.size(); ++c) {

@@ -152,7 +152,7 @@ absl::Status ValidateModel(const BakeInput& input, const std::string& key, const
   if (samples > kMaxSamplesPerSide) {
     return Bad("model", key,
                absl::StrCat("lightmap size x supersample = ", samples, " samples per side exceeds ",
-                            kMaxSamplesPerSide));
+                            kMaxSamplesPerSide, " (lower --supersample or the lightmap size)"));
   }
   return absl::OkStatus();
 }

@@ -7,8 +7,11 @@
 
 namespace cloudgi {
 
-// Largest super-sampled G-buffer side (samples per axis) a bake may ask for.
-inline constexpr int kMaxSamplesPerSide = 8192;
+// Largest super-sampled raster side (samples per axis) a bake may ask for: the G-buffer pass
+// draws every chunk through a viewport of the whole raster, and 16384 is lavapipe's
+// maxViewportDimensions (BakeModel checks the device's own limit too). The images themselves
+// are chunks of at most BakeSettings::kChunkSamples per side.
+inline constexpr int kMaxSamplesPerSide = 16384;
 
 absl::Status ValidateBakeSettings(const BakeSettings& settings);
 absl::Status ValidateBakeInput(const BakeInput& input);

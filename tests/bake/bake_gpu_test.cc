@@ -19,6 +19,7 @@ using ::testing::HasSubstr;
 using testing::PointRadiance;
 using testing::Quad;
 using testing::QuadTexelCentre;
+using testing::QuadTexelMean;
 
 constexpr float kPi = 3.14159265358979f;
 constexpr float kSide = 10.0f;  // metres
@@ -102,7 +103,10 @@ TEST(DirectLightTest, SpotConeAndAxis) {
   int outside = 0;
   for (int y = 0; y < kRes; ++y) {
     for (int x = 0; x < kRes; ++x) {
-      const float want = PointRadiance(l, QuadTexelCentre(kSide, kRes, x, y), {0, 1, 0});
+      const float want =
+          QuadTexelMean(kSide, kRes, x, y, in.settings.supersample, [&](glm::vec3 p) {
+            return PointRadiance(l, p, {0, 1, 0});
+          });
       if (want == 0.0f) {
         EXPECT_EQ(lm.At(x, y).r, 0.0f) << x << "," << y;
         ++outside;
@@ -124,13 +128,15 @@ TEST(DirectLightTest, RangeWindow) {
   int beyond = 0;
   for (int y = 0; y < kRes; ++y) {
     for (int x = 0; x < kRes; ++x) {
-      const glm::vec3 p = QuadTexelCentre(kSide, kRes, x, y);
-      if (glm::length(l.position - p) >= l.range) {
+      const float want =
+          QuadTexelMean(kSide, kRes, x, y, in.settings.supersample, [&](glm::vec3 p) {
+            return PointRadiance(l, p, {0, 1, 0});
+          });
+      if (want == 0.0f) {  // every sample of the texel beyond the range
         EXPECT_EQ(lm.At(x, y).r, 0.0f) << x << "," << y;
         ++beyond;
       } else {
-        EXPECT_NEAR(lm.At(x, y).r, PointRadiance(l, p, {0, 1, 0}),
-                    0.01f * PointRadiance(l, p, {0, 1, 0}) + 1e-4f);
+        EXPECT_NEAR(lm.At(x, y).r, want, 0.01f * want + 1e-4f) << x << "," << y;
       }
     }
   }
@@ -208,9 +214,13 @@ TEST(GutterTest, UncoveredTexelsTakeANearbyCoveredValue) {
   l.position = {1.0f, 1.5f, -2.0f};
   l.intensity = 30.0f;
   const Lightmap lm = BakeOne(in);
-  auto covered = [](int x, int y) {
-    const float u = (x + 0.5f) / kRes, v = (y + 0.5f) / kRes;
-    return u > 0.25f && u < 0.7f && v > 0.25f && v < 0.7f;
+  // A texel is covered when any of its sample centres is on the island.
+  const int f = in.settings.supersample;
+  auto covered = [f](int x, int y) {
+    return QuadTexelMean(1.0f, kRes, x, y, f, [](glm::vec3 p) {
+             const float u = p.x + 0.5f, v = p.z + 0.5f;
+             return u > 0.25f && u < 0.7f && v > 0.25f && v < 0.7f ? 1.0f : 0.0f;
+           }) > 0.0f;
   };
   int uncovered = 0;
   for (int y = 0; y < kRes; ++y) {

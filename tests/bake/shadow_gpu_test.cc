@@ -26,6 +26,7 @@ using testing::ExpectDarkAgainstControl;
 using testing::PointRadiance;
 using testing::Quad;
 using testing::QuadTexelCentre;
+using testing::QuadTexelMean;
 using testing::Wall;
 
 constexpr int kBoxRes = 32;
@@ -123,7 +124,10 @@ TEST(ShadowTest, LitPlaneHasNoAcne) {
       const Lightmap lm = BakeAll(in).at("floor");
       for (int y = 0; y < kRes; ++y) {
         for (int x = 0; x < kRes; ++x) {
-          const float want = PointRadiance(l, QuadTexelCentre(kSide, kRes, x, y), {0, 1, 0});
+          const float want =
+              QuadTexelMean(kSide, kRes, x, y, in.settings.supersample, [&](glm::vec3 p) {
+                return PointRadiance(l, p, {0, 1, 0});
+              });
           EXPECT_GE(lm.At(x, y).r, 0.99f * want - 1e-7f)
               << "texel " << x << "," << y << " light at " << position.y << " source " << source;
         }
@@ -171,7 +175,10 @@ TEST(ShadowTest, SpotShadowFallsWhereTheProjectionSays) {
   for (int y = 0; y < kRes; ++y) {
     for (int x = 0; x < kRes; ++x) {
       const glm::vec3 p = QuadTexelCentre(SpotScene::kSide, kRes, x, y);
-      const float want = PointRadiance(l, p, {0, 1, 0});
+      const float want = QuadTexelMean(SpotScene::kSide, kRes, x, y, scene.in.settings.supersample,
+                                       [&](glm::vec3 q) {
+                                         return PointRadiance(l, q, {0, 1, 0});
+                                       });
       const float got = lm.At(x, y).r;
       const float sd = scene.ShadowDistance(p);
       if (sd < -kMargin) {
@@ -201,7 +208,10 @@ TEST(ShadowTest, SourceSizeGivesThePenumbraOfADiskLight) {
   for (int y = 0; y < kRes; ++y) {
     for (int x = 0; x < kRes; ++x) {
       const glm::vec3 p = QuadTexelCentre(SpotScene::kSide, kRes, x, y);
-      const float want = PointRadiance(l, p, {0, 1, 0});
+      const float want = QuadTexelMean(SpotScene::kSide, kRes, x, y, scene.in.settings.supersample,
+                                       [&](glm::vec3 q) {
+                                         return PointRadiance(l, q, {0, 1, 0});
+                                       });
       const float got = lm.At(x, y).r;
       const float sd = scene.ShadowDistance(p);
       // Along the straight parts of the edge (not near the square's corners).

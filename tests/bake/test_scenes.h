@@ -57,6 +57,20 @@ inline glm::vec3 QuadTexelCentre(float side, int n, int x, int y) {
   return {-side / 2 + side * (x + 0.5f) / n, 0.0f, -side / 2 + side * (y + 0.5f) / n};
 }
 
+// What a bake with `supersample`² samples per texel stores for a smooth quantity f(p) on the
+// quad: the mean of f over the texel's sample centres (world points on the quad).
+template <typename F>
+float QuadTexelMean(float side, int n, int x, int y, int supersample, F f) {
+  double sum = 0;
+  for (int j = 0; j < supersample; ++j) {
+    for (int i = 0; i < supersample; ++i) {
+      const float u = (x + (i + 0.5f) / supersample) / n, v = (y + (j + 0.5f) / supersample) / n;
+      sum += f(glm::vec3(-side / 2 + side * u, 0.0f, -side / 2 + side * v));
+    }
+  }
+  return static_cast<float>(sum / (supersample * supersample));
+}
+
 // Unshadowed radiance (cd/m^2) of a white Lambertian texel at p (normal n) from a point or spot
 // light: E / pi with the glTF range window and spot falloff, as the baker defines them.
 inline float PointRadiance(const Light& l, glm::vec3 p, glm::vec3 n) {

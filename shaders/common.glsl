@@ -21,11 +21,12 @@ struct Taps {
   uint stride;  // f^2
   uint total;   // taps on the big disk
 };
-Taps InterleavedTaps(uint taps_per_texel_sample, ivec2 p, int f) {
+// `max_stride` caps the sharing (1 = every sample takes the whole disk).
+Taps InterleavedTaps(uint taps_per_texel_sample, ivec2 p, int f, uint max_stride) {
   Taps t;
-  t.stride = uint(f * f);
+  t.stride = min(uint(f * f), max_stride);
   t.count = max(kMinTapsPerSample, taps_per_texel_sample / t.stride);
-  t.first = uint((p.y % f) * f + (p.x % f));
+  t.first = uint((p.y % f) * f + (p.x % f)) % t.stride;
   t.total = t.count * t.stride;
   return t;
 }

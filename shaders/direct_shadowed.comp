@@ -38,9 +38,11 @@ layout(push_constant) uniform Push {
 }
 pc;
 
-// The blocker search is not interleaved: each sample's penumbra estimate needs all of its taps
-// (a sample whose few taps missed the blocker would fall back to a hard edge).
+// The blocker search is shared by at most two samples: each sample's penumbra estimate needs
+// most of the taps (a sample whose few taps all missed the blocker would fall back to a hard
+// edge: with 4 of 64 taps per sample the penumbra test's error grew from 0.13 to 0.18).
 const uint kSearchTaps = 16u;
+const uint kSearchStride = 2u;
 const uint kFilterTaps = 32u;
 const float kGoldenAngle = 2.39996323;
 const float kMinFilterTexels = 0.75;  // PCF radius floor: anti-aliases hard shadow edges
@@ -50,13 +52,14 @@ const float kDistanceBias = 0.1;      // texels (as distance at the receiver)
 const float kNothing = 1e30;          // stored where no caster was drawn
 
 vec3 g_light;  // light position (world)
-ShadowView g_view;
+vec4 g_params;  // views[pc.view].params; the matrices are read from the buffer per tap (copying
+                // the whole 784-byte view into every invocation was a large share of its cost)
 Taps g_search, g_filter;  // this sample's share of the two disks
 
 // Face of direction w (from the light): cube faces by major axis (+X -X +Y -Y +Z -Z), matching
 // the frusta PlanShadow builds; a spot light has one face.
 int FaceOf(vec3 w) {
-  if (g_view.params.x < 1.5) return 0;
+  if (g_params.x < 1.5) return 0;
   const vec3 a = abs(w);
   if (a.x >= a.y && a.x >= a.z) return w.x > 0.0 ? 0 : 1;
   if (a.y >= a.z) return w.y > 0.0 ? 2 : 3;
@@ -67,11 +70,11 @@ int FaceOf(vec3 w) {
 // is BLEND (shadow.frag); kNothing outside the map (a spot light's frustum).
 float Stored(vec3 w) {
   const int face = FaceOf(w);
-  const vec4 clip = g_view.view_proj[face] * vec4(g_light + w, 1.0);
+  const vec4 clip = views[pc.view].view_proj[face] * vec4(g_light + w, 1.0);
   if (clip.w <= 0.0) return kNothing;
   const vec2 ndc = clip.xy / clip.w;
   if (any(greaterThan(abs(ndc), vec2(1.0)))) return kNothing;
-  const int res = int(g_view.params.y);
+  const int res = int(g_params.y);
   const ivec2 texel = clamp(ivec2(floor((ndc * 0.5 + 0.5) * float(res))), ivec2(0), ivec2(res - 1));
   return imageLoad(shadow_map, ivec2(face * res + texel.x, texel.y)).r;
 }
@@ -83,11 +86,11 @@ float Stored(vec3 w) {
 // Opaque casters keep single-texel taps (no acne from the block's extent).
 float Lit(vec3 w, float reference) {
   const int face = FaceOf(w);
-  const vec4 clip = g_view.view_proj[face] * vec4(g_light + w, 1.0);
+  const vec4 clip = views[pc.view].view_proj[face] * vec4(g_light + w, 1.0);
   if (clip.w <= 0.0) return 1.0;
   const vec2 ndc = clip.xy / clip.w;
   if (any(greaterThan(abs(ndc), vec2(1.0)))) return 1.0;
-  const int res = int(g_view.params.y);
+  const int res = int(g_params.y);
   const ivec2 texel = clamp(ivec2(floor((ndc * 0.5 + 0.5) * float(res))), ivec2(0), ivec2(res - 1));
   const ivec2 base = clamp(texel & ivec2(~1), ivec2(0), ivec2(res - 2));
   const ivec2 origin = ivec2(face * res, 0);
@@ -112,8 +115,8 @@ vec3 DiskDirection(vec3 w0, vec3 t, vec3 b, uint k, uint count, float radius) {
 
 // Fraction of the light visible from receiver x (normal n).
 float Visibility(vec3 x, vec3 n) {
-  const float texel = g_view.params.w;  // radians
-  const float source = g_view.params.z;
+  const float texel = g_params.w;  // radians
+  const float source = g_params.z;
   const vec3 w_x = normalize(x - g_light);
   const vec3 helper = abs(w_x.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
   const vec3 t = normalize(cross(helper, w_x));
@@ -179,10 +182,10 @@ void main() {
   vec3 sum = pc.accumulate != 0u ? imageLoad(radiance, p).rgb : vec3(0.0);
   if (position.w > 0.0) {
     const GpuLight light = lights[pc.light];
-    g_view = views[pc.view];
+    g_params = views[pc.view].params;
     g_light = light.position_type.xyz;
-    g_search = InterleavedTaps(kSearchTaps, pc.origin + p, 1);  // see kSearchTaps
-    g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample);
+    g_search = InterleavedTaps(kSearchTaps, pc.origin + p, pc.supersample, kSearchStride);
+    g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample, 64u);
     const vec3 n = imageLoad(g_normal, p).xyz;
     vec3 to_light;
     const vec3 unshadowed = LightRadiance(light, position.xyz, n, to_light);

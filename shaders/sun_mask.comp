@@ -33,9 +33,11 @@ layout(push_constant) uniform Push {
 }
 pc;
 
-// The blocker search is not interleaved: each sample's penumbra estimate needs all of its taps
-// (a sample whose few taps missed the blocker would fall back to a hard edge).
+// The blocker search is shared by at most two samples: each sample's penumbra estimate needs
+// most of the taps (a sample whose few taps all missed the blocker would fall back to a hard
+// edge: with 4 of 64 taps per sample the penumbra test's error grew from 0.13 to 0.18).
 const uint kSearchTaps = 16u;
+const uint kSearchStride = 2u;
 const uint kFilterTaps = 32u;
 const float kGoldenAngle = 2.39996323;
 const float kMinFilterTexels = 0.75;  // PCF radius floor: anti-aliases hard shadow edges
@@ -139,8 +141,8 @@ void main() {
   const ivec2 t = ivec2(floor(MapUv(position.xyz)));
   const bool mine = all(greaterThanEqual(t, pc.core.xy)) && all(lessThan(t, pc.core.zw));
   if (position.w > 0.0 && mine) {
-    g_search = InterleavedTaps(kSearchTaps, pc.origin + p, 1);  // see kSearchTaps
-    g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample);
+    g_search = InterleavedTaps(kSearchTaps, pc.origin + p, pc.supersample, kSearchStride);
+    g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample, 64u);
     imageStore(mask, p, vec4(Visibility(position.xyz, imageLoad(g_normal, p).xyz)));
   } else if (pc.first != 0) {
     // Uncovered samples, and those outside every chunk, stay lit; a later chunk that owns a

@@ -1,6 +1,7 @@
 # The baker (design §4): plain structs in, lightmaps out; passes record commands on cloudgi_gpu.
 add_library(cloudgi_bake STATIC
   bake.cc
+  chunks.cc
   shadow_maps.cc
   sun_shadow.cc
   direct_light_pass.cc

@@ -12,6 +12,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
+#include "server/bake/chunks.h"
 #include "server/bake/direct_light_pass.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/gutter_pass.h"
@@ -86,25 +87,6 @@ Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<flo
   return lm;
 }
 
-// One chunk of a model's super-sampled raster (samples), as BakeModel processes it.
-struct SampleChunk {
-  glm::ivec2 origin;  // first sample
-  glm::ivec2 size;    // samples, a multiple of the supersample factor
-};
-
-// The model's samples x samples raster cut into chunks of at most `limit`² samples on texel
-// boundaries, row-major (the order is fixed: results do not depend on it anyway).
-std::vector<SampleChunk> SampleChunks(int samples, int factor, int limit) {
-  const int side = std::max(1, limit / factor) * factor;
-  std::vector<SampleChunk> chunks;
-  for (int y = 0; y < samples; y += side) {
-    for (int x = 0; x < samples; x += side) {
-      chunks.push_back({{x, y}, {std::min(side, samples - x), std::min(side, samples - y)}});
-    }
-  }
-  return chunks;
-}
-
 // G-buffer -> [sun masks] -> direct -> [indirect] -> down-sample of one chunk of a model, into
 // its place in `texels` (the model's RGBA32F texel image).
 absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
@@ -124,14 +106,18 @@ absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput&
       passes.gbuffer.Run(ctx, model, mesh, materials, input.textures, passes.textures, gbuffer));
   const VkImageUsageFlags usage = VK_IMAGE_USAGE_STORAGE_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
   ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, w, h, GBuffer::kFormat, usage));
+  // Only the lights and the part of each sun map that reach this chunk's part of the model.
+  // A chunk no triangle meets still runs (with no lights) to write its texels as uncovered.
+  const std::optional<Bounds> bounds = ChunkWorldBounds(mesh, model.world, chunk, samples);
   std::vector<std::string> light_ids;
-  const Bounds bounds = WorldBounds(mesh.positions, model.world);
-  const std::vector<GpuLight> lights = LightsFor(input.scene, bounds, &light_ids);
+  const std::vector<GpuLight> lights =
+      bounds ? LightsFor(input.scene, *bounds, &light_ids) : std::vector<GpuLight>();
   std::vector<gpu::Image> mask_images;  // one per sun
   mask_images.reserve(suns.size());
   std::map<std::string, const gpu::Image*> masks;
   for (const SunShadowMap& sun : suns) {
-    ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, what, sun, bounds, gbuffer));
+    if (!bounds) break;
+    ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, what, sun, *bounds, gbuffer));
     mask_images.push_back(std::move(mask));
     masks[sun.plan.light_id] = &mask_images.back();
   }

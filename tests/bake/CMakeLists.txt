@@ -3,6 +3,8 @@ cloudgi_test(bake_unit_test LABELS unit SOURCES bake_unit_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
 cloudgi_test(bake_gpu_test LABELS gpu SOURCES bake_gpu_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
+cloudgi_test(supersample_gpu_test LABELS gpu SOURCES supersample_gpu_test.cc
+             LIBS cloudgi_bake cloudgi_gpu absl::strings)
 cloudgi_test(gbuffer_test LABELS gpu SOURCES gbuffer_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
 cloudgi_test(uv_overlap_test LABELS unit SOURCES uv_overlap_test.cc

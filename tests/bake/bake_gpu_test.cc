@@ -271,6 +271,7 @@ TEST(SupersampleTest, MatchesSingleSampleOnSmoothLight) {
   Light& sun = AddLight(in, "sun", LightType::kDirectional);
   sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
   sun.intensity = 100.0f;
+  in.settings.supersample = 1;
   const Lightmap one = BakeOne(in);
   in.settings.supersample = 3;
   const Lightmap three = BakeOne(in);

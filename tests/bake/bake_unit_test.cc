@@ -6,6 +6,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "server/bake/bake.h"
+#include "server/bake/chunks.h"
 #include "server/bake/lights.h"
 #include "server/bake/uv_analysis.h"
 #include "server/gpu/context.h"
@@ -176,6 +177,36 @@ TEST(ChooseDeviceTest, PrefersDiscreteThenOverrides) {
   EXPECT_EQ(gpu::ChooseDevice(devices, "old").status().code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(gpu::ChooseDevice({devices[1]}, "").status().code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(gpu::ChooseDevice({}, "").status().code(), absl::StatusCode::kUnavailable);
+}
+
+TEST(ChunksTest, CoverTheRasterOnTexelBoundaries) {
+  const std::vector<SampleChunk> chunks = SampleChunks(/*samples=*/100, /*factor=*/4, 30);
+  ASSERT_EQ(chunks.size(), 16u);  // sides of 28 samples (7 texels): 28, 28, 28, 16
+  int64_t area = 0;
+  for (const SampleChunk& c : chunks) {
+    EXPECT_EQ(c.origin.x % 4, 0);
+    EXPECT_EQ(c.origin.y % 4, 0);
+    EXPECT_LE(c.size.x, 28);
+    area += int64_t{c.size.x} * c.size.y;
+  }
+  EXPECT_EQ(area, 100 * 100);
+  EXPECT_EQ(chunks.back().size, glm::ivec2(16, 16));
+  EXPECT_EQ(SampleChunks(8, 4, 1).size(), 4u);  // at least one texel per chunk
+}
+
+TEST(ChunksTest, WorldBoundsOfTheChunksPartOfTheMesh) {
+  // Quad(10) maps x -> u and z -> v over [0.2, 0.6]: the chunk u, v in [0, 0.25] holds
+  // x, z in [-5, -5 + 10 * 0.05 / 0.4].
+  const MeshData quad = Quad(10.0f, 0.2f, 0.6f);
+  const glm::mat4 up = glm::translate(glm::mat4(1.0f), glm::vec3(0, 3, 0));
+  const std::optional<Bounds> b = ChunkWorldBounds(quad, up, {{0, 0}, {25, 25}}, 100);
+  ASSERT_TRUE(b.has_value());
+  EXPECT_NEAR(b->lo.x, -5.0f, 1e-4f);
+  EXPECT_NEAR(b->hi.x, -3.75f, 1e-4f);
+  EXPECT_NEAR(b->lo.z, -5.0f, 1e-4f);
+  EXPECT_NEAR(b->hi.z, -3.75f, 1e-4f);
+  EXPECT_NEAR(b->lo.y, 3.0f, 1e-5f);
+  EXPECT_FALSE(ChunkWorldBounds(quad, up, {{75, 75}, {25, 25}}, 100).has_value());  // off the quad
 }
 
 }  // namespace

@@ -91,9 +91,9 @@ Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<flo
 // its place in `texels` (the model's RGBA32F texel image).
 absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
                        const ShadowMapPass::Maps& shadows, const std::vector<SunShadowMap>& suns,
-                       const Model& model, const std::vector<const Material*>& materials,
-                       const SampleChunk& chunk, int samples, const IndirectLight* indirect,
-                       const gpu::Image& texels) {
+                       const Model& model, int32_t model_index,
+                       const std::vector<const Material*>& materials, const SampleChunk& chunk,
+                       int samples, const IndirectLight* indirect, const gpu::Image& texels) {
   const MeshData& mesh = input.meshes.at(model.mesh.hash);
   const std::string what = absl::StrCat("model '", model.id, "'");
   const int factor = input.settings.supersample;
@@ -123,7 +123,9 @@ absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput&
   }
   RETURN_IF_ERROR(
       passes.direct.Run(ctx, what, gbuffer, lights, light_ids, &shadows, masks, radiance));
-  if (indirect != nullptr) RETURN_IF_ERROR(indirect->AddTo(ctx, what, gbuffer, radiance));
+  if (indirect != nullptr) {
+    RETURN_IF_ERROR(indirect->AddTo(ctx, what, model_index, gbuffer, radiance));
+  }
   return passes.downsample.Run(ctx, what, radiance, factor, chunk.origin / factor, texels);
 }
 
@@ -159,8 +161,9 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   const std::vector<SampleChunk> chunks = SampleChunks(samples, factor, limit);
   for (size_t c = 0; c < chunks.size(); ++c) {
     report("direct", 0.8 * static_cast<double>(c) / static_cast<double>(chunks.size()));
-    RETURN_IF_ERROR(BakeChunk(ctx, passes, input, shadows, suns, model, materials, chunks[c],
-                              samples, indirect, lit));
+    RETURN_IF_ERROR(BakeChunk(ctx, passes, input, shadows, suns, model,
+                              static_cast<int32_t>(report.index), materials, chunks[c], samples,
+                              indirect, lit));
   }
   report("gutter", 0.8);
   ASSIGN_OR_RETURN(gpu::Image result, gpu::Image::Create(ctx, texels, texels, format, usage));

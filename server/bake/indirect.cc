@@ -72,9 +72,19 @@ struct SurfelPasses {
   const SunMaskFn& sun_masks;
 };
 
-// Rasterises `model` at size² (no supersampling), lights it with the direct pass and makes one
-// surfel per covered texel. Texels the GPU covers but the CPU raster misses (edge centres the
-// two rules split differently) take the model's mean area per texel and count as opaque.
+// Samples per surfel per axis for the surfels' direct light: a surfel stands for its whole
+// footprint, so its radiosity needs the footprint's mean irradiance, not the value at its
+// centre (next to a light, e.g. a ceiling 0.1 m below a bulb, the two differ by tens of percent
+// and the error goes straight into the bounce). At most kChunkSamples per side in all.
+int SurfelSupersample(int size) {
+  return std::clamp(BakeSettings::kChunkSamples / std::max(1, size), 1, 4);
+}
+
+// Rasterises `model` at (size·f)² samples (f = SurfelSupersample), lights them with the direct
+// pass and makes one surfel per surfel texel with covered samples: the mean position, normal,
+// albedo, emission and direct irradiance of those samples, and area = the texel's world area ×
+// the covered fraction. Texels whose centre the CPU raster misses take the model's mean area per
+// texel and count as opaque.
 absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const SurfelPasses& passes,
                                               const BakeInput& input, const Model& model,
                                               int size) {
@@ -84,11 +94,13 @@ absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const Sur
   for (const std::string& id : model.material_ids) {
     materials.push_back(id.empty() ? nullptr : &input.scene.materials.at(id));
   }
-  const uint32_t n = static_cast<uint32_t>(size);
-  ASSIGN_OR_RETURN(GBuffer gbuffer, GBuffer::Create(ctx, n, n));
+  const int f = SurfelSupersample(size);
+  const uint32_t n = static_cast<uint32_t>(size), m = n * static_cast<uint32_t>(f);
+  ASSIGN_OR_RETURN(GBuffer gbuffer, GBuffer::Create(ctx, m, m));
+  gbuffer.supersample = f;
   RETURN_IF_ERROR(
       passes.gbuffer.Run(ctx, model, mesh, materials, input.textures, passes.textures, gbuffer));
-  ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, n, n, GBuffer::kFormat,
+  ASSIGN_OR_RETURN(gpu::Image radiance, gpu::Image::Create(ctx, m, m, GBuffer::kFormat,
                                                            VK_IMAGE_USAGE_STORAGE_BIT |
                                                                VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
   std::vector<std::string> light_ids;
@@ -113,22 +125,38 @@ absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const Sur
   }
   const float mean_area = covered > 0 ? static_cast<float>(covered_area / covered) : 0.0f;
   ModelSurfels out;
-  for (size_t i = 0; i < pos.size(); ++i) {
-    const float len = glm::length(glm::vec3(nrm[i]));
-    if (!(pos[i].w > 0) || !(len > 0.5f)) continue;
-    const TexelArea& t = areas[i];
-    const Material* material = t.primitive >= 0 ? materials[t.primitive] : nullptr;
-    const float area = (t.primitive >= 0 ? t.area : mean_area) * std::min(pos[i].w, 1.0f) *
-                       AlphaFactor(material, alb[i].a);
-    if (!(area > 0)) continue;
-    Surfel s;
-    s.position = glm::vec3(pos[i]);
-    s.normal = glm::vec3(nrm[i]) / len;
-    s.area = area;
-    s.albedo = glm::vec3(alb[i]);
-    s.emission = kPi * glm::vec3(emi[i]);  // radiance (cd/m²) -> exitance (lm/m²)
-    out.surfels.push_back(s);
-    out.direct.push_back(kPi * glm::vec3(dir[i]));  // the pass writes E/π
+  for (uint32_t ty = 0; ty < n; ++ty) {
+    for (uint32_t tx = 0; tx < n; ++tx) {
+      glm::dvec3 p(0.0), nr(0.0), a(0.0), e(0.0), d(0.0);
+      double alpha = 0;
+      int samples = 0;
+      for (uint32_t y = ty * f; y < (ty + 1) * f; ++y) {
+        for (uint32_t x = tx * f; x < (tx + 1) * f; ++x) {
+          const size_t i = static_cast<size_t>(y) * m + x;
+          if (!(pos[i].w > 0) || !(glm::length(glm::vec3(nrm[i])) > 0.5f)) continue;
+          p += glm::dvec3(pos[i]), nr += glm::dvec3(nrm[i]), a += glm::dvec3(alb[i]);
+          e += glm::dvec3(emi[i]), d += glm::dvec3(dir[i]), alpha += alb[i].a;
+          ++samples;
+        }
+      }
+      const double len = glm::length(nr);
+      if (samples == 0 || !(len > 1e-6)) continue;
+      const double k = 1.0 / samples;
+      const TexelArea& t = areas[static_cast<size_t>(ty) * n + tx];
+      const Material* material = t.primitive >= 0 ? materials[t.primitive] : nullptr;
+      const float area = (t.primitive >= 0 ? t.area : mean_area) * static_cast<float>(samples) /
+                         static_cast<float>(f * f) *
+                         AlphaFactor(material, static_cast<float>(alpha * k));
+      if (!(area > 0)) continue;
+      Surfel s;
+      s.position = glm::vec3(p * k);
+      s.normal = glm::vec3(nr / len);
+      s.area = area;
+      s.albedo = glm::vec3(a * k);
+      s.emission = kPi * glm::vec3(e * k);  // radiance (cd/m²) -> exitance (lm/m²)
+      out.surfels.push_back(s);
+      out.direct.push_back(kPi * glm::vec3(d * k));  // the pass writes E/π
+    }
   }
   return out;
 }
@@ -250,28 +278,36 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
   std::vector<Surfel> surfels;
   std::vector<glm::vec3> direct;
+  std::vector<int32_t> models;
   size_t index = 0;
   for (const auto& [id, model] : input.scene.models) {
-    const int size = IndirectSizeFor(lightmap_sizes.at(index++), input.settings);
+    const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
     ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, model, size));
     surfels.insert(surfels.end(), m.surfels.begin(), m.surfels.end());
     direct.insert(direct.end(), m.direct.begin(), m.direct.end());
+    models.resize(surfels.size(), static_cast<int32_t>(index++));
   }
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
                    SolveBounces(ctx, surfels, direct, input, progress));
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
-  return FromSurfels(ctx, std::move(surfels), std::move(e_in));
+  return FromSurfels(ctx, std::move(surfels), std::move(e_in), std::move(models));
 }
 
 absl::StatusOr<IndirectLight> IndirectLight::FromSurfels(const gpu::Context& ctx,
                                                          std::vector<Surfel> surfels,
-                                                         std::vector<glm::vec3> indirect) {
+                                                         std::vector<glm::vec3> indirect,
+                                                         std::vector<int32_t> models) {
   if (surfels.size() != indirect.size()) {
     return absl::InvalidArgumentError(absl::StrCat("indirect light: ", surfels.size(),
                                                    " surfels but ", indirect.size(),
                                                    " irradiance values"));
   }
+  if (!models.empty() && models.size() != surfels.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("indirect light: ", surfels.size(),
+                                                   " surfels but ", models.size(), " model ids"));
+  }
   IndirectLight light;
+  light.models_ = std::move(models);
   light.surfels_ = std::move(surfels);
   light.indirect_ = std::move(indirect);
   light.BuildGrid();

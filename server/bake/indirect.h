@@ -56,6 +56,12 @@ struct InterpolationOptions {
   float min_normal_dot = 0.7f;    // dot(n, n_s) a surfel needs to count
   float normal_power = 4.0f;      // w = dot(n, n_s)^p / (d² + ε)
   float search_radius_cells = 3;  // grid cells searched around the sample, each way
+  // A surfel of another model than the sample's counts only within this fraction of the surfel
+  // spacing of the sample's tangent plane: coplanar models that touch blend across their
+  // border, but a parallel surface just behind a thin wall (a sunlit ground 10 cm under a
+  // sealed room's floor) never leaks in. Surfels of the sample's own model need only agree in
+  // normal.
+  float other_model_plane_spacing = 0.05f;
 };
 
 // Surfels and their indirect irradiance, with a uniform grid for K-nearest queries (CPU).
@@ -69,20 +75,23 @@ class IndirectLight {
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
       const SunMaskFn& sun_masks = nullptr);
 
-  // Builds the interpolation grid over given surfels and their E_indirect (lux) (tests).
+  // Builds the interpolation grid over given surfels, their E_indirect (lux) and the scene-order
+  // index of each one's model (empty: all of one unnamed model; tests).
   static absl::StatusOr<IndirectLight> FromSurfels(const gpu::Context& ctx,
                                                    std::vector<Surfel> surfels,
-                                                   std::vector<glm::vec3> indirect);
+                                                   std::vector<glm::vec3> indirect,
+                                                   std::vector<int32_t> models = {});
 
-  // E_indirect (lux) at a point with unit normal n: the K nearest agreeing surfels weighted
-  // by normal agreement and distance, else the nearest with any agreement, else 0.
-  glm::vec3 Interpolate(const glm::vec3& p, const glm::vec3& n) const;
+  // E_indirect (lux) at a point with unit normal n on model `model` (scene-order index, -1 =
+  // any): the K nearest agreeing surfels weighted by normal agreement and distance, else the
+  // nearest with any agreement, else 0 (other models' surfels: see other_model_plane_spacing).
+  glm::vec3 Interpolate(const glm::vec3& p, const glm::vec3& n, int32_t model = -1) const;
 
   // Adds E_indirect / π to the rgb of every covered sample (w > 0) of `radiance` (RGBA32F,
   // GENERAL, the size of `gbuffer`), before down-sampling and the gutter: one value per texel
   // (gbuffer.supersample² samples), interpolated at their mean position and normal.
-  absl::Status AddTo(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
-                     const gpu::Image& radiance) const;
+  absl::Status AddTo(const gpu::Context& ctx, absl::string_view what, int32_t model,
+                     const GBuffer& gbuffer, const gpu::Image& radiance) const;
 
   const std::vector<Surfel>& surfels() const { return surfels_; }
   const std::vector<glm::vec3>& indirect() const { return indirect_; }  // lux per surfel
@@ -95,10 +104,12 @@ class IndirectLight {
 
   std::vector<Surfel> surfels_;
   std::vector<glm::vec3> indirect_;
+  std::vector<int32_t> models_;  // per surfel; empty = one model
   InterpolationOptions options_;
   glm::vec3 grid_lo_{0.0f};
-  float cell_ = 1.0f;   // m
-  float eps2_ = 1e-6f;  // m², ε of the weight: (half a surfel spacing)²
+  float cell_ = 1.0f;     // m
+  float eps2_ = 1e-6f;    // m², ε of the weight: (half a surfel spacing)²
+  float spacing_ = 1.0f;  // m: sqrt(mean surfel area)
   std::unordered_map<int64_t, std::vector<uint32_t>> grid_;  // cell -> surfels, index order
   gpu::DescriptorSetLayout layout_;
   gpu::ShaderModule shader_;

@@ -58,6 +58,7 @@ void IndirectLight::BuildGrid() {
   // At least 1/2^20 of the scene extent per cell, so the 21-bit cell keys never wrap.
   cell_ = std::max({2.0f * spacing, glm::length(hi - lo) * 1e-6f, 1e-6f});
   eps2_ = 0.25f * spacing * spacing;
+  spacing_ = spacing;
   grid_lo_ = lo;
   for (uint32_t i = 0; i < surfels_.size(); ++i) {
     const glm::ivec3 c(glm::floor((surfels_[i].position - grid_lo_) / cell_));
@@ -65,7 +66,8 @@ void IndirectLight::BuildGrid() {
   }
 }
 
-glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n) const {
+glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n, int32_t model) const {
+  const float plane_tolerance = options_.other_model_plane_spacing * spacing_;
   if (surfels_.empty()) return glm::vec3(0.0f);
   const glm::ivec3 centre(glm::floor((p - grid_lo_) / cell_));
   const int max_r = std::max(1, static_cast<int>(options_.search_radius_cells));
@@ -82,6 +84,10 @@ glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n) con
           for (const uint32_t i : it->second) {
             const Surfel& s = surfels_[i];
             const glm::vec3 d = s.position - p;
+            if (model >= 0 && !models_.empty() && models_[i] != model &&
+                std::abs(glm::dot(n, d)) > plane_tolerance) {
+              continue;
+            }
             const Candidate c{glm::dot(d, d), i, glm::dot(n, s.normal)};
             if (c.dot >= options_.min_normal_dot) agreeing.push_back(c);
             if (c.dot > 0 && c < fallback) fallback = c;
@@ -124,7 +130,7 @@ absl::Status IndirectLight::CreatePipeline(const gpu::Context& ctx) {
   return absl::OkStatus();
 }
 
-absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view what,
+absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view what, int32_t model,
                                   const GBuffer& gbuffer, const gpu::Image& radiance) const {
   const uint32_t w = radiance.width(), h = radiance.height();
   if (gbuffer.position.width() != w || gbuffer.position.height() != h) {
@@ -158,10 +164,10 @@ absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view wha
       }
       const double len = glm::length(n_sum);
       if (covered == 0 || !(len > 1e-6)) continue;
-      const glm::vec4 e(
-          Interpolate(glm::vec3(p_sum / static_cast<double>(covered)), glm::vec3(n_sum / len)) *
-              kInvPi,
-          0.0f);
+      const glm::vec4 e(Interpolate(glm::vec3(p_sum / static_cast<double>(covered)),
+                                    glm::vec3(n_sum / len), model) *
+                            kInvPi,
+                        0.0f);
       for (uint32_t y = ty * f; y < std::min(h, ty * f + f); ++y) {
         for (uint32_t x = tx * f; x < std::min(w, tx * f + f); ++x) {
           add[static_cast<size_t>(y) * w + x] = e;

@@ -25,7 +25,10 @@ constexpr float kPi = 3.14159265358979f;
 
 // Six inward-facing quads of side `side` around the origin (Quad's normal +y turned inwards),
 // material `material` ("" = default white). `open_top` leaves the ceiling out (a window).
-void AddRoom(BakeInput& in, float side, const std::string& material, bool open_top = false) {
+// `outward` turns every quad to face out instead (the outside of a thick-walled room), ids
+// prefixed "out_".
+void AddRoom(BakeInput& in, float side, const std::string& material, bool open_top = false,
+             bool outward = false) {
   const float h = side / 2;
   const glm::mat4 I(1.0f);
   const glm::vec3 x(1, 0, 0), z(0, 0, 1);
@@ -39,7 +42,8 @@ void AddRoom(BakeInput& in, float side, const std::string& material, bool open_t
   };
   for (const auto& [id, world] : walls) {
     if (open_top && id == "ceiling") continue;
-    AddModel(in, id, Quad(side), world).material_ids = {material};
+    const glm::mat4 flip = outward ? glm::rotate(I, kPi, x) : I;  // same plane, normal reversed
+    AddModel(in, outward ? "out_" + id : id, Quad(side), world * flip).material_ids = {material};
   }
 }
 
@@ -153,6 +157,42 @@ TEST(IndirectSkyTest, SealedBoxDoesNotLeak) {
   std::printf("sky leak: sealed floor %.4f, with window %.4f (ratio %.2e)\n", sealed, window,
               sealed / window);
   EXPECT_GT(window, 100.0);  // the open top subtends a large part of the floor's hemisphere
+  EXPECT_GE(sealed, 0.0);
+  EXPECT_LE(sealed, 1e-3 * window);
+}
+
+// A thick-walled room (inner faces 2 m, outer faces 2.2 m) on a sunlit ground under a bright
+// sky: the sun reaches the inside only through the shadow map's gaps and its light bounced off
+// the outer walls and the ground only through holes in the gather's micro-buffer. Control: the
+// same room with its roof (both ceilings) removed.
+TEST(IndirectSkyTest, SealedRoomUnderTheSunDoesNotLeak) {
+  auto floor_mean = [](bool open_top) {
+    BakeInput in;
+    AddRoom(in, 2.0f, "", open_top);
+    AddRoom(in, 2.2f, "", open_top, /*outward=*/true);
+    AddModel(in, "ground", Quad(12.0f),
+             glm::translate(glm::mat4(1.0f), glm::vec3(0, -1.1f, 0)));
+    Light& sun = AddLight(in, "sun", LightType::kDirectional);
+    sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
+    sun.intensity = 100000.0f;  // lux
+    in.scene.environment.sky_radiance = glm::vec3(5000.0f);
+    in.settings.resolution = 16;
+    in.settings.bounces = 2;
+    absl::StatusOr<BakeOutput> out = BakeIt(in);
+    EXPECT_TRUE(out.ok()) << out.status();
+    if (!out.ok()) return -1.0;
+    const Lightmap& lm = Find(*out, "floor");
+    double sum = 0;
+    for (int y = 0; y < lm.height; ++y) {
+      for (int x = 0; x < lm.width; ++x) sum += lm.At(x, y).r;
+    }
+    return sum / (lm.width * lm.height);
+  };
+  const double sealed = floor_mean(false);
+  const double window = floor_mean(true);
+  std::printf("sun leak: sealed floor %.4f, with window %.4f (ratio %.2e)\n", sealed, window,
+              sealed / window);
+  EXPECT_GT(window, 1000.0);  // the sun falls through the open roof onto most of the floor
   EXPECT_GE(sealed, 0.0);
   EXPECT_LE(sealed, 1e-3 * window);
 }

@@ -19,6 +19,9 @@ namespace cloudgi {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
+// A surfel whose gather sees the backs of surfels in more than this fraction of its cells is
+// inside closed geometry: left out of the interpolation (it would darken its neighbours).
+constexpr float kInsideBackFraction = 0.5f;
 
 // Twice the signed area of (a, b, p), from the endpoints in a canonical order so that the
 // reversed edge gives exactly the negated value (shared edges agree bit for bit).
@@ -176,11 +179,11 @@ Bounds SurfelBounds(const std::vector<Surfel>& surfels) {
 // and sets B_k = emission + ρ·(E_direct + E_k), so E_k holds the light that bounced 1..k times
 // (and the sky). E_indirect = E_N. bounces = 0 gathers once with B = emission: sky (with its
 // occlusion) and emissive surfaces, seen directly.
-absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx,
-                                                    std::vector<Surfel>& surfels,
-                                                    const std::vector<glm::vec3>& direct,
-                                                    const BakeInput& input,
-                                                    const BakeProgressFn& progress) {
+// `inside` receives per surfel whether most of its hemisphere sees the backs of surfels: it
+// lies inside closed geometry (the floor under a box), and its light is seen by nobody.
+absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
+    const gpu::Context& ctx, std::vector<Surfel>& surfels, const std::vector<glm::vec3>& direct,
+    const BakeInput& input, const BakeProgressFn& progress, std::vector<bool>* inside) {
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
   if (surfels.empty()) return e_in;
   const Bounds bounds = SurfelBounds(surfels);
@@ -206,7 +209,10 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx,
       progress({"gather", 0.0,
                 absl::StrCat("bounce ", k, " of ", gathers, ": ", surfels.size(), " receivers")});
     }
-    ASSIGN_OR_RETURN(e_in, GatherIrradiance(ctx, tree, surfels, receivers, options));
+    std::vector<float> back;
+    ASSIGN_OR_RETURN(e_in, GatherIrradiance(ctx, tree, surfels, receivers, options, &back));
+    inside->resize(back.size());
+    for (size_t i = 0; i < back.size(); ++i) (*inside)[i] = back[i] > kInsideBackFraction;
     for (size_t i = 0; i < surfels.size(); ++i) {
       surfels[i].radiosity = surfels[i].emission + surfels[i].albedo * (direct[i] + e_in[i]);
     }
@@ -287,10 +293,14 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
     direct.insert(direct.end(), m.direct.begin(), m.direct.end());
     models.resize(surfels.size(), static_cast<int32_t>(index++));
   }
+  std::vector<bool> inside;
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
-                   SolveBounces(ctx, surfels, direct, input, progress));
+                   SolveBounces(ctx, surfels, direct, input, progress, &inside));
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
-  return FromSurfels(ctx, std::move(surfels), std::move(e_in), std::move(models));
+  ASSIGN_OR_RETURN(IndirectLight light,
+                   FromSurfels(ctx, std::move(surfels), std::move(e_in), std::move(models)));
+  light.inside_ = std::move(inside);
+  return light;
 }
 
 absl::StatusOr<IndirectLight> IndirectLight::FromSurfels(const gpu::Context& ctx,

@@ -84,7 +84,8 @@ class IndirectLight {
 
   // E_indirect (lux) at a point with unit normal n on model `model` (scene-order index, -1 =
   // any): the K nearest agreeing surfels weighted by normal agreement and distance, else the
-  // nearest with any agreement, else 0 (other models' surfels: see other_model_plane_spacing).
+  // nearest with any agreement, else 0 (other models' surfels: see other_model_plane_spacing;
+  // surfels inside closed geometry count only when no other surfel is found).
   glm::vec3 Interpolate(const glm::vec3& p, const glm::vec3& n, int32_t model = -1) const;
 
   // Adds E_indirect / π to the rgb of every covered sample (w > 0) of `radiance` (RGBA32F,
@@ -100,11 +101,14 @@ class IndirectLight {
  private:
   absl::Status CreatePipeline(const gpu::Context& ctx);
   void BuildGrid();
+  glm::vec3 Interpolate(const glm::vec3& p, const glm::vec3& n, int32_t model,
+                        bool skip_inside) const;
   int64_t CellKey(const glm::ivec3& c) const;
 
   std::vector<Surfel> surfels_;
   std::vector<glm::vec3> indirect_;
   std::vector<int32_t> models_;  // per surfel; empty = one model
+  std::vector<bool> inside_;     // per surfel: inside closed geometry (not interpolated); or empty
   InterpolationOptions options_;
   glm::vec3 grid_lo_{0.0f};
   float cell_ = 1.0f;     // m

@@ -67,6 +67,14 @@ void IndirectLight::BuildGrid() {
 }
 
 glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n, int32_t model) const {
+  const glm::vec3 e = Interpolate(p, n, model, /*skip_inside=*/true);
+  return e.x >= 0 ? e : Interpolate(p, n, model, /*skip_inside=*/false);
+}
+
+// One query; skip_inside leaves out surfels inside closed geometry. Returns -1 (a sentinel, all
+// real values are >= 0) when skipping left nothing at all.
+glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n, int32_t model,
+                                     bool skip_inside) const {
   const float plane_tolerance = options_.other_model_plane_spacing * spacing_;
   if (surfels_.empty()) return glm::vec3(0.0f);
   const glm::ivec3 centre(glm::floor((p - grid_lo_) / cell_));
@@ -82,6 +90,7 @@ glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n, int
           const auto it = grid_.find(CellKey(centre + glm::ivec3(dx, dy, dz)));
           if (it == grid_.end()) continue;
           for (const uint32_t i : it->second) {
+            if (skip_inside && !inside_.empty() && inside_[i]) continue;
             const Surfel& s = surfels_[i];
             const glm::vec3 d = s.position - p;
             if (model >= 0 && !models_.empty() && models_[i] != model &&
@@ -102,7 +111,8 @@ glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n, int
     if (near >= k) break;
   }
   if (agreeing.empty()) {
-    return fallback.dot > 0 ? indirect_[fallback.index] : glm::vec3(0.0f);
+    if (fallback.dot > 0) return indirect_[fallback.index];
+    return skip_inside ? glm::vec3(-1.0f) : glm::vec3(0.0f);
   }
   const size_t take = std::min(k, agreeing.size());
   std::partial_sort(agreeing.begin(), agreeing.begin() + static_cast<ptrdiff_t>(take),

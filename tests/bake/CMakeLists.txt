@@ -25,14 +25,9 @@ cloudgi_test(seam_gpu_test LABELS gpu SOURCES seam_gpu_test.cc LIBS cloudgi_bake
 cloudgi_test(alpha_shadow_gpu_test LABELS gpu SOURCES alpha_shadow_gpu_test.cc
              LIBS cloudgi_bake cloudgi_gpu cloudgi_common absl::strings)
 
-# Issue 4's brute-force reference for indirect light. It fails today (relative RMSE 14.5 %
-# against the required 10 % at the default surfel resolution), so it stays out of the default
-# suite until the indirect bias is fixed: configure with -DCLOUDGI_KNOWN_FAILING_TESTS=ON to run
-# it.
-option(CLOUDGI_KNOWN_FAILING_TESTS "Build tests that track known, open accuracy gaps" OFF)
-if(CLOUDGI_KNOWN_FAILING_TESTS)
-  cloudgi_test(indirect_reference_test LABELS gpu SOURCES indirect_reference_test.cc
-               LIBS cloudgi_bake cloudgi_common)
-  target_compile_definitions(indirect_reference_test PRIVATE
-                             CLOUDGI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
+# Issue 4's brute-force reference for indirect light: a CPU path tracer over the Cornell box's
+# triangles (~35 s on 2 cores), relative RMSE of the baked indirect light <= 10 %.
+cloudgi_test(indirect_reference_test LABELS gpu SOURCES indirect_reference_test.cc
+             LIBS cloudgi_bake cloudgi_common)
+target_compile_definitions(indirect_reference_test PRIVATE
+                           CLOUDGI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -144,5 +144,27 @@ TEST(GatherGpuTest, FurnaceLeakAndDeterminism) {
   }
 }
 
+// Back hits: inside a box whose surfels face outwards (a solid block seen from within), every
+// cell sees the back of a surfel; inside an inward-facing room none does. GPU equals CPU.
+TEST(GatherGpuTest, CountsCellsThatSeeBackFaces) {
+  std::vector<Surfel> room = BoxRoom(glm::vec3(-1.0f), 2.0f, 8, glm::vec3(1.0f));
+  std::vector<Surfel> block = room;
+  for (Surfel& s : block) s.normal = -s.normal;  // the same walls facing out
+  const std::vector<Receiver> rx = {{{0.1f, -0.3f, 0.2f}, {0, 1, 0}},
+                                    {{0.5f, 0.4f, -0.6f}, {1, 0, 0}}};
+  for (const auto& [surfels, want] : {std::pair{&room, 0.0f}, {&block, 1.0f}}) {
+    absl::StatusOr<Octree> tree = BuildOctreeCpu(*surfels, BoundsOf(*surfels, rx));
+    ASSERT_TRUE(tree.ok()) << tree.status();
+    std::vector<float> gpu_back, cpu_back;
+    ASSERT_TRUE(GatherIrradiance(Ctx(), *tree, *surfels, rx, {}, &gpu_back).ok());
+    ASSERT_TRUE(GatherIrradianceCpu(*tree, *surfels, rx, {}, &cpu_back).ok());
+    ASSERT_EQ(gpu_back.size(), rx.size());
+    for (size_t i = 0; i < rx.size(); ++i) {
+      EXPECT_EQ(gpu_back[i], cpu_back[i]) << i;
+      EXPECT_NEAR(gpu_back[i], want, 0.02f) << i;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cloudgi

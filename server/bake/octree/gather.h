@@ -42,19 +42,21 @@ struct GatherOptions {
 };
 
 // E_in (lux, linear RGB) per receiver from the surfels' radiosity (lm/m², radiance B/π) and the
-// sky. `tree` must be built from `surfels`. InvalidArgument names a bad receiver or option;
-// ResourceExhausted when the tree does not fit one storage binding (kMaxGatherNodes) or one
-// receiver's cut exceeds ~2.8M disks (raise max_solid_angle). Needs subgroup ballot/arithmetic.
-absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx, const Octree& tree,
-                                                        const std::vector<Surfel>& surfels,
-                                                        const std::vector<Receiver>& receivers,
-                                                        const GatherOptions& options);
+// sky. `tree` must be built from `surfels`. `back_fraction` (optional) receives per receiver the
+// fraction of its cells whose nearest hit is the back of a surfel: near 1 for a point inside
+// closed geometry (the floor under a box), whose light nobody sees. InvalidArgument names a bad
+// receiver or option; ResourceExhausted when the tree does not fit one storage binding
+// (kMaxGatherNodes) or one receiver's cut exceeds ~2.8M disks (raise max_solid_angle). Needs
+// subgroup ballot/arithmetic.
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(
+    const gpu::Context& ctx, const Octree& tree, const std::vector<Surfel>& surfels,
+    const std::vector<Receiver>& receivers, const GatherOptions& options,
+    std::vector<float>* back_fraction = nullptr);
 
 // The CPU reference of the same algorithm (same cut, cells and order of sums; tests).
-absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(const Octree& tree,
-                                                           const std::vector<Surfel>& surfels,
-                                                           const std::vector<Receiver>& receivers,
-                                                           const GatherOptions& options);
+absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(
+    const Octree& tree, const std::vector<Surfel>& surfels, const std::vector<Receiver>& receivers,
+    const GatherOptions& options, std::vector<float>* back_fraction = nullptr);
 
 // Brute-force Monte Carlo (tests): `samples` cosine-distributed rays per receiver (fixed `seed`)
 // cast against every surfel disk (radius disk_factor · sqrt(A/π), front side radiance B/π, back

@@ -28,24 +28,29 @@ glm::vec3 ToWorld(const Frame& f, const glm::vec3& d) {
 absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(const Octree& tree,
                                                            const std::vector<Surfel>& surfels,
                                                            const std::vector<Receiver>& receivers,
-                                                           const GatherOptions& options) {
+                                                           const GatherOptions& options,
+                                                           std::vector<float>* back_fraction) {
   ASSIGN_OR_RETURN(const Setup s, gather::MakeSetup(tree, surfels, receivers, options));
   const std::vector<Surfel> sorted = gather::SortedSurfels(tree, surfels);
   std::vector<glm::vec3> out(receivers.size());
+  if (back_fraction) back_fraction->assign(receivers.size(), 0.0f);
   std::vector<Element> cut;
   for (size_t r = 0; r < receivers.size(); ++r) {
     const Frame f = gather::MakeFrame(receivers[r], uint32_t(r), s);
     cut.clear();
     gather::CollectCut(s, sorted, f, &cut);
     glm::vec3 sum(0.0f);
+    int back = 0;
     for (int c = 0; c < s.cells; ++c) {
       const glm::vec3 w = ToWorld(f, glm::vec3(s.dirs[size_t(f.pattern) * s.cells + c]));
       float depth = kInf;
       glm::vec3 radiance = options.sky_radiance;
       for (const Element& e : cut) gather::TestDisk(w, e, &depth, &radiance);
-      sum += radiance;
+      sum += glm::max(radiance, glm::vec3(0.0f));
+      back += radiance.x < 0.0f;
     }
     out[r] = sum * (kPi / float(s.cells));
+    if (back_fraction) (*back_fraction)[r] = float(back) / float(s.cells);
   }
   return out;
 }
@@ -74,7 +79,7 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceMonteCarlo(
       float depth = kInf;
       glm::vec3 radiance = options.sky_radiance;
       for (const Element& el : all) gather::TestDisk(w, el, &depth, &radiance);
-      sum += glm::dvec3(radiance);
+      sum += glm::dvec3(glm::max(radiance, glm::vec3(0.0f)));  // back hits are black
     }
     out[r] = glm::vec3(sum * (double(kPi) / samples));
   }

@@ -169,7 +169,8 @@ absl::StatusOr<Batch> CollectBatch(const gpu::Context& ctx, const gather::Setup&
 // Rasterises a batch's cuts (all rounds and the resolve in one submission) into `out`.
 absl::Status RasterBatch(const gpu::Context& ctx, const Kernels& k, const gpu::Buffer& dirs,
                          const Batch& b, const gather::Setup& s, const GatherOptions& options,
-                         BatchBuffers* bb, std::vector<glm::vec3>* out) {
+                         BatchBuffers* bb, std::vector<glm::vec3>* out,
+                         std::vector<float>* back_fraction) {
   const uint32_t n = b.end - b.begin;
   const uint32_t cells = uint32_t(s.cells);
   // Elements per receiver per round: a multiple of the shared-memory chunk.
@@ -192,7 +193,10 @@ absl::Status RasterBatch(const gpu::Context& ctx, const Kernels& k, const gpu::B
   RETURN_IF_ERROR(rec.Submit("gather"));
   std::vector<glm::vec4> e(n);
   bb->out.Download(e.data(), e.size() * sizeof(glm::vec4));
-  for (uint32_t i = 0; i < n; ++i) (*out)[b.begin + i] = glm::vec3(e[i]);
+  for (uint32_t i = 0; i < n; ++i) {
+    (*out)[b.begin + i] = glm::vec3(e[i]);
+    if (back_fraction) (*back_fraction)[b.begin + i] = e[i].w;
+  }
   return absl::OkStatus();
 }
 
@@ -201,9 +205,11 @@ absl::Status RasterBatch(const gpu::Context& ctx, const Kernels& k, const gpu::B
 absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx, const Octree& tree,
                                                         const std::vector<Surfel>& surfels,
                                                         const std::vector<Receiver>& receivers,
-                                                        const GatherOptions& options) {
+                                                        const GatherOptions& options,
+                                                        std::vector<float>* back_fraction) {
   ASSIGN_OR_RETURN(const gather::Setup s, gather::MakeSetup(tree, surfels, receivers, options));
   std::vector<glm::vec3> out(receivers.size());
+  if (back_fraction) back_fraction->assign(receivers.size(), 0.0f);
   if (receivers.empty()) return out;
   Kernels k;
   ASSIGN_OR_RETURN(
@@ -223,7 +229,7 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx,
   ASSIGN_OR_RETURN(bb.out, StorageBuffer(ctx, batch * sizeof(glm::vec4)));
   for (uint32_t begin = 0; begin < receivers.size();) {
     ASSIGN_OR_RETURN(const Batch b, CollectBatch(ctx, s, sorted, receivers, begin, &bb));
-    RETURN_IF_ERROR(RasterBatch(ctx, k, dirs, b, s, options, &bb, &out));
+    RETURN_IF_ERROR(RasterBatch(ctx, k, dirs, b, s, options, &bb, &out, back_fraction));
     begin = b.end;
   }
   return out;

@@ -42,6 +42,10 @@ struct Frame {
 
 // One rasterised element, relative to the receiver's origin: a disk of squared radius r2 with
 // `normal`, and the radiance (cd/m²) it shows along the rays that hit it.
+// Radiance of a surfel seen from behind: black, but negative so a cell knows it hit a back face
+// (every real radiance is >= 0); sums take max(radiance, 0).
+inline constexpr glm::vec3 kBackRadiance{-1.0f, -1.0f, -1.0f};
+
 struct Element {
   glm::vec3 rel;
   float r2;

@@ -242,8 +242,9 @@ bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element
   e->normal = surfel.normal;
   e->r2 = r2;
   e->plane = glm::dot(rel, surfel.normal);
-  // Lambertian front side; the back of a surfel is black (it only occludes).
-  e->radiance = glm::dot(rel, surfel.normal) < 0.0f ? surfel.radiosity / kPi : glm::vec3(0.0f);
+  // Lambertian front side; the back of a surfel is black (it only occludes), marked
+  // kBackRadiance so the resolve can count back hits.
+  e->radiance = glm::dot(rel, surfel.normal) < 0.0f ? surfel.radiosity / kPi : kBackRadiance;
   return true;
 }
 

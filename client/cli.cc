@@ -122,7 +122,9 @@ std::string BakeUsage() {
       "  --supersample N        G-buffer samples per texel per axis, 1..8 (default ",
       BakeSettings::kDefaultSupersample,
       ")\n"
-      "  --bounces N            indirect light bounces, 0..16 (default 0: direct light and sky)\n"
+      "  --bounces N            indirect light bounces, 0..16; 0 = direct light and sky (default ",
+      BakeSettings::kDefaultCliBounces,
+      ")\n"
       "  --indirect-scale F     surfel raster side / lightmap side, (0, 1] (default ",
       BakeSettings::kDefaultIndirectResolutionScale,
       ")\n"

@@ -21,7 +21,7 @@ struct BakeCommand {
   std::string server;    // HOST:PORT; empty = embedded
   std::string store;     // embedded store folder
   std::string scene_id;  // default: the scene file's stem
-  BakeSettings settings;
+  BakeSettings settings{.bounces = BakeSettings::kDefaultCliBounces};
   bool help = false;
 };
 

@@ -75,7 +75,11 @@ struct BakeSettings {
   static constexpr int kDefaultMinSize = 16;
   static constexpr int kDefaultMaxSize = 1024;
   static constexpr int kMaxSizeLimit = 8192;     // hard cap a request may ask for
-  static constexpr int kDefaultSupersample = 4;  // the seed's 4x4 (issue 3)
+  static constexpr int kDefaultSupersample = 4;
+  // Indirect bounces the CLI bakes unless told (issue 4). The struct's own `bounces` stays 0
+  // (direct light and sky only) for library callers, tests and benchmarks of direct light, and
+  // on the wire a request says what it wants.
+  static constexpr int kDefaultCliBounces = 3;  // the seed's 4x4 (issue 3)
   // A model's super-sampled raster is baked in chunks of at most this many samples per side
   // (4 RGBA32F G-buffer images + radiance = 80 MiB per chunk), so memory and every GPU binding
   // stay bounded whatever the lightmap size.

@@ -73,6 +73,7 @@ float AlphaFactor(const Material* material, float alpha) {
 struct ModelSurfels {
   std::vector<Surfel> surfels;
   std::vector<glm::vec3> direct;  // E_direct per surfel, lux
+  std::vector<bool> coarse;       // on the even rows and columns of its raster (SolveBounces)
 };
 
 struct SurfelPasses {
@@ -167,6 +168,7 @@ absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const Sur
       s.emission = kPi * glm::vec3(e * k);  // radiance (cd/m²) -> exitance (lm/m²)
       out.surfels.push_back(s);
       out.direct.push_back(kPi * glm::vec3(d * k));  // the pass writes E/π
+      out.coarse.push_back(tx % 2 == 0 && ty % 2 == 0);
     }
   }
   return out;
@@ -183,28 +185,74 @@ Bounds SurfelBounds(const std::vector<Surfel>& surfels) {
   return {b.lo - pad, b.hi + pad};
 }
 
+// Every surfel of a bake, in scene order of models.
+struct SurfelSet {
+  std::vector<Surfel> surfels;
+  std::vector<glm::vec3> direct;  // E_direct, lux
+  std::vector<int32_t> models;    // scene-order model index
+  std::vector<bool> coarse;       // the receivers of the intermediate bounces
+};
+
+// E at every surfel from E at the coarse receivers `coarse` (indices into set.surfels, those
+// found inside closed geometry left out): their own values, the rest K-nearest interpolated as
+// lightmap texels are (same normal and model rules).
+absl::StatusOr<std::vector<glm::vec3>> SpreadFromCoarse(const gpu::Context& ctx,
+                                                        const SurfelSet& set,
+                                                        const std::vector<uint32_t>& coarse,
+                                                        const std::vector<glm::vec3>& e_coarse,
+                                                        const std::vector<bool>& inside) {
+  std::vector<Surfel> from;
+  std::vector<glm::vec3> values;
+  std::vector<int32_t> models;
+  for (size_t j = 0; j < coarse.size(); ++j) {
+    if (inside[coarse[j]]) continue;
+    from.push_back(set.surfels[coarse[j]]);
+    values.push_back(e_coarse[j]);
+    models.push_back(set.models[coarse[j]]);
+  }
+  std::vector<glm::vec3> e(set.surfels.size(), glm::vec3(0.0f));
+  if (from.empty()) return e;
+  ASSIGN_OR_RETURN(
+      const IndirectLight light,
+      IndirectLight::FromSurfels(ctx, std::move(from), std::move(values), std::move(models)));
+  for (size_t i = 0; i < e.size(); ++i) {
+    const Surfel& s = set.surfels[i];
+    e[i] = light.Interpolate(s.position, s.normal, set.models[i]);
+  }
+  for (size_t j = 0; j < coarse.size(); ++j) e[coarse[j]] = e_coarse[j];
+  return e;
+}
+
 // The bounces (design §4 step 6). B₀ = emission + ρ·E_direct; bounce k gathers E_k from B_{k−1}
 // and sets B_k = emission + ρ·(E_direct + E_k), so E_k holds the light that bounced 1..k times
 // (and the sky). E_indirect = E_N. bounces = 0 gathers once with B = emission: sky (with its
 // occlusion) and emissive surfaces, seen directly.
+// Only the last gather runs at every surfel: the earlier ones only feed the next bounce's
+// radiosity, which the next gather integrates (smooths) again, so they run at the coarse
+// surfels (a quarter) and are interpolated to the rest.
 // `inside` receives per surfel whether most of its hemisphere sees the backs of surfels: it
 // lies inside closed geometry (the floor under a box), and its light is seen by nobody.
-absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
-    const gpu::Context& ctx, std::vector<Surfel>& surfels, const std::vector<glm::vec3>& direct,
-    const BakeInput& input, const BakeProgressFn& progress, std::vector<bool>* inside) {
+absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx, SurfelSet& set,
+                                                    const BakeInput& input,
+                                                    const BakeProgressFn& progress,
+                                                    std::vector<bool>* inside) {
+  std::vector<Surfel>& surfels = set.surfels;
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
   if (surfels.empty()) return e_in;
   const Bounds bounds = SurfelBounds(surfels);
-  std::vector<Receiver> receivers;
-  receivers.reserve(surfels.size());
-  for (const Surfel& s : surfels) receivers.push_back({s.position, s.normal});
+  std::vector<Receiver> all, coarse;
+  std::vector<uint32_t> coarse_index;
+  for (uint32_t i = 0; i < surfels.size(); ++i) {
+    all.push_back({surfels[i].position, surfels[i].normal});
+    if (set.coarse[i]) coarse.push_back(all.back()), coarse_index.push_back(i);
+  }
   GatherOptions options;
   options.sky_radiance = input.scene.environment.sky_radiance;
   options.max_solid_angle = kBakeMaxSolidAngle;
   const int bounces = input.settings.bounces;
   for (size_t i = 0; i < surfels.size(); ++i) {
     surfels[i].radiosity =
-        surfels[i].emission + (bounces > 0 ? surfels[i].albedo * direct[i] : glm::vec3(0.0f));
+        surfels[i].emission + (bounces > 0 ? surfels[i].albedo * set.direct[i] : glm::vec3(0.0f));
   }
   const int gathers = std::max(1, bounces);
   inside->assign(surfels.size(), false);
@@ -214,6 +262,8 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     for (size_t i = 0; i < surfels.size(); ++i) {
       if (!(*inside)[i]) sources.push_back(surfels[i]);
     }
+    const bool last = k == gathers;
+    const std::vector<Receiver>& receivers = last ? all : coarse;
     // One "octree" and one "gather" event per bounce: benchmarks time the stages by them.
     if (progress) {
       progress({"octree", 0.0,
@@ -222,18 +272,25 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     ASSIGN_OR_RETURN(const Octree tree, BuildOctree(ctx, sources, bounds));
     if (progress) {
       progress({"gather", 0.0,
-                absl::StrCat("bounce ", k, " of ", gathers, ": ", surfels.size(), " receivers")});
+                absl::StrCat("bounce ", k, " of ", gathers, ": ", receivers.size(), " receivers")});
     }
     // A surfel inside closed geometry (the floor under a box) is black, and its disk pokes out
     // past the box's walls as a dark patch on the floor around it: from the next bounce on it
     // is left out of the tree (it hides nothing anyone should see).
     std::vector<float> back;
-    ASSIGN_OR_RETURN(e_in, GatherIrradiance(ctx, tree, sources, receivers, options, &back));
-    for (size_t i = 0; i < back.size(); ++i) {
-      (*inside)[i] = (*inside)[i] || back[i] > kInsideBackFraction;
+    ASSIGN_OR_RETURN(std::vector<glm::vec3> e,
+                     GatherIrradiance(ctx, tree, sources, receivers, options, &back));
+    for (size_t j = 0; j < back.size(); ++j) {
+      const size_t i = last ? j : coarse_index[j];
+      (*inside)[i] = (*inside)[i] || back[j] > kInsideBackFraction;
+    }
+    if (last) {
+      e_in = std::move(e);
+    } else {
+      ASSIGN_OR_RETURN(e_in, SpreadFromCoarse(ctx, set, coarse_index, e, *inside));
     }
     for (size_t i = 0; i < surfels.size(); ++i) {
-      surfels[i].radiosity = surfels[i].emission + surfels[i].albedo * (direct[i] + e_in[i]);
+      surfels[i].radiosity = surfels[i].emission + surfels[i].albedo * (set.direct[i] + e_in[i]);
     }
   }
   return e_in;
@@ -301,23 +358,21 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  std::vector<Surfel> surfels;
-  std::vector<glm::vec3> direct;
-  std::vector<int32_t> models;
+  SurfelSet set;
   size_t index = 0;
   for (const auto& [id, model] : input.scene.models) {
     const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
     ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, model, size));
-    surfels.insert(surfels.end(), m.surfels.begin(), m.surfels.end());
-    direct.insert(direct.end(), m.direct.begin(), m.direct.end());
-    models.resize(surfels.size(), static_cast<int32_t>(index++));
+    set.surfels.insert(set.surfels.end(), m.surfels.begin(), m.surfels.end());
+    set.direct.insert(set.direct.end(), m.direct.begin(), m.direct.end());
+    set.coarse.insert(set.coarse.end(), m.coarse.begin(), m.coarse.end());
+    set.models.resize(set.surfels.size(), static_cast<int32_t>(index++));
   }
   std::vector<bool> inside;
-  ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
-                   SolveBounces(ctx, surfels, direct, input, progress, &inside));
+  ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in, SolveBounces(ctx, set, input, progress, &inside));
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
-  ASSIGN_OR_RETURN(IndirectLight light,
-                   FromSurfels(ctx, std::move(surfels), std::move(e_in), std::move(models)));
+  ASSIGN_OR_RETURN(IndirectLight light, FromSurfels(ctx, std::move(set.surfels), std::move(e_in),
+                                                    std::move(set.models)));
   light.inside_ = std::move(inside);
   return light;
 }

@@ -37,8 +37,28 @@ if(CLOUDGI_WERROR)
   target_compile_options(cloudgi_warnings INTERFACE -Werror)
 endif()
 
-# Baker version: part of every action key, so changing the bake invalidates caches.
-set(CLOUDGI_BAKER_VERSION "0.1.0-foundation")
+# Baker version: part of every action key, so changing the bake invalidates caches. The
+# name is bumped by hand; the source hash (cmake/BakerSourceHash.cmake, regenerated at build
+# time) changes with every edit of the baker's code or shaders, so an action cache never
+# serves a bake of older code.
+set(CLOUDGI_BAKER_VERSION "0.2.0")
+file(GLOB_RECURSE CLOUDGI_BAKER_SOURCES CONFIGURE_DEPENDS
+     ${PROJECT_SOURCE_DIR}/common/*.cc ${PROJECT_SOURCE_DIR}/common/*.h
+     ${PROJECT_SOURCE_DIR}/server/bake/*.cc ${PROJECT_SOURCE_DIR}/server/bake/*.h
+     ${PROJECT_SOURCE_DIR}/server/gpu/*.cc ${PROJECT_SOURCE_DIR}/server/gpu/*.h
+     ${PROJECT_SOURCE_DIR}/shaders/*.comp ${PROJECT_SOURCE_DIR}/shaders/*.vert
+     ${PROJECT_SOURCE_DIR}/shaders/*.frag ${PROJECT_SOURCE_DIR}/shaders/*.glsl)
+list(SORT CLOUDGI_BAKER_SOURCES)
+set(CLOUDGI_BAKER_FILE_LIST ${PROJECT_BINARY_DIR}/generated/baker_sources.txt)
+file(WRITE ${CLOUDGI_BAKER_FILE_LIST} "${CLOUDGI_BAKER_SOURCES}")
+set(CLOUDGI_BAKER_HASH_HEADER ${PROJECT_BINARY_DIR}/generated/cloudgi_baker_hash.h)
+add_custom_command(
+  OUTPUT ${CLOUDGI_BAKER_HASH_HEADER}
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DFILE_LIST=${CLOUDGI_BAKER_FILE_LIST}
+          -DOUT=${CLOUDGI_BAKER_HASH_HEADER} -P ${PROJECT_SOURCE_DIR}/cmake/BakerSourceHash.cmake
+  DEPENDS ${CLOUDGI_BAKER_SOURCES} ${PROJECT_SOURCE_DIR}/cmake/BakerSourceHash.cmake
+  COMMENT "Hashing the baker's sources")
+add_custom_target(cloudgi_baker_hash DEPENDS ${CLOUDGI_BAKER_HASH_HEADER})
 
 include(cmake/Shaders.cmake)
 

@@ -18,6 +18,8 @@ add_library(cloudgi_service STATIC
 )
 target_compile_definitions(cloudgi_service PRIVATE
   CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
+target_include_directories(cloudgi_service PRIVATE ${PROJECT_BINARY_DIR}/generated)
+add_dependencies(cloudgi_service cloudgi_baker_hash)
 target_link_libraries(cloudgi_service
   PUBLIC cloudgi_convert cloudgi_store cloudgi_worker_protocol cloudgi_proto gRPC::grpc++
   PRIVATE cloudgi_warnings)

@@ -10,6 +10,8 @@
 #include "server/service/convert.h"
 #include "server/service/grpc_status.h"
 
+#include "cloudgi_baker_hash.h"  // CLOUDGI_BAKER_SOURCE_HASH (generated)
+
 #ifndef CLOUDGI_BAKER_VERSION
 #error "CLOUDGI_BAKER_VERSION must be defined by the build"
 #endif
@@ -100,7 +102,7 @@ std::string ActionKey(const std::string& revision, const BakeSettings& settings)
   Sha256 h;
   h.Update(absl::StrCat("cloudgi-action-v1\n", revision, "\n"));
   h.Update(DeterministicBytes(ToProto(settings)));
-  h.Update(absl::StrCat("\n", CLOUDGI_BAKER_VERSION));
+  h.Update(absl::StrCat("\n", CLOUDGI_BAKER_VERSION, "+", CLOUDGI_BAKER_SOURCE_HASH));
   return h.FinishHex();
 }
 

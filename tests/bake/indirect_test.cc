@@ -210,7 +210,7 @@ std::vector<glm::vec4> TexelPositions(const MeshData& mesh, const glm::mat4& wor
 // the green wall (x = +1). The light is white and direct light has R = G, so any R/G difference
 // is indirect. Albedo R/G is 9.7 for the red wall and 0.31 for the green one, but the floor
 // strip within 0.3 m of a wall is mostly lit directly (the light is overhead), so the ratios
-// stay near 1: measured 1.216 (red side) vs 0.887 (green side), i.e. 1.37x. Asserted: red side
+// stay near 1: measured 1.216 (red side) vs 0.891 (green side), i.e. 1.36x. Asserted: red side
 // R/G ≥ 1.2 × green side R/G, the red side above 1, the green side below 1.
 TEST(IndirectCornellTest, FloorNextToRedWallIsRedder) {
   absl::StatusOr<ImportedScene> scene =

@@ -4,11 +4,17 @@ target_include_directories(cloudgi_bench_scene PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bench_scene PUBLIC cloudgi_bake cloudgi_common
                       PRIVATE cloudgi_warnings absl::strings absl::str_format)
 
+# Child processes, peak RSS and machine facts, shared by every benchmark binary.
+add_library(cloudgi_bench_runner STATIC child_runner.cc)
+target_include_directories(cloudgi_bench_runner PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cloudgi_bench_runner PUBLIC nlohmann_json::nlohmann_json
+                      PRIVATE cloudgi_warnings)
+
 add_executable(bench_direct_lights direct_lights.cc)
 target_compile_definitions(bench_direct_lights PRIVATE
                            CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
-target_link_libraries(bench_direct_lights PRIVATE cloudgi_bench_scene cloudgi_warnings
-                      absl::strings nlohmann_json::nlohmann_json)
+target_link_libraries(bench_direct_lights PRIVATE cloudgi_bench_scene cloudgi_bench_runner
+                      cloudgi_warnings absl::strings nlohmann_json::nlohmann_json)
 
 if(CLOUDGI_BUILD_TESTS)
   cloudgi_test(city_scene_test LABELS unit SOURCES city_scene_test.cc LIBS cloudgi_bench_scene)
@@ -25,8 +31,8 @@ endif()
 add_executable(bench_indirect indirect.cc)
 target_compile_definitions(bench_indirect PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}"
                            CLOUDGI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(bench_indirect PRIVATE cloudgi_bake cloudgi_common cloudgi_warnings
-                      absl::strings nlohmann_json::nlohmann_json)
+target_link_libraries(bench_indirect PRIVATE cloudgi_bake cloudgi_common cloudgi_bench_runner
+                      cloudgi_warnings absl::strings nlohmann_json::nlohmann_json)
 
 if(CLOUDGI_BUILD_TESTS)
   # Smoke run (--quick: 16² and 32² per model, 1 bounce, a few seconds on lavapipe): checks the

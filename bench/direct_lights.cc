@@ -9,8 +9,6 @@
 //                       [--quick]
 // --repeat N bakes every case N times (each in its own child) and reports the median wall time
 // (and the minimum): the machine may be shared.
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,6 +22,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
+#include "bench/child_runner.h"
 #include "bench/city_scene.h"
 #include "server/bake/bake.h"
 
@@ -149,19 +148,14 @@ int RunCase(const Flags& f) {
   });
   const auto t2 = std::chrono::steady_clock::now();
   stage_s[stage] += Seconds(mark, t2);
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  json j{{"lights", lights},
-         {"point_lights", lights},
-         {"suns", 1},
-         {"lights_total", input->scene.lights.size()},
-         {"models", input->scene.models.size()},
-         {"mean_lights_per_model", MeanLightsPerModel(*input)},
-         {"scene_build_s", Seconds(t0, t1)},
-         {"vulkan_device", device},
-         {"peak_rss_mib", static_cast<double>(usage.ru_maxrss) / 1024.0},  // ru_maxrss is KiB
-         {"cpu_user_s", usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6},
-         {"cpu_sys_s", usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6}};
+  json j = bench::WithUsage({{"lights", lights},
+                             {"point_lights", lights},
+                             {"suns", 1},
+                             {"lights_total", input->scene.lights.size()},
+                             {"models", input->scene.models.size()},
+                             {"mean_lights_per_model", MeanLightsPerModel(*input)},
+                             {"scene_build_s", Seconds(t0, t1)},
+                             {"vulkan_device", device}});
   if (!out.ok()) {
     j["error"] = out.status().ToString();
     std::printf("%s\n", j.dump().c_str());
@@ -181,41 +175,11 @@ int RunCase(const Flags& f) {
 
 // Re-executes this binary for one case and returns the JSON it printed (or an error object).
 json RunChild(const Flags& f, int lights) {
-  std::vector<std::string> args = {"/proc/self/exe", "--child", "--lights", std::to_string(lights)};
+  std::vector<std::string> args = {"--child", "--lights", std::to_string(lights)};
   if (f.quick) args.push_back("--quick");
   if (f.density > 0) args.insert(args.end(), {"--density", std::to_string(f.density)});
   if (f.supersample > 0) args.insert(args.end(), {"--supersample", std::to_string(f.supersample)});
-  int fds[2];
-  if (pipe(fds) != 0) return {{"lights", lights}, {"error", "pipe() failed"}};
-  const pid_t pid = fork();
-  if (pid == 0) {
-    dup2(fds[1], STDOUT_FILENO);
-    close(fds[0]);
-    close(fds[1]);
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  close(fds[1]);
-  if (pid < 0) {
-    close(fds[0]);
-    return {{"lights", lights}, {"error", "fork() failed"}};
-  }
-  std::string text;
-  char buf[4096];
-  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;)
-    text.append(buf, static_cast<size_t>(n));
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) {
-    j = {{"lights", lights},
-         {"error", "child printed no JSON (exit status " + std::to_string(status) + "): " + text}};
-  }
-  return j;
+  return bench::RunChild(args, {{"lights", lights}});
 }
 
 // Runs one case `repeat` times; the first run's JSON with wall_s = the median run's (its
@@ -259,12 +223,9 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "bench_direct_lights: %s\n", scene.status().ToString().c_str());
     return 1;
   }
-  // Other work on the machine skews wall times: record how busy it was.
-  double load = -1;
-  if (getloadavg(&load, 1) != 1) load = -1;
   json doc{{"benchmark", "direct_lights"},
            {"baker_version", CLOUDGI_BAKER_VERSION},
-           {"machine", {{"nproc", sysconf(_SC_NPROCESSORS_ONLN)}, {"loadavg_1m_at_start", load}}},
+           {"machine", bench::MachineJson()},
            {"scene",
             {{"models", scene->scene.models.size()},
              {"texels", CityTexels(*scene)},

@@ -16,8 +16,6 @@
 // "stage_s" (as in bench_direct_lights) a key is the time from that stage's events to the next
 // event: "setup" holds the shadow-map rendering (reported when done), "shadows" the surfel
 // creation, and the last "gather" also the K-nearest grid build that follows the gather.
-#include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -32,6 +30,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "bench/child_runner.h"
 #include "common/gltf_import.h"
 #include "common/image_io.h"
 #include "server/bake/bake.h"
@@ -194,15 +193,6 @@ void AddStageTimes(const std::vector<Event>& events, Clock::time_point start, Cl
   j["stage_s"] = stage_s;
 }
 
-json Usage(json j) {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  j["peak_rss_mib"] = static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss is KiB
-  j["cpu_user_s"] = usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6;
-  j["cpu_sys_s"] = usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
-  return j;
-}
-
 // One case, in this process. Prints one JSON object; returns the exit code.
 int RunCase(const Flags& f) {
   const int resolution = f.resolutions[0];
@@ -228,7 +218,7 @@ int RunCase(const Flags& f) {
   j["bounces"] = f.bounces;
   j["import_s"] = Seconds(t0, t1);
   j["vulkan_device"] = device;
-  j = Usage(std::move(j));
+  j = bench::WithUsage(std::move(j));
   if (!out.ok()) {
     j["error"] = out.status().ToString();
     std::printf("%s\n", j.dump().c_str());
@@ -249,43 +239,11 @@ int RunCase(const Flags& f) {
 
 // Re-executes this binary for one case and returns the JSON it printed (or an error object).
 json RunChild(const Flags& f, int resolution) {
-  std::vector<std::string> args = {"/proc/self/exe",   "--child",
-                                   "--resolutions",    std::to_string(resolution),
-                                   "--bounces",        std::to_string(f.bounces),
-                                   "--indirect-scale", absl::StrCat(f.indirect_scale),
-                                   "--supersample",    std::to_string(f.supersample),
-                                   "--scene",          f.scene};
-  int fds[2];
-  if (pipe(fds) != 0) return {{"resolution", resolution}, {"error", "pipe() failed"}};
-  const pid_t pid = fork();
-  if (pid == 0) {
-    dup2(fds[1], STDOUT_FILENO);
-    close(fds[0]);
-    close(fds[1]);
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  close(fds[1]);
-  if (pid < 0) {
-    close(fds[0]);
-    return {{"resolution", resolution}, {"error", "fork() failed"}};
-  }
-  std::string text;
-  char buf[4096];
-  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;)
-    text.append(buf, static_cast<size_t>(n));
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded() || !j.is_object()) {
-    j = {{"resolution", resolution},
-         {"error", "child printed no JSON (exit status " + std::to_string(status) + "): " + text}};
-  }
-  return j;
+  return bench::RunChild(
+      {"--child", "--resolutions", std::to_string(resolution), "--bounces",
+       std::to_string(f.bounces), "--indirect-scale", absl::StrCat(f.indirect_scale),
+       "--supersample", std::to_string(f.supersample), "--scene", f.scene},
+      {{"resolution", resolution}});
 }
 
 // Least-squares slope of log(y) against log(x) over the pairs with x, y > 0; null when fewer
@@ -330,15 +288,12 @@ int Main(int argc, char** argv) {
   }
   if (f.child) return RunCase(f);
 
-  // Other work on the machine skews wall times: record how busy it was.
-  double load = -1;
-  if (getloadavg(&load, 1) != 1) load = -1;
   std::string command = "bench_indirect";
   for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
   json doc{{"benchmark", "indirect"},
            {"baker_version", CLOUDGI_BAKER_VERSION},
            {"command", command},
-           {"machine", {{"nproc", sysconf(_SC_NPROCESSORS_ONLN)}, {"loadavg_1m_at_start", load}}},
+           {"machine", bench::MachineJson()},
            {"scene",
             {{"path", f.scene},
              {"bounces", f.bounces},

@@ -109,6 +109,19 @@ TEST(IndirectFurnaceTest, AreaWeightedMeanFollowsTheGeometricSeries) {
   }
 }
 
+// Indirect light keeps bakes bit-identical: the host cuts run on threads over disjoint ranges,
+// every sum runs in a fixed order, no float atomics.
+TEST(IndirectFurnaceTest, TwoBakesWithBouncesAreBitIdentical) {
+  BakeInput in = FurnaceRoom(3);
+  absl::StatusOr<BakeOutput> a = BakeIt(in);
+  absl::StatusOr<BakeOutput> b = BakeIt(in);
+  ASSERT_TRUE(a.ok() && b.ok()) << a.status() << b.status();
+  ASSERT_EQ(a->lightmaps.size(), b->lightmaps.size());
+  for (size_t i = 0; i < a->lightmaps.size(); ++i) {
+    EXPECT_EQ(a->lightmaps[i].texels, b->lightmaps[i].texels) << a->lightmaps[i].model_id;
+  }
+}
+
 // A lone upward plane under a uniform sky of radiance L sees the sky over its whole
 // hemisphere: E = π L, texel = E/π = L.
 TEST(IndirectSkyTest, OpenPlaneSeesTheSkyRadiance) {
@@ -136,21 +149,26 @@ TEST(IndirectSkyTest, OpenPlaneSeesTheSkyRadiance) {
 // A sealed box under a bright sky: its floor gets at most 0.1 % of what the same floor gets
 // with the ceiling removed (the lit control). bounces = 0, so all light inside is sky leaking
 // through the gather's micro-buffer.
+// Bakes `in` and returns the mean red texel of its model "floor" (-1 when the bake fails).
+double FloorMean(const BakeInput& in) {
+  absl::StatusOr<BakeOutput> out = BakeIt(in);
+  EXPECT_TRUE(out.ok()) << out.status();
+  if (!out.ok()) return -1.0;
+  const Lightmap& lm = Find(*out, "floor");
+  double sum = 0;
+  for (int y = 0; y < lm.height; ++y) {
+    for (int x = 0; x < lm.width; ++x) sum += lm.At(x, y).r;
+  }
+  return sum / (lm.width * lm.height);
+}
+
 TEST(IndirectSkyTest, SealedBoxDoesNotLeak) {
   auto floor_mean = [](bool open_top) {
     BakeInput in;
     AddRoom(in, 2.0f, "", open_top);
     in.settings.resolution = 32;
     in.scene.environment.sky_radiance = glm::vec3(1000.0f);
-    absl::StatusOr<BakeOutput> out = BakeIt(in);
-    EXPECT_TRUE(out.ok()) << out.status();
-    if (!out.ok()) return -1.0;
-    const Lightmap& lm = Find(*out, "floor");
-    double sum = 0;
-    for (int y = 0; y < lm.height; ++y) {
-      for (int x = 0; x < lm.width; ++x) sum += lm.At(x, y).r;
-    }
-    return sum / (lm.width * lm.height);
+    return FloorMean(in);
   };
   const double sealed = floor_mean(false);
   const double window = floor_mean(true);
@@ -170,23 +188,14 @@ TEST(IndirectSkyTest, SealedRoomUnderTheSunDoesNotLeak) {
     BakeInput in;
     AddRoom(in, 2.0f, "", open_top);
     AddRoom(in, 2.2f, "", open_top, /*outward=*/true);
-    AddModel(in, "ground", Quad(12.0f),
-             glm::translate(glm::mat4(1.0f), glm::vec3(0, -1.1f, 0)));
+    AddModel(in, "ground", Quad(12.0f), glm::translate(glm::mat4(1.0f), glm::vec3(0, -1.1f, 0)));
     Light& sun = AddLight(in, "sun", LightType::kDirectional);
     sun.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
     sun.intensity = 100000.0f;  // lux
     in.scene.environment.sky_radiance = glm::vec3(5000.0f);
     in.settings.resolution = 16;
     in.settings.bounces = 2;
-    absl::StatusOr<BakeOutput> out = BakeIt(in);
-    EXPECT_TRUE(out.ok()) << out.status();
-    if (!out.ok()) return -1.0;
-    const Lightmap& lm = Find(*out, "floor");
-    double sum = 0;
-    for (int y = 0; y < lm.height; ++y) {
-      for (int x = 0; x < lm.width; ++x) sum += lm.At(x, y).r;
-    }
-    return sum / (lm.width * lm.height);
+    return FloorMean(in);
   };
   const double sealed = floor_mean(false);
   const double window = floor_mean(true);

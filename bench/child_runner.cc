@@ -1,0 +1,67 @@
+#include "bench/child_runner.h"
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+
+namespace cloudgi::bench {
+
+using nlohmann::json;
+
+json RunChild(const std::vector<std::string>& args, json error_base) {
+  std::vector<std::string> argv_s = {"/proc/self/exe"};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  auto fail = [&](const std::string& why) {
+    error_base["error"] = why;
+    return error_base;
+  };
+  int fds[2];
+  if (pipe(fds) != 0) return fail("pipe() failed");
+  const pid_t pid = fork();
+  if (pid == 0) {
+    dup2(fds[1], STDOUT_FILENO);
+    close(fds[0]);
+    close(fds[1]);
+    std::vector<char*> argv;
+    for (std::string& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  close(fds[1]);
+  if (pid < 0) {
+    close(fds[0]);
+    return fail("fork() failed");
+  }
+  std::string text;
+  char buf[4096];
+  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;)
+    text.append(buf, static_cast<size_t>(n));
+  close(fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  json j = json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) {
+    return fail("child printed no JSON (exit status " + std::to_string(status) + "): " + text);
+  }
+  return j;
+}
+
+json WithUsage(json j) {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  j["peak_rss_mib"] = static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss is KiB
+  j["cpu_user_s"] = usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6;
+  j["cpu_sys_s"] = usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
+  return j;
+}
+
+json MachineJson() {
+  double load = -1;
+  if (getloadavg(&load, 1) != 1) load = -1;
+  return {{"nproc", sysconf(_SC_NPROCESSORS_ONLN)}, {"loadavg_1m_at_start", load}};
+}
+
+}  // namespace cloudgi::bench

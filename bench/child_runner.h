@@ -1,0 +1,25 @@
+// What every benchmark binary here shares: each case runs in a child process (the binary
+// re-executed with --child) so its peak RSS is its own and no case warms caches for the next.
+#ifndef CLOUDGI_BENCH_CHILD_RUNNER_H_
+#define CLOUDGI_BENCH_CHILD_RUNNER_H_
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace cloudgi::bench {
+
+// Runs /proc/self/exe with `args` (argv[1..]) and returns the JSON object it printed on stdout;
+// otherwise `error_base` plus an "error" naming what went wrong.
+nlohmann::json RunChild(const std::vector<std::string>& args, nlohmann::json error_base);
+
+// `j` plus this process's peak_rss_mib (getrusage ru_maxrss: the whole process, incl. the
+// in-process Vulkan driver), cpu_user_s and cpu_sys_s.
+nlohmann::json WithUsage(nlohmann::json j);
+
+// nproc and the 1-minute load average now (other work on the machine skews wall times).
+nlohmann::json MachineJson();
+
+}  // namespace cloudgi::bench
+
+#endif  // CLOUDGI_BENCH_CHILD_RUNNER_H_

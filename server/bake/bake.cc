@@ -151,9 +151,8 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   if (static_cast<uint32_t>(samples) > max_viewport) {
     return absl::InvalidArgumentError(
         absl::StrCat(what, ": lightmap size x supersample = ", samples,
-                     " samples per side exceeds this "
-                     "device's viewport limit of ",
-                     max_viewport, " (lower --supersample or the lightmap size)"));
+                     " samples per side exceeds this device's viewport limit of ", max_viewport,
+                     " (lower --supersample or the lightmap size)"));
   }
   ASSIGN_OR_RETURN(gpu::Image lit, gpu::Image::Create(ctx, texels, texels, format, usage));
   const int limit =

@@ -99,6 +99,13 @@ struct BakeSettings {
   float indirect_resolution_scale = kDefaultIndirectResolutionScale;  // in (0, 1]
   bool exact = false;
   int64_t sun_shadow_cache_bytes = kDefaultSunShadowCacheBytes;  // >= 1 MiB
+  // Tiled indirect light (issue 5, server/bake/tiles.h): a world grid over x and z of this
+  // side (m); 0 = the whole scene is one tile. Each tile gathers fine surfels of the models
+  // within `tile_margin` (m) of it and sees the rest through a coarse whole-scene cloud.
+  float tile_size = 0.0f;
+  float tile_margin = 0.0f;
+  // Bake-internal (not on the wire): the grid's anchor (x, z, m); tests move it.
+  glm::vec2 tile_origin{0.0f};
   // Bake-internal: stitch lightmap seams (server/bake/seams.h). Not on the wire; tests turn it
   // off to measure the unstitched seams.
   bool stitch_seams = true;

@@ -11,6 +11,7 @@ add_library(cloudgi_bake STATIC
   indirect_interpolate.cc
   lights.cc
   seams.cc
+  tiles.cc
   uv_analysis.cc
   validate.cc
 )

@@ -21,6 +21,7 @@
 #include "server/bake/seams.h"
 #include "server/bake/shadow_maps.h"
 #include "server/bake/sun_shadow.h"
+#include "server/bake/tiles.h"
 #include "server/bake/uv_analysis.h"
 #include "server/bake/validate.h"
 #include "server/gpu/commands.h"
@@ -262,37 +263,73 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
     progress({"shadows", 0.0,
               absl::StrCat(shadows.maps.size() + suns.size(), " shadow maps: ", lights)});
   }
-  // Indirect light (server/bake/indirect.h): surfels of all models, bounces, then added to each
-  // model's direct samples before the down-sample and the gutter.
-  std::optional<IndirectLight> indirect;
-  if (NeedsIndirect(input)) {
-    const SunMaskFn sun_masks = [&](const Model& m, const GBuffer& g,
-                                    std::vector<gpu::Image>* images,
-                                    std::map<std::string, const gpu::Image*>* masks) {
-      const Bounds bounds = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
-      images->reserve(suns.size());  // the map keeps pointers into it
-      for (const SunShadowMap& sun : suns) {
-        ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, m.id, sun, bounds, g));
-        images->push_back(std::move(mask));
-        (*masks)[sun.plan.light_id] = &images->back();
-      }
-      return absl::OkStatus();
-    };
-    ASSIGN_OR_RETURN(
-        indirect, IndirectLight::Compute(ctx, passes.gbuffer, passes.direct, passes.textures, input,
-                                         shadows, sizes, progress, sun_masks));
-  }
+  // Indirect light (server/bake/indirect.h): surfels, bounces, then added to each model's
+  // direct samples before the down-sample and the gutter. Untiled: one cloud for the whole
+  // scene. Tiled (settings.tile_size > 0, server/bake/tiles.h): a coarse whole-scene cloud once,
+  // then per tile the fine surfels of the models within its margin, and that tile's models.
+  const SunMaskFn sun_masks = [&](const Model& m, const GBuffer& g, std::vector<gpu::Image>* images,
+                                  std::map<std::string, const gpu::Image*>* masks) {
+    const Bounds bounds = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
+    images->reserve(suns.size());  // the map keeps pointers into it
+    for (const SunShadowMap& sun : suns) {
+      ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, m.id, sun, bounds, g));
+      images->push_back(std::move(mask));
+      (*masks)[sun.plan.light_id] = &images->back();
+    }
+    return absl::OkStatus();
+  };
   const size_t count = input.scene.models.size();
-  size_t index = 0;
+  std::vector<const Model*> models;
+  std::vector<Bounds> bounds;
   for (const auto& [id, model] : input.scene.models) {
-    const MeshData& mesh = input.meshes.at(model.mesh.hash);
-    const int size = sizes[index];
-    for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
-    const Reporter report{progress, index++, count, id};
-    ASSIGN_OR_RETURN(Lightmap lm, BakeModel(ctx, passes, input, shadows, suns, model, size, report,
-                                            &out.warnings, indirect ? &*indirect : nullptr));
-    out.texels += static_cast<int64_t>(lm.width) * lm.height;
-    out.lightmaps.push_back(std::move(lm));
+    models.push_back(&model);
+    bounds.push_back(WorldBounds(input.meshes.at(model.mesh.hash).positions, model.world));
+  }
+  const bool indirect = NeedsIndirect(input);
+  const bool tiled = indirect && input.settings.tile_size > 0;
+  std::vector<Tile> tiles;
+  if (tiled) {
+    tiles = PlanTiles(bounds, input.settings.tile_size, input.settings.tile_margin,
+                      input.settings.tile_origin);
+  } else {
+    tiles.push_back({});  // one tile: every model, whole-scene indirect light
+    for (size_t m = 0; m < count; ++m) tiles.back().owned.push_back(m);
+  }
+  std::optional<CoarseCloud> coarse;
+  if (tiled) {
+    ASSIGN_OR_RETURN(
+        coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct, passes.textures,
+                                             input, shadows, sizes, progress, sun_masks));
+  }
+  std::vector<std::optional<Lightmap>> lightmaps(count);
+  for (size_t t = 0; t < tiles.size(); ++t) {
+    const Tile& tile = tiles[t];
+    if (progress && tiled) {
+      progress({"tile", static_cast<double>(t) / static_cast<double>(tiles.size()),
+                absl::StrCat("tile ", t + 1, " of ", tiles.size(), " (cell ", tile.cell.x, ",",
+                             tile.cell.y, "): ", tile.owned.size(), " models, ", tile.nearby.size(),
+                             " within its margin")});
+    }
+    std::optional<IndirectLight> light;
+    if (indirect) {
+      const TileScope scope{tile.nearby, coarse ? &*coarse : nullptr};
+      ASSIGN_OR_RETURN(light, IndirectLight::Compute(
+                                  ctx, passes.gbuffer, passes.direct, passes.textures, input,
+                                  shadows, sizes, progress, sun_masks, tiled ? &scope : nullptr));
+    }
+    for (const size_t index : tile.owned) {
+      const Model& model = *models[index];
+      const MeshData& mesh = input.meshes.at(model.mesh.hash);
+      for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
+      const Reporter report{progress, index, count, model.id};
+      ASSIGN_OR_RETURN(lightmaps[index],
+                       BakeModel(ctx, passes, input, shadows, suns, model, sizes[index], report,
+                                 &out.warnings, light ? &*light : nullptr));
+    }
+  }
+  for (std::optional<Lightmap>& lm : lightmaps) {
+    out.texels += static_cast<int64_t>(lm->width) * lm->height;
+    out.lightmaps.push_back(std::move(*lm));
   }
   StitchBakedSeams(input, out);  // server/bake/seams.h, on the final lightmaps of all models
   if (progress) progress({"done", 1.0, absl::StrCat(count, " lightmaps")});

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -232,14 +233,20 @@ absl::StatusOr<std::vector<glm::vec3>> SpreadFromCoarse(const gpu::Context& ctx,
 // surfels (a quarter) and are interpolated to the rest.
 // `inside` receives per surfel whether most of its hemisphere sees the backs of surfels: it
 // lies inside closed geometry (the floor under a box), and its light is seen by nobody.
-absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx, SurfelSet& set,
-                                                    const BakeInput& input,
-                                                    const BakeProgressFn& progress,
-                                                    std::vector<bool>* inside) {
+// `fixed` (may be null): surfels that emit but are not gathered at (a tile's view of the world
+// beyond its margin), with `fixed_radiosity[k − 1]` their radiosity in bounce k. `seen` (may be
+// null) receives, per bounce, the radiosity that bounce's gather saw of each surfel of `set`.
+using PerBounce = std::vector<std::vector<glm::vec3>>;
+absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
+    const gpu::Context& ctx, SurfelSet& set, const BakeInput& input, const BakeProgressFn& progress,
+    std::vector<bool>* inside, const std::vector<Surfel>* fixed = nullptr,
+    const PerBounce* fixed_radiosity = nullptr, PerBounce* seen = nullptr) {
   std::vector<Surfel>& surfels = set.surfels;
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
   if (surfels.empty()) return e_in;
-  const Bounds bounds = SurfelBounds(surfels);
+  std::vector<Surfel> everything = surfels;
+  if (fixed) everything.insert(everything.end(), fixed->begin(), fixed->end());
+  const Bounds bounds = SurfelBounds(everything);
   std::vector<Receiver> all, coarse;
   std::vector<uint32_t> coarse_index;
   for (uint32_t i = 0; i < surfels.size(); ++i) {
@@ -262,7 +269,18 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(const gpu::Context& ctx, Sur
     for (size_t i = 0; i < surfels.size(); ++i) {
       if (!(*inside)[i]) sources.push_back(surfels[i]);
     }
+    if (fixed) {
+      const std::vector<glm::vec3>& b = (*fixed_radiosity)[static_cast<size_t>(k - 1)];
+      for (size_t i = 0; i < fixed->size(); ++i) {
+        sources.push_back((*fixed)[i]);
+        sources.back().radiosity = b[i];
+      }
+    }
     const bool last = k == gathers;
+    if (seen) {
+      seen->emplace_back(surfels.size());
+      for (size_t i = 0; i < surfels.size(); ++i) seen->back()[i] = surfels[i].radiosity;
+    }
     const std::vector<Receiver>& receivers = last ? all : coarse;
     // One "octree" and one "gather" event per bounce: benchmarks time the stages by them.
     if (progress) {
@@ -352,29 +370,89 @@ std::vector<TexelArea> RasteriseTexelAreas(const MeshData& mesh, const glm::mat4
   return texels;
 }
 
+namespace {
+
+// Surfels of the models `which` (scene-order indices; empty = all).
+absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPasses& passes,
+                                        const BakeInput& input,
+                                        const std::vector<int>& lightmap_sizes,
+                                        const std::vector<size_t>& which) {
+  std::vector<const Model*> models;
+  for (const auto& [id, model] : input.scene.models) models.push_back(&model);
+  std::vector<size_t> order = which;
+  if (order.empty()) {
+    for (size_t i = 0; i < models.size(); ++i) order.push_back(i);
+  }
+  SurfelSet set;
+  for (const size_t index : order) {
+    const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
+    ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, *models[index], size));
+    set.surfels.insert(set.surfels.end(), m.surfels.begin(), m.surfels.end());
+    set.direct.insert(set.direct.end(), m.direct.begin(), m.direct.end());
+    set.coarse.insert(set.coarse.end(), m.coarse.begin(), m.coarse.end());
+    set.models.resize(set.surfels.size(), static_cast<int32_t>(index));
+  }
+  return set;
+}
+
+}  // namespace
+
 absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
     TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
-    const SunMaskFn& sun_masks) {
+    const SunMaskFn& sun_masks, const TileScope* tile) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  SurfelSet set;
-  size_t index = 0;
-  for (const auto& [id, model] : input.scene.models) {
-    const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
-    ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, model, size));
-    set.surfels.insert(set.surfels.end(), m.surfels.begin(), m.surfels.end());
-    set.direct.insert(set.direct.end(), m.direct.begin(), m.direct.end());
-    set.coarse.insert(set.coarse.end(), m.coarse.begin(), m.coarse.end());
-    set.models.resize(set.surfels.size(), static_cast<int32_t>(index++));
+  ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
+                                                tile ? tile->nearby : std::vector<size_t>()));
+  // A tile sees the world beyond its margin through the coarse cloud's surfels of the models
+  // it does not hold.
+  std::vector<Surfel> far;
+  PerBounce far_radiosity;
+  if (tile) {
+    std::vector<bool> near(input.scene.models.size(), false);
+    for (const size_t m : tile->nearby) near[m] = true;
+    const CoarseCloud& coarse = *tile->coarse;
+    far_radiosity.resize(coarse.radiosity.size());
+    for (size_t i = 0; i < coarse.surfels.size(); ++i) {
+      if (near[static_cast<size_t>(coarse.models[i])]) continue;
+      far.push_back(coarse.surfels[i]);
+      for (size_t k = 0; k < coarse.radiosity.size(); ++k) {
+        far_radiosity[k].push_back(coarse.radiosity[k][i]);
+      }
+    }
   }
   std::vector<bool> inside;
-  ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in, SolveBounces(ctx, set, input, progress, &inside));
+  ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
+                   SolveBounces(ctx, set, input, progress, &inside, tile ? &far : nullptr,
+                                tile ? &far_radiosity : nullptr));
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
   ASSIGN_OR_RETURN(IndirectLight light, FromSurfels(ctx, std::move(set.surfels), std::move(e_in),
                                                     std::move(set.models)));
   light.inside_ = std::move(inside);
   return light;
+}
+
+absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
+    const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
+    TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+    const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
+    const SunMaskFn& sun_masks) {
+  const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
+  ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes, {}));
+  std::vector<bool> inside;
+  PerBounce seen;
+  RETURN_IF_ERROR(
+      SolveBounces(ctx, set, input, progress, &inside, nullptr, nullptr, &seen).status());
+  CoarseCloud cloud;
+  cloud.radiosity.resize(seen.size());
+  for (size_t i = 0; i < set.surfels.size(); ++i) {
+    if (inside[i]) continue;  // seen by nobody
+    cloud.surfels.push_back(set.surfels[i]);
+    cloud.models.push_back(set.models[i]);
+    for (size_t k = 0; k < seen.size(); ++k) cloud.radiosity[k].push_back(seen[k][i]);
+  }
+  return cloud;
 }
 
 absl::StatusOr<IndirectLight> IndirectLight::FromSurfels(const gpu::Context& ctx,

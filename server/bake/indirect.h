@@ -64,12 +64,40 @@ struct InterpolationOptions {
   float other_model_plane_spacing = 0.05f;
 };
 
+// The whole-scene point cloud of a tiled bake (issue 5), bounced through the whole scene once
+// per bake. Not coarse yet: it has the fine surfels' resolution. A cloud of 2x2-merged surfels
+// (or a half-resolution raster) changed the 99th-percentile texel of a tiled bake by ~10 %
+// against the untiled one (issue 5 allows 5 %), so coarsening waits for that to be understood.
+// Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
+// solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).
+struct CoarseCloud {
+  std::vector<Surfel> surfels;
+  std::vector<int32_t> models;                    // scene-order model index per surfel
+  std::vector<std::vector<glm::vec3>> radiosity;  // [bounce - 1][surfel], lm/m²
+};
+
+// One tile's part of a tiled bake: fine surfels for `nearby` (scene-order model indices), the
+// rest of the world from `coarse`.
+struct TileScope {
+  std::vector<size_t> nearby;
+  const CoarseCloud* coarse = nullptr;
+};
+
 // Surfels and their indirect irradiance, with a uniform grid for K-nearest queries (CPU).
 class IndirectLight {
  public:
   // Surfels of every model (scene order), then `settings.bounces` gathers (at least one when
-  // the sky is not black). `lightmap_sizes[i]` is the i-th model's lightmap side.
+  // the sky is not black). `lightmap_sizes[i]` is the i-th model's lightmap side. With `tile`:
+  // surfels of tile->nearby only, lit in every bounce also by the coarse cloud's surfels of the
+  // other models (fixed radiosity, not gathered at).
   static absl::StatusOr<IndirectLight> Compute(
+      const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
+      TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+      const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
+      const SunMaskFn& sun_masks = nullptr, const TileScope* tile = nullptr);
+
+  // The coarse whole-scene cloud of a tiled bake (same arguments as Compute).
+  static absl::StatusOr<CoarseCloud> ComputeCoarse(
       const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
       TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,

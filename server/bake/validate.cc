@@ -186,6 +186,13 @@ absl::Status ValidateBakeSettings(const BakeSettings& s) {
     return bad(
         absl::StrCat("sun_shadow_cache_bytes must be >= 1 MiB, got ", s.sun_shadow_cache_bytes));
   }
+  if (!(Finite(s.tile_size) && s.tile_size >= 0)) {
+    return bad(
+        absl::StrCat("tile_size must be finite and >= 0 (m; 0 = one tile), got ", s.tile_size));
+  }
+  if (!(Finite(s.tile_margin) && s.tile_margin >= 0)) {
+    return bad(absl::StrCat("tile_margin must be finite and >= 0 (m), got ", s.tile_margin));
+  }
   return absl::OkStatus();
 }
 

@@ -31,3 +31,9 @@ cloudgi_test(indirect_reference_test LABELS gpu SOURCES indirect_reference_test.
              LIBS cloudgi_bake cloudgi_common)
 target_compile_definitions(indirect_reference_test PRIVATE
                            CLOUDGI_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Tiled indirect light against the single-tile bake, on the benchmark's procedural level.
+if(CLOUDGI_BUILD_BENCH)  # the level comes from bench/city_scene
+  cloudgi_test(tiles_gpu_test LABELS gpu SOURCES tiles_gpu_test.cc
+               LIBS cloudgi_bake cloudgi_bench_scene)
+endif()

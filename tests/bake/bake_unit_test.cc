@@ -8,6 +8,7 @@
 #include "server/bake/bake.h"
 #include "server/bake/chunks.h"
 #include "server/bake/lights.h"
+#include "server/bake/tiles.h"
 #include "server/bake/uv_analysis.h"
 #include "server/gpu/context.h"
 #include "tests/bake/test_scenes.h"
@@ -207,6 +208,36 @@ TEST(ChunksTest, WorldBoundsOfTheChunksPartOfTheMesh) {
   EXPECT_NEAR(b->hi.z, -3.75f, 1e-4f);
   EXPECT_NEAR(b->lo.y, 3.0f, 1e-5f);
   EXPECT_FALSE(ChunkWorldBounds(quad, up, {{75, 75}, {25, 25}}, 100).has_value());  // off the quad
+}
+
+Bounds Box(glm::vec3 lo, glm::vec3 hi) { return Bounds{lo, hi}; }
+
+TEST(TilesTest, ModelsBelongToTheTileOfTheirCentreAndMarginsReachNeighbours) {
+  const std::vector<Bounds> models = {
+      Box({1, 0, 1}, {3, 2, 3}),        // centre (2, 2): tile (0, 0)
+      Box({11, 0, 1}, {13, 1, 2}),      // centre (12, 1.5): tile (1, 0), 1 m from tile (0, 0)
+      Box({-40, 0, -40}, {40, 0, 40}),  // a ground larger than any tile: centre (0, 0)
+      Box({25, 0, 25}, {26, 1, 26}),    // far away: tile (2, 2)
+  };
+  const std::vector<Tile> tiles = PlanTiles(models, 10.0f, 2.0f);
+  ASSERT_EQ(tiles.size(), 3u);  // empty cells are not planned; order: z, then x
+  EXPECT_EQ(tiles[0].cell, glm::ivec2(0, 0));
+  EXPECT_EQ(tiles[0].owned, (std::vector<size_t>{0, 2}));
+  EXPECT_EQ(tiles[0].nearby, (std::vector<size_t>{0, 1, 2}));  // model 1 within the 2 m margin
+  EXPECT_EQ(tiles[1].cell, glm::ivec2(1, 0));
+  EXPECT_EQ(tiles[1].owned, (std::vector<size_t>{1}));
+  EXPECT_EQ(tiles[1].nearby, (std::vector<size_t>{1, 2}));  // model 0 is 7 m away
+  EXPECT_EQ(tiles[2].cell, glm::ivec2(2, 2));
+  EXPECT_EQ(tiles[2].owned, (std::vector<size_t>{3}));
+  EXPECT_EQ(tiles[2].nearby, (std::vector<size_t>{2, 3}));  // the big ground reaches every tile
+  // Every model is owned exactly once.
+  std::vector<int> owners(models.size(), 0);
+  for (const Tile& t : tiles) {
+    for (size_t m : t.owned) ++owners[m];
+  }
+  EXPECT_EQ(owners, (std::vector<int>{1, 1, 1, 1}));
+  // Moving the grid's origin moves the cells.
+  EXPECT_EQ(PlanTiles(models, 10.0f, 2.0f, {5.0f, 5.0f}).front().cell, glm::ivec2(-1, -1));
 }
 
 }  // namespace

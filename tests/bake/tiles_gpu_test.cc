@@ -1,0 +1,122 @@
+// Tiled indirect light (issue 5): a small game level baked in tiles matches its single-tile bake
+// per texel, texels next to tile borders are no worse than interior ones, and the result does
+// not depend on where the grid starts.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "bench/city_scene.h"
+#include "server/bake/bake.h"
+#include "server/bake/lights.h"
+
+namespace cloudgi {
+namespace {
+
+// A 36 m level (3 x 3 ground tiles of 12 m, buildings, crates, walls, a pole), a sun, a sky
+// and point lights, at 4 texels/m, 2 bounces.
+BakeInput Level() {
+  CityOptions o;
+  o.point_lights = 4;
+  o.buildings = 4;
+  o.crates = 5;
+  o.walls = 2;
+  o.poles = 1;
+  o.texel_density = 4.0f;
+  o.supersample = 2;
+  absl::StatusOr<BakeInput> in = MakeCityScene(o);
+  EXPECT_TRUE(in.ok()) << in.status();
+  in->settings.bounces = 2;
+  in->scene.environment.sky_radiance = glm::vec3(300.0f, 350.0f, 420.0f);
+  return *in;
+}
+
+std::vector<Lightmap> BakeLevel(const BakeInput& in) {
+  absl::StatusOr<BakeOutput> out = Bake(in, nullptr);
+  EXPECT_TRUE(out.ok()) << out.status();
+  return out.ok() ? out->lightmaps : std::vector<Lightmap>();
+}
+
+struct Difference {
+  double mean = 0, p99 = 0;                   // relative, over every texel of every model
+  double border_mean = 0, interior_mean = 0;  // texels of models within 3 m of a tile border
+};
+
+// Relative difference per texel, |a - b| / max(b, 1% of b's mean), luminance-like (r + g + b).
+Difference Compare(const std::vector<Lightmap>& a, const std::vector<Lightmap>& b,
+                   const BakeInput& in, float tile, glm::vec2 origin) {
+  double sum_b = 0;
+  int64_t n = 0;
+  for (const Lightmap& lm : b) {
+    for (int y = 0; y < lm.height; ++y) {
+      for (int x = 0; x < lm.width; ++x) {
+        const glm::vec3 v = lm.At(x, y);
+        sum_b += v.r + v.g + v.b, ++n;
+      }
+    }
+  }
+  const double floor = 0.01 * sum_b / static_cast<double>(n);
+  std::vector<double> all;
+  double border = 0, interior = 0;
+  int64_t n_border = 0, n_interior = 0;
+  size_t index = 0;
+  for (const auto& [id, model] : in.scene.models) {
+    const Bounds bb = WorldBounds(in.meshes.at(model.mesh.hash).positions, model.world);
+    // Distance of the model's centre to the nearest grid line (x or z).
+    auto to_line = [&](float c, float o) {
+      const float f = std::fmod(c - o, tile);
+      const float r = f < 0 ? f + tile : f;
+      return std::min(r, tile - r);
+    };
+    const float d = std::min(to_line(0.5f * (bb.lo.x + bb.hi.x), origin.x),
+                             to_line(0.5f * (bb.lo.z + bb.hi.z), origin.y));
+    const Lightmap &la = a[index], &lb = b[index];
+    ++index;
+    for (int y = 0; y < la.height; ++y) {
+      for (int x = 0; x < la.width; ++x) {
+        const glm::vec3 va = la.At(x, y), vb = lb.At(x, y);
+        const double tb = vb.r + vb.g + vb.b;
+        const double rel = std::abs((va.r + va.g + va.b) - tb) / std::max(tb, floor);
+        all.push_back(rel);
+        (d < 3.0f ? border : interior) += rel;
+        ++(d < 3.0f ? n_border : n_interior);
+      }
+    }
+  }
+  Difference out;
+  for (double r : all) out.mean += r;
+  out.mean /= static_cast<double>(all.size());
+  std::sort(all.begin(), all.end());
+  out.p99 = all[static_cast<size_t>(0.99 * static_cast<double>(all.size() - 1))];
+  out.border_mean = n_border ? border / static_cast<double>(n_border) : 0;
+  out.interior_mean = n_interior ? interior / static_cast<double>(n_interior) : 0;
+  return out;
+}
+
+TEST(TiledBakeTest, TilesMatchTheSingleTileBakeAndTheGridOrigin) {
+  const BakeInput whole = Level();
+  const std::vector<Lightmap> reference = BakeLevel(whole);
+  ASSERT_FALSE(reference.empty());
+  constexpr float kTile = 12.0f, kMargin = 6.0f;
+  for (const glm::vec2 origin : {glm::vec2(0.0f), glm::vec2(5.0f, -3.0f)}) {
+    BakeInput tiled = whole;
+    tiled.settings.tile_size = kTile;
+    tiled.settings.tile_margin = kMargin;
+    tiled.settings.tile_origin = origin;
+    const std::vector<Lightmap> got = BakeLevel(tiled);
+    ASSERT_EQ(got.size(), reference.size());
+    const Difference d = Compare(got, reference, whole, kTile, origin);
+    std::printf(
+        "tiles of %.0f m, margin %.0f m, origin (%.0f, %.0f): mean relative difference %.4f, "
+        "p99 %.4f; models near tile borders %.4f, interior %.4f\n",
+        kTile, kMargin, origin.x, origin.y, d.mean, d.p99, d.border_mean, d.interior_mean);
+    EXPECT_LE(d.mean, 0.01);
+    EXPECT_LE(d.p99, 0.05);
+    EXPECT_LE(d.border_mean, std::max(2.0 * d.interior_mean, 0.01));
+  }
+}
+
+}  // namespace
+}  // namespace cloudgi

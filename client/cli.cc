@@ -60,6 +60,12 @@ absl::Status ApplyFlag(const std::string& flag, const std::string& value, BakeCo
       return Usage(absl::StrCat("--supersample: expected an integer in [1, 8], got '", value, "'"));
     }
     cmd.settings.supersample = v;
+  } else if (flag == "--tile-size" || flag == "--margin") {
+    float v = 0;
+    if (!absl::SimpleAtof(value, &v) || !(v >= 0) || v > 1e6f) {
+      return Usage(absl::StrCat(flag, ": expected metres in [0, 1e6], got '", value, "'"));
+    }
+    (flag == "--tile-size" ? cmd.settings.tile_size : cmd.settings.tile_margin) = v;
   } else if (flag == "--indirect-scale") {
     float v = 0;
     if (!absl::SimpleAtof(value, &v) || !(v > 0) || v > 1) {
@@ -128,6 +134,8 @@ std::string BakeUsage() {
       "  --indirect-scale F     surfel raster side / lightmap side, (0, 1] (default ",
       BakeSettings::kDefaultIndirectResolutionScale,
       ")\n"
+      "  --tile-size M          tiled indirect light: grid side in metres (default 0: one tile)\n"
+      "  --margin M             tiled indirect light: safety margin around each tile, metres\n"
       "  -h, --help             show this help\n");
 }
 

@@ -133,7 +133,7 @@ absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput&
 absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
                                    const ShadowMapPass::Maps& shadows,
                                    const std::vector<SunShadowMap>& suns, const Model& model,
-                                   int size, const Reporter& report,
+                                   int32_t model_index, int size, const Reporter& report,
                                    std::vector<BakeWarning>* warnings,
                                    const IndirectLight* indirect) {
   const std::string what = absl::StrCat("model '", model.id, "'");
@@ -161,9 +161,8 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
   const std::vector<SampleChunk> chunks = SampleChunks(samples, factor, limit);
   for (size_t c = 0; c < chunks.size(); ++c) {
     report("direct", 0.8 * static_cast<double>(c) / static_cast<double>(chunks.size()));
-    RETURN_IF_ERROR(BakeChunk(ctx, passes, input, shadows, suns, model,
-                              static_cast<int32_t>(report.index), materials, chunks[c], samples,
-                              indirect, lit));
+    RETURN_IF_ERROR(BakeChunk(ctx, passes, input, shadows, suns, model, model_index, materials,
+                              chunks[c], samples, indirect, lit));
   }
   report("gutter", 0.8);
   ASSIGN_OR_RETURN(gpu::Image result, gpu::Image::Create(ctx, texels, texels, format, usage));
@@ -302,6 +301,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
                                              input, shadows, sizes, progress, sun_masks));
   }
   std::vector<std::optional<Lightmap>> lightmaps(count);
+  size_t baked = 0;
   for (size_t t = 0; t < tiles.size(); ++t) {
     const Tile& tile = tiles[t];
     if (progress && tiled) {
@@ -321,10 +321,12 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
       const Model& model = *models[index];
       const MeshData& mesh = input.meshes.at(model.mesh.hash);
       for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
-      const Reporter report{progress, index, count, model.id};
-      ASSIGN_OR_RETURN(lightmaps[index],
-                       BakeModel(ctx, passes, input, shadows, suns, model, sizes[index], report,
-                                 &out.warnings, light ? &*light : nullptr));
+      // Progress counts models in the order they are baked (tile by tile).
+      const Reporter report{progress, baked++, count, model.id};
+      ASSIGN_OR_RETURN(
+          lightmaps[index],
+          BakeModel(ctx, passes, input, shadows, suns, model, static_cast<int32_t>(index),
+                    sizes[index], report, &out.warnings, light ? &*light : nullptr));
     }
   }
   for (std::optional<Lightmap>& lm : lightmaps) {

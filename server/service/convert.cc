@@ -392,6 +392,8 @@ v1::BakeSettings ToProto(const BakeSettings& s) {
   p.set_exact(s.exact);
   p.set_indirect_resolution_scale(s.indirect_resolution_scale);
   p.set_sun_shadow_cache_mb(s.sun_shadow_cache_bytes >> 20);
+  p.set_tile_size(s.tile_size);
+  p.set_tile_margin(s.tile_margin);
   return p;
 }
 
@@ -444,6 +446,15 @@ absl::StatusOr<BakeSettings> FromProto(const v1::BakeSettings& p) {
     }
     s.sun_shadow_cache_bytes = p.sun_shadow_cache_mb() << 20;
   }
+  // Finite and in range (NaN fails the comparisons).
+  if (!(p.tile_size() >= 0.0f && p.tile_size() <= 1e6f)) {
+    return f.Error("tile_size", absl::StrCat("must be in [0, 1e6] m, got ", p.tile_size()));
+  }
+  if (!(p.tile_margin() >= 0.0f && p.tile_margin() <= 1e6f)) {
+    return f.Error("tile_margin", absl::StrCat("must be in [0, 1e6] m, got ", p.tile_margin()));
+  }
+  s.tile_size = p.tile_size();
+  s.tile_margin = p.tile_margin();
   return s;
 }
 

@@ -36,6 +36,13 @@ TEST(ParseBakeArgsTest, AllFlagsBothSpellings) {
   EXPECT_EQ(indirect->settings.supersample, 4);
   EXPECT_EQ(indirect->settings.bounces, 3);
   EXPECT_FLOAT_EQ(indirect->settings.indirect_resolution_scale, 0.5f);
+  absl::StatusOr<BakeCommand> tiled =
+      ParseBakeArgs({"a.gltf", "-o", "o", "--tile-size", "64", "--margin=16"}, "/s");
+  ASSERT_TRUE(tiled.ok()) << tiled.status();
+  EXPECT_FLOAT_EQ(tiled->settings.tile_size, 64.0f);
+  EXPECT_FLOAT_EQ(tiled->settings.tile_margin, 16.0f);
+  EXPECT_EQ(ParseBakeArgs({"a.gltf", "-o", "o", "--margin", "-2"}, "/s").status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(ParseBakeArgsTest, UsageErrorsNameTheProblem) {

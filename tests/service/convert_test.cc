@@ -229,6 +229,25 @@ TEST(ConvertTest, SunShadowCacheSizeRoundTripsInMebibytes) {
               HasSubstr("field sun_shadow_cache_mb"));
 }
 
+TEST(ConvertTest, TileSettingsRoundTripAndAreChecked) {
+  BakeSettings custom;
+  custom.tile_size = 64.0f;
+  custom.tile_margin = 16.0f;
+  auto back = FromProto(ToProto(custom));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->tile_size, 64.0f);
+  EXPECT_EQ(back->tile_margin, 16.0f);
+  for (const float bad_value : {-1.0f, 2e6f, NAN}) {
+    v1::BakeSettings bad;
+    bad.set_tile_size(bad_value);
+    EXPECT_THAT(std::string(FromProto(bad).status().message()), HasSubstr("field tile_size"));
+    v1::BakeSettings bad_margin;
+    bad_margin.set_tile_margin(bad_value);
+    EXPECT_THAT(std::string(FromProto(bad_margin).status().message()),
+                HasSubstr("field tile_margin"));
+  }
+}
+
 TEST(ConvertTest, IndirectResolutionScaleRoundTripsAndIsChecked) {
   auto s = FromProto(v1::BakeSettings());
   ASSERT_TRUE(s.ok());

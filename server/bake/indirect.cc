@@ -256,6 +256,9 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   GatherOptions options;
   options.sky_radiance = input.scene.environment.sky_radiance;
   options.max_solid_angle = kBakeMaxSolidAngle;
+  if (fixed) {  // the cut as the fine surfels ask for it, not the coarse cloud (gather.h)
+    for (const Surfel& sf : surfels) options.pad_area = std::max(options.pad_area, sf.area);
+  }
   const int bounces = input.settings.bounces;
   for (size_t i = 0; i < surfels.size(); ++i) {
     surfels[i].radiosity =
@@ -372,11 +375,12 @@ std::vector<TexelArea> RasteriseTexelAreas(const MeshData& mesh, const glm::mat4
 
 namespace {
 
-// Surfels of the models `which` (scene-order indices; empty = all).
+// Surfels of the models `which` (scene-order indices; empty = all) on rasters of `scale` × each
+// model's indirect raster side (never below 4, nor above that side).
 absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPasses& passes,
                                         const BakeInput& input,
                                         const std::vector<int>& lightmap_sizes,
-                                        const std::vector<size_t>& which) {
+                                        const std::vector<size_t>& which, float scale) {
   std::vector<const Model*> models;
   for (const auto& [id, model] : input.scene.models) models.push_back(&model);
   std::vector<size_t> order = which;
@@ -385,7 +389,8 @@ absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPas
   }
   SurfelSet set;
   for (const size_t index : order) {
-    const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
+    const int full = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
+    const int size = std::max(std::min(full, 4), static_cast<int>(std::lround(full * scale)));
     ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, *models[index], size));
     set.surfels.insert(set.surfels.end(), m.surfels.begin(), m.surfels.end());
     set.direct.insert(set.direct.end(), m.direct.begin(), m.direct.end());
@@ -404,7 +409,7 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const SunMaskFn& sun_masks, const TileScope* tile) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
   ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
-                                                tile ? tile->nearby : std::vector<size_t>()));
+                                                tile ? tile->nearby : std::vector<size_t>(), 1.0f));
   // A tile sees the world beyond its margin through the coarse cloud's surfels of the models
   // it does not hold.
   std::vector<Surfel> far;
@@ -439,7 +444,8 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes, {}));
+  ASSIGN_OR_RETURN(SurfelSet set,
+                   MakeSurfelSet(ctx, passes, input, lightmap_sizes, {}, kCoarseCloudScale));
   std::vector<bool> inside;
   PerBounce seen;
   RETURN_IF_ERROR(

@@ -64,10 +64,10 @@ struct InterpolationOptions {
   float other_model_plane_spacing = 0.05f;
 };
 
-// The whole-scene point cloud of a tiled bake (issue 5), bounced through the whole scene once
-// per bake. Not coarse yet: it has the fine surfels' resolution. A cloud of 2x2-merged surfels
-// (or a half-resolution raster) changed the 99th-percentile texel of a tiled bake by ~10 %
-// against the untiled one (issue 5 allows 5 %), so coarsening waits for that to be understood.
+// The coarse whole-scene point cloud of a tiled bake (issue 5): surfels of every model on
+// rasters of kCoarseCloudScale × the indirect raster side (a quarter of the surfels), bounced
+// through the whole scene once per bake.
+inline constexpr float kCoarseCloudScale = 0.5f;
 // Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
 // solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).
 struct CoarseCloud {

@@ -36,6 +36,13 @@ struct GatherOptions {
   // The receiver's origin moves this fraction of the largest disk radius along its normal, so
   // it never sees its own (or a coplanar) surfel.
   float offset_factor = 0.05f;
+  // > 0: node bounds are padded (and the origin offset) by the disk radius of a surfel of this
+  // area (m²) instead of the largest surfel's. A tiled bake passes its fine surfels' largest, so
+  // the coarse cloud's large surfels beyond the margin do not change how the near field is cut
+  // (measured: with them in the pad a tile's 99th-percentile texel moved 10 % from the untiled
+  // bake; without, 3.6 %). The price: a far disk larger than this pad may be culled where it
+  // rises above a receiver's tangent plane by less than its radius minus the pad.
+  float pad_area = 0.0f;
   // false: rays through cell centres. true: one of 16 fixed stratified-jitter patterns per
   // receiver (receiver index mod 16), trading grid aliasing for noise.
   bool jitter = false;

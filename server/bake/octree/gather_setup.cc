@@ -35,6 +35,10 @@ absl::Status ValidateOptions(const GatherOptions& o) {
     return absl::InvalidArgumentError(
         absl::StrCat("gather option disk_factor = ", o.disk_factor, ": must be in [1, 4]"));
   }
+  if (!(o.pad_area >= 0.0f && std::isfinite(o.pad_area))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("gather option pad_area = ", o.pad_area, ": must be finite and >= 0"));
+  }
   if (!(o.offset_factor > 0.0f && o.offset_factor <= 1.0f)) {
     return absl::InvalidArgumentError(
         absl::StrCat("gather option offset_factor = ", o.offset_factor, ": must be in (0, 1]"));
@@ -132,6 +136,7 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   s.max_solid_angle = options.max_solid_angle;
   float max_area = 0.0f;
   for (const Surfel& sf : surfels) max_area = std::max(max_area, sf.area);
+  if (options.pad_area > 0.0f) max_area = std::min(max_area, options.pad_area);
   s.pad = options.disk_factor * std::sqrt(max_area / kPi);
   s.offset = options.offset_factor * s.pad;
   s.nodes = CollapseChains(tree);

@@ -269,12 +269,10 @@ double RelativeRmse(const std::vector<glm::vec3>& a, const std::vector<glm::vec3
 }
 
 TEST(IndirectReferenceTest, CornellBoxMatchesPathTracedIndirect) {
-  absl::StatusOr<ImportedScene> scene =
-      ImportGltf(std::string(CLOUDGI_SOURCE_DIR) + "/examples/cornell_box/cornell_box.gltf");
-  ASSERT_TRUE(scene.ok()) << scene.status();
-  BakeInput in;
-  in.scene = scene->scene;
-  in.meshes = scene->meshes;
+  absl::StatusOr<BakeInput> cornell = testing::ImportForBake(
+      std::string(CLOUDGI_SOURCE_DIR) + "/examples/cornell_box/cornell_box.gltf");
+  ASSERT_TRUE(cornell.ok()) << cornell.status();
+  BakeInput in = std::move(*cornell);
   in.settings.resolution = 32;
   in.settings.indirect_resolution_scale = 0.5f;  // 16² surfels per model
   ASSERT_EQ(in.scene.lights.size(), 1u);

@@ -222,12 +222,10 @@ std::vector<glm::vec4> TexelPositions(const MeshData& mesh, const glm::mat4& wor
 // stay near 1: measured 1.216 (red side) vs 0.891 (green side), i.e. 1.36x. Asserted: red side
 // R/G ≥ 1.2 × green side R/G, the red side above 1, the green side below 1.
 TEST(IndirectCornellTest, FloorNextToRedWallIsRedder) {
-  absl::StatusOr<ImportedScene> scene =
-      ImportGltf(std::string(CLOUDGI_SOURCE_DIR) + "/examples/cornell_box/cornell_box.gltf");
-  ASSERT_TRUE(scene.ok()) << scene.status();
-  BakeInput in;
-  in.scene = scene->scene;
-  in.meshes = scene->meshes;
+  absl::StatusOr<BakeInput> cornell = testing::ImportForBake(
+      std::string(CLOUDGI_SOURCE_DIR) + "/examples/cornell_box/cornell_box.gltf");
+  ASSERT_TRUE(cornell.ok()) << cornell.status();
+  BakeInput in = std::move(*cornell);
   in.settings.resolution = 32;
   in.settings.indirect_resolution_scale = 0.5f;  // 16² surfels per model
   in.settings.bounces = 2;

@@ -157,6 +157,13 @@ struct SpotScene {
     l.intensity = 400.0f;
     l.source_size = source_size;
   }
+  // The floor texel's unshadowed value: the spot's E/π averaged over the texel's samples.
+  float Unshadowed(int x, int y) const {
+    const Light& l = in.scene.lights.at("spot");
+    return QuadTexelMean(kSide, kRes, x, y, in.settings.supersample, [&](glm::vec3 q) {
+      return PointRadiance(l, q, {0, 1, 0});
+    });
+  }
   // Signed distance (m) of floor point p from the analytic hard shadow square; < 0 inside.
   float ShadowDistance(glm::vec3 p) const {
     const glm::vec2 lo = 2.0f * (occluder_centre - 0.5f), hi = 2.0f * (occluder_centre + 0.5f);
@@ -167,7 +174,6 @@ struct SpotScene {
 
 TEST(ShadowTest, SpotShadowFallsWhereTheProjectionSays) {
   const SpotScene scene(0.0f);
-  const Light& l = scene.in.scene.lights.at("spot");
   const Lightmap lm = BakeAll(scene.in).at("floor");
   constexpr int kRes = SpotScene::kRes;
   constexpr float kMargin = 0.2f;  // metres: 1.6 lightmap texels either side of the edge
@@ -175,10 +181,7 @@ TEST(ShadowTest, SpotShadowFallsWhereTheProjectionSays) {
   for (int y = 0; y < kRes; ++y) {
     for (int x = 0; x < kRes; ++x) {
       const glm::vec3 p = QuadTexelCentre(SpotScene::kSide, kRes, x, y);
-      const float want = QuadTexelMean(SpotScene::kSide, kRes, x, y, scene.in.settings.supersample,
-                                       [&](glm::vec3 q) {
-                                         return PointRadiance(l, q, {0, 1, 0});
-                                       });
+      const float want = scene.Unshadowed(x, y);
       const float got = lm.At(x, y).r;
       const float sd = scene.ShadowDistance(p);
       if (sd < -kMargin) {
@@ -199,7 +202,6 @@ TEST(ShadowTest, SpotShadowFallsWhereTheProjectionSays) {
 // that of a disk cut by a straight edge. Dark well inside, fully lit well outside.
 TEST(ShadowTest, SourceSizeGivesThePenumbraOfADiskLight) {
   const SpotScene scene(0.3f);
-  const Light& l = scene.in.scene.lights.at("spot");
   const Lightmap lm = BakeAll(scene.in).at("floor");
   constexpr int kRes = SpotScene::kRes;
   constexpr float kR = 0.3f;
@@ -208,10 +210,7 @@ TEST(ShadowTest, SourceSizeGivesThePenumbraOfADiskLight) {
   for (int y = 0; y < kRes; ++y) {
     for (int x = 0; x < kRes; ++x) {
       const glm::vec3 p = QuadTexelCentre(SpotScene::kSide, kRes, x, y);
-      const float want = QuadTexelMean(SpotScene::kSide, kRes, x, y, scene.in.settings.supersample,
-                                       [&](glm::vec3 q) {
-                                         return PointRadiance(l, q, {0, 1, 0});
-                                       });
+      const float want = scene.Unshadowed(x, y);
       const float got = lm.At(x, y).r;
       const float sd = scene.ShadowDistance(p);
       // Along the straight parts of the edge (not near the square's corners).

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/digest.h"
+#include "common/gltf_import.h"
 #include "common/mesh_blob.h"
 #include "server/bake/bake.h"
 
@@ -29,6 +30,16 @@ inline MeshData Quad(float side, float uv_lo = 0.0f, float uv_hi = 1.0f, bool no
   m.indices = {0, 2, 1, 0, 3, 2};
   m.primitives = {{0, 6}};
   return m;
+}
+
+// The scene and meshes of a glTF file as a BakeInput with default settings.
+inline absl::StatusOr<BakeInput> ImportForBake(const std::string& path) {
+  absl::StatusOr<ImportedScene> scene = ImportGltf(path);
+  if (!scene.ok()) return scene.status();
+  BakeInput in;
+  in.scene = std::move(scene->scene);
+  in.meshes = std::move(scene->meshes);
+  return in;
 }
 
 // Adds `mesh` as model `id` (mesh name "<id>_mesh") with one default material per primitive.

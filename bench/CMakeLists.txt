@@ -2,7 +2,7 @@
 add_library(cloudgi_bench_scene STATIC city_scene.cc)
 target_include_directories(cloudgi_bench_scene PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bench_scene PUBLIC cloudgi_bake cloudgi_common
-                      PRIVATE cloudgi_warnings absl::strings absl::str_format)
+                      PRIVATE cloudgi_procedural cloudgi_warnings absl::strings absl::str_format)
 
 # Child processes, peak RSS and machine facts, shared by every benchmark binary.
 add_library(cloudgi_bench_runner STATIC child_runner.cc)
@@ -43,3 +43,4 @@ if(CLOUDGI_BUILD_TESTS)
                              BENCH_BINARY="$<TARGET_FILE:bench_indirect>")
   add_dependencies(bench_indirect_smoke_test bench_indirect)
 endif()
+

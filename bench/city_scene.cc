@@ -11,149 +11,10 @@
 #include "absl/strings/str_format.h"
 #include "common/mesh_blob.h"
 #include "common/status_macros.h"
+#include "examples/city/procedural_mesh.h"
 
 namespace cloudgi {
 namespace {
-
-// SplitMix64: tiny, fixed across platforms (std:: distributions are implementation-defined).
-class Rng {
- public:
-  explicit Rng(uint64_t seed) : state_(seed) {}
-  uint64_t Next() {
-    uint64_t z = (state_ += 0x9e3779b97f4a7c15ull);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return z ^ (z >> 31);
-  }
-  // Uniform in [lo, hi), from the top 24 bits (exact in float).
-  float Uniform(float lo, float hi) {
-    const float u = static_cast<float>(Next() >> 40) / static_cast<float>(1u << 24);
-    return lo + (hi - lo) * u;
-  }
-
- private:
-  uint64_t state_;
-};
-
-// One planar rectangle of a mesh: corners origin, origin+u, origin+u+v, origin+v (object space,
-// metres); cross(u, v) points out of the surface, so the two triangles wind counter-clockwise.
-struct Face {
-  glm::vec3 origin, u, v;
-};
-
-// Where a face lands in the lightmap chart layout, in metres before normalisation.
-struct Placement {
-  float x = 0, y = 0;    // corner of the chart
-  bool rotated = false;  // chart x runs along v instead of u
-};
-
-struct ChartSize {
-  float w, h;
-};
-
-// Shelf packing of the charts (w >= h after rotation) with `gap` metres between charts and
-// around the border. Returns the side of the square that holds them, in metres.
-float PackShelves(const std::vector<ChartSize>& charts, float gap, float row_width,
-                  const std::vector<size_t>& order, std::vector<Placement>* out) {
-  float x = gap, y = gap, row_h = 0, used_w = 0;
-  for (size_t i : order) {
-    const ChartSize& c = charts[i];
-    if (x > gap && x + c.w + gap > row_width) {
-      x = gap;
-      y += row_h + gap;
-      row_h = 0;
-    }
-    (*out)[i].x = x;
-    (*out)[i].y = y;
-    x += c.w + gap;
-    used_w = std::max(used_w, x);
-    row_h = std::max(row_h, c.h);
-  }
-  return std::max(used_w, y + row_h + gap);
-}
-
-// Cuts faces longer than 4x their width into pieces, so a pole's long thin sides pack into a
-// squarish lightmap instead of leaving most of it empty (as a lightmap UV packer would).
-std::vector<Face> SplitLongFaces(const std::vector<Face>& faces) {
-  std::vector<Face> out;
-  for (const Face& f : faces) {
-    const float lu = glm::length(f.u), lv = glm::length(f.v);
-    const bool along_u = lu >= lv;
-    const int pieces =
-        std::max(1, static_cast<int>(std::ceil(std::max(lu, lv) / (4.0f * std::min(lu, lv)))));
-    for (int k = 0; k < pieces; ++k) {
-      const float t0 = static_cast<float>(k) / pieces;
-      if (along_u) {
-        out.push_back({f.origin + t0 * f.u, f.u / static_cast<float>(pieces), f.v});
-      } else {
-        out.push_back({f.origin + t0 * f.v, f.u, f.v / static_cast<float>(pieces)});
-      }
-    }
-  }
-  return out;
-}
-
-// Builds a mesh of flat-shaded rectangles whose lightmap UVs (TEXCOORD_1) are non-overlapping
-// charts at one uniform world-to-UV scale, so the texel density is the same on every face.
-MeshData MakeMesh(const std::vector<Face>& input_faces, float gap) {
-  const std::vector<Face> faces = SplitLongFaces(input_faces);
-  std::vector<ChartSize> charts;
-  double area = 0;
-  float widest = 0;
-  for (const Face& f : faces) {
-    const float lu = glm::length(f.u), lv = glm::length(f.v);
-    charts.push_back({std::max(lu, lv), std::min(lu, lv)});
-    area += static_cast<double>(charts.back().w + gap) * (charts.back().h + gap);
-    widest = std::max(widest, charts.back().w + 2 * gap);
-  }
-  std::vector<size_t> order(faces.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return charts[a].h > charts[b].h; });
-  // Try a few shelf widths, keep the smallest square.
-  std::vector<Placement> best(faces.size()), trial(faces.size());
-  float side = 0;
-  const float base = static_cast<float>(std::sqrt(area));
-  for (int step = 0; step <= 16; ++step) {
-    const float row_width = std::max(widest, base * (1.0f + step / 16.0f));
-    const float s = PackShelves(charts, gap, row_width, order, &trial);
-    if (side == 0 || s < side) {
-      side = s;
-      best = trial;
-    }
-  }
-  MeshData mesh;
-  for (size_t i = 0; i < faces.size(); ++i) {
-    const Face& f = faces[i];
-    const glm::vec3 n = glm::normalize(glm::cross(f.u, f.v));
-    const bool rotated = glm::length(f.v) > glm::length(f.u);
-    const uint32_t first = static_cast<uint32_t>(mesh.positions.size());
-    const glm::vec2 corners[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};  // (s along u, t along v)
-    for (const glm::vec2& st : corners) {
-      mesh.positions.push_back(f.origin + st.x * f.u + st.y * f.v);
-      mesh.normals.push_back(n);
-      const glm::vec2 chart = rotated ? glm::vec2(st.y * charts[i].w, st.x * charts[i].h)
-                                      : glm::vec2(st.x * charts[i].w, st.y * charts[i].h);
-      mesh.uv1.push_back((glm::vec2(best[i].x, best[i].y) + chart) / side);
-    }
-    for (uint32_t k : {0u, 1u, 2u, 0u, 2u, 3u}) mesh.indices.push_back(first + k);
-  }
-  mesh.uv0 = mesh.uv1;  // no textures in this scene; uv0 only keeps the mesh complete
-  mesh.primitives.push_back({0, static_cast<uint32_t>(mesh.indices.size())});
-  return mesh;
-}
-
-// The five visible faces of a box standing on y = 0 (the bottom touches the ground).
-std::vector<Face> BoxFaces(float w, float h, float d) {
-  const float a = w / 2, b = d / 2;
-  return {
-      {{-a, h, b}, {w, 0, 0}, {0, 0, -d}},  // +Y
-      {{a, 0, b}, {0, 0, -d}, {0, h, 0}},   // +X
-      {{-a, 0, -b}, {0, 0, d}, {0, h, 0}},  // -X
-      {{-a, 0, b}, {w, 0, 0}, {0, h, 0}},   // +Z
-      {{a, 0, -b}, {-w, 0, 0}, {0, h, 0}},  // -Z
-  };
-}
 
 // World-XZ bounding rectangle of a placed object.
 struct Footprint {
@@ -279,15 +140,7 @@ class Builder {
 
   void AddModel(const std::string& id, const char* material, MeshData mesh,
                 const glm::mat4& world) {
-    const std::string bytes = EncodeMesh(mesh);
-    Model m;
-    m.id = id;
-    m.name = id;
-    m.mesh = DigestOf(bytes);
-    m.material_ids = {material};
-    m.world = world;
-    in_->meshes[m.mesh.hash] = std::move(mesh);
-    in_->scene.models[id] = m;
+    AddMeshModel(id, {material}, std::move(mesh), world, in_);
   }
 
   const CityOptions& o_;

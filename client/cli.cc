@@ -1,5 +1,7 @@
 #include "client/cli.h"
 
+#include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -20,6 +22,28 @@ absl::StatusOr<int> ParseSize(const std::string& flag, const std::string& value,
                               BakeSettings::kMaxSizeLimit, "], got '", value, "'"));
   }
   return v;
+}
+
+// "512M", "8G", "1.5G", "2048" (a bare number is MiB): bytes, within the wire's
+// [64 MiB, 16 TiB].
+absl::StatusOr<int64_t> ParseBytes(const std::string& flag, const std::string& value) {
+  std::string number = value;
+  double unit = 1 << 20;
+  if (!number.empty()) {
+    const char suffix = static_cast<char>(std::toupper(static_cast<unsigned char>(number.back())));
+    const std::string units = "KMGT";
+    if (const size_t k = units.find(suffix); k != std::string::npos) {
+      unit = std::ldexp(1.0, 10 * static_cast<int>(k + 1));
+      number.pop_back();
+    }
+  }
+  double v = 0;
+  if (!absl::SimpleAtod(number, &v) || !(v * unit >= std::ldexp(64.0, 20)) ||
+      !(v * unit <= std::ldexp(16.0, 40))) {
+    return Usage(absl::StrCat(flag, ": expected a size from 64M to 16T (e.g. 512M, 8G; a bare "
+                              "number is MiB), got '", value, "'"));
+  }
+  return static_cast<int64_t>(v * unit);
 }
 
 absl::Status ApplyFlag(const std::string& flag, const std::string& value, BakeCommand& cmd) {
@@ -66,6 +90,8 @@ absl::Status ApplyFlag(const std::string& flag, const std::string& value, BakeCo
       return Usage(absl::StrCat(flag, ": expected metres in [0, 1e6], got '", value, "'"));
     }
     (flag == "--tile-size" ? cmd.settings.tile_size : cmd.settings.tile_margin) = v;
+  } else if (flag == "--memory-budget") {
+    ASSIGN_OR_RETURN(cmd.settings.memory_budget_bytes, ParseBytes(flag, value));
   } else if (flag == "--indirect-scale") {
     float v = 0;
     if (!absl::SimpleAtof(value, &v) || !(v > 0) || v > 1) {
@@ -134,8 +160,12 @@ std::string BakeUsage() {
       "  --indirect-scale F     surfel raster side / lightmap side, (0, 1] (default ",
       BakeSettings::kDefaultIndirectResolutionScale,
       ")\n"
-      "  --tile-size M          tiled indirect light: grid side in metres (default 0: one tile)\n"
+      "  --memory-budget SIZE   peak memory the bake plans for, e.g. 8G or 512M (default: 3/4 of\n"
+      "                         the baking machine's memory); a bake that cannot fit is refused\n"
+      "  --tile-size M          tiled indirect light: grid side in metres (default 0: automatic,\n"
+      "                         untiled when the bake fits the memory budget)\n"
       "  --margin M             tiled indirect light: safety margin around each tile, metres\n"
+      "                         (default 0: automatic, 4 coarse surfel spacings, at least 8 m)\n"
       "  -h, --help             show this help\n");
 }
 

@@ -10,6 +10,7 @@ add_library(cloudgi_common STATIC
   gltf_values.cc
   image_io.cc
   lightmap.cc
+  machine.cc
   mesh_blob.cc
 )
 target_include_directories(cloudgi_common PUBLIC ${PROJECT_SOURCE_DIR})

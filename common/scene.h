@@ -99,13 +99,21 @@ struct BakeSettings {
   float indirect_resolution_scale = kDefaultIndirectResolutionScale;  // in (0, 1]
   bool exact = false;
   int64_t sun_shadow_cache_bytes = kDefaultSunShadowCacheBytes;  // >= 1 MiB
-  // Tiled indirect light (issue 5, server/bake/tiles.h): a world grid over x and z of this
-  // side (m); 0 = the whole scene is one tile. Each tile gathers fine surfels of the models
-  // within `tile_margin` (m) of it and sees the rest through a coarse whole-scene cloud.
+  // Tiled indirect light (issue 5, server/bake/tiles.h, memory_plan.h): a world grid over x
+  // and z of this side (m). Each tile gathers fine surfels of the models within `tile_margin`
+  // (m) of it and sees the rest through a coarse whole-scene cloud. tile_size 0 = automatic:
+  // untiled when the bake fits `memory_budget_bytes`, else the largest tile that does;
+  // tile_margin 0 = automatic (DefaultTileMargin).
   float tile_size = 0.0f;
   float tile_margin = 0.0f;
+  // Peak resident memory the bake plans for; 0 = DefaultMemoryBudget() (from the machine). A
+  // bake that cannot fit is refused before it starts (RESOURCE_EXHAUSTED).
+  int64_t memory_budget_bytes = 0;
   // Bake-internal (not on the wire): the grid's anchor (x, z, m); tests move it.
   glm::vec2 tile_origin{0.0f};
+  // Bake-internal: side / distance of the far-field clusters a tile sees beyond its margin
+  // (server/bake/far_field.h, kFarClusterRatio); tests raise it so clusters form in a small level.
+  float far_cluster_ratio = 0.1f;
   // Bake-internal: stitch lightmap seams (server/bake/seams.h). Not on the wire; tests turn it
   // off to measure the unstitched seams.
   bool stitch_seams = true;

@@ -5,11 +5,13 @@ add_library(cloudgi_bake STATIC
   shadow_maps.cc
   sun_shadow.cc
   direct_light_pass.cc
+  far_field.cc
   gbuffer_pass.cc
   gutter_pass.cc
   indirect.cc
   indirect_interpolate.cc
   lights.cc
+  memory_plan.cc
   seams.cc
   tiles.cc
   uv_analysis.cc
@@ -18,5 +20,5 @@ add_library(cloudgi_bake STATIC
 target_include_directories(cloudgi_bake PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bake
   PUBLIC cloudgi_common absl::status absl::statusor glm::glm
-  PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_octree cloudgi_warnings absl::strings)
+  PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_octree cloudgi_warnings absl::strings absl::str_format)
 add_subdirectory(octree)

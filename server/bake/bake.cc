@@ -1,6 +1,6 @@
-// Bake(): validation and the UV overlap refusal (CPU), then the shadow maps of every shadowed
-// point/spot light and the tiled, CPU-cached maps of every shadowed sun (once per bake), then
-// per model (in scene order) and per chunk of its super-sampled raster G-buffer -> [sun shadow
+// Bake(): validation, the UV overlap refusal and the plan with its memory check (CPU), then the
+// shadow maps of every shadowed point/spot light and the tiled, CPU-cached maps of every
+// shadowed sun (once per bake), then [tiled: the coarse cloud, then per tile] per model (in scene order) and per chunk of its super-sampled raster G-buffer -> [sun shadow
 // masks] -> direct light (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on
 // one Vulkan context per call.
 #include "server/bake/bake.h"
@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "common/status_macros.h"
 #include "server/bake/chunks.h"
 #include "server/bake/direct_light_pass.h"
@@ -18,6 +19,7 @@
 #include "server/bake/gutter_pass.h"
 #include "server/bake/indirect.h"
 #include "server/bake/lights.h"
+#include "server/bake/memory_plan.h"
 #include "server/bake/seams.h"
 #include "server/bake/shadow_maps.h"
 #include "server/bake/sun_shadow.h"
@@ -187,6 +189,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
                                                      const BakeInput& input,
                                                      const CasterGeometry& casters,
                                                      const std::vector<ModelExtent>& extents,
+                                                     int64_t cache_bytes,
                                                      std::vector<BakeWarning>* warnings) {
   std::vector<SunShadowPlan> plans;
   int64_t suns = 0;
@@ -194,7 +197,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
     suns += light.type == LightType::kDirectional && light.casts_shadows;
   }
   if (suns == 0) return std::vector<SunShadowMap>();
-  const int64_t budget = input.settings.sun_shadow_cache_bytes / suns;
+  const int64_t budget = cache_bytes / suns;
   for (const auto& [id, light] : input.scene.lights) {
     SunShadowPlan plan = PlanSunShadow(light, extents, budget);
     if (plan.width <= 0) continue;
@@ -203,7 +206,8 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
           {id, absl::StrCat(
                    "sun shadow map reduced to ", plan.width, "x", plan.height, " texels of ",
                    plan.texel, " m (the texel density asks for ", plan.wanted_texel,
-                   " m) to fit sun_shadow_cache_bytes = ", input.settings.sun_shadow_cache_bytes)});
+                   " m) to fit a sun cache of ", cache_bytes >> 20, " MiB (sun_shadow_cache_mb ",
+                   input.settings.sun_shadow_cache_bytes >> 20, ", within the memory budget)")});
     }
     plans.push_back(std::move(plan));
   }
@@ -221,21 +225,40 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
 absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress) {
   RETURN_IF_ERROR(ValidateBakeInput(input));
   RETURN_IF_ERROR(RefuseOverlappingUvs(input));  // all models, before any GPU work
-  ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
-  if (progress) progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
-  ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
-
-  BakeOutput out;
+  // The plan and its memory estimate, also before any GPU work (memory_plan.h).
   std::vector<int> sizes;
   std::vector<ModelExtent> extents;
+  std::vector<const Model*> models;
+  std::vector<Bounds> bounds;
   for (const auto& [id, model] : input.scene.models) {
     const MeshData& mesh = input.meshes.at(model.mesh.hash);
     sizes.push_back(LightmapSizeFor(model, mesh, input.settings));
+    models.push_back(&model);
+    bounds.push_back(WorldBounds(mesh.positions, model.world));
     extents.push_back(
-        {&model, WorldBounds(mesh.positions, model.world),
+        {&model, bounds.back(),
          ShadowSamplesPerTexel(input.settings) *
              LightmapDensity(model, mesh, sizes.back(), input.settings.texel_density)});
   }
+  ASSIGN_OR_RETURN(const BakePlan plan, PlanBake(input, sizes, bounds, extents));
+  const std::vector<Tile>& tiles = plan.tiles;
+  ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
+  if (progress) {
+    progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
+    progress({"plan", 0.0,
+              absl::StrCat(plan.tiled ? absl::StrFormat("%d tiles of %g m, margin %g m",
+                                                        static_cast<int>(tiles.size()),
+                                                        plan.tile_size, plan.tile_margin)
+                                      : std::string("untiled"),
+                           "; estimated peak memory ", plan.memory.Describe(), " of a budget of ",
+                           plan.memory_budget >> 20, " MiB")});
+  }
+  ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
+
+  BakeOutput out;
+  out.plan = {plan.tiled,          plan.tile_size,          plan.tile_margin,
+              static_cast<int>(tiles.size()), plan.memory_budget, plan.memory.Peak(),
+              plan.memory.Describe()};
   // Every shadow map (point, spot, sun) draws from the same caster geometry.
   ASSIGN_OR_RETURN(const CasterGeometry casters,
                    passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
@@ -248,7 +271,8 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
                                              kShadowTexelBudget, " texels")});
   }
   ASSIGN_OR_RETURN(const std::vector<SunShadowMap> suns,
-                   RenderSuns(ctx, passes, input, casters, extents, &out.warnings));
+                   RenderSuns(ctx, passes, input, casters, extents, plan.sun_cache_bytes,
+                              &out.warnings));
   if (progress) {
     std::string lights;
     for (const ShadowMapPass::Map& m : shadows.maps) {
@@ -264,42 +288,42 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   }
   // Indirect light (server/bake/indirect.h): surfels, bounces, then added to each model's
   // direct samples before the down-sample and the gutter. Untiled: one cloud for the whole
-  // scene. Tiled (settings.tile_size > 0, server/bake/tiles.h): a coarse whole-scene cloud once,
+  // scene. Tiled (as planned, server/bake/memory_plan.h, tiles.h): a coarse whole-scene cloud once,
   // then per tile the fine surfels of the models within its margin, and that tile's models.
   const SunMaskFn sun_masks = [&](const Model& m, const GBuffer& g, std::vector<gpu::Image>* images,
                                   std::map<std::string, const gpu::Image*>* masks) {
-    const Bounds bounds = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
+    const Bounds b = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
     images->reserve(suns.size());  // the map keeps pointers into it
     for (const SunShadowMap& sun : suns) {
-      ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, m.id, sun, bounds, g));
+      ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, m.id, sun, b, g));
       images->push_back(std::move(mask));
       (*masks)[sun.plan.light_id] = &images->back();
     }
     return absl::OkStatus();
   };
   const size_t count = input.scene.models.size();
-  std::vector<const Model*> models;
-  std::vector<Bounds> bounds;
-  for (const auto& [id, model] : input.scene.models) {
-    models.push_back(&model);
-    bounds.push_back(WorldBounds(input.meshes.at(model.mesh.hash).positions, model.world));
-  }
   const bool indirect = NeedsIndirect(input);
-  const bool tiled = indirect && input.settings.tile_size > 0;
-  std::vector<Tile> tiles;
-  if (tiled) {
-    tiles = PlanTiles(bounds, input.settings.tile_size, input.settings.tile_margin,
-                      input.settings.tile_origin);
-  } else {
-    tiles.push_back({});  // one tile: every model, whole-scene indirect light
-    for (size_t m = 0; m < count; ++m) tiles.back().owned.push_back(m);
-  }
+  const bool tiled = plan.tiled;
   std::optional<CoarseCloud> coarse;
   if (tiled) {
     ASSIGN_OR_RETURN(
         coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct, passes.textures,
                                              input, shadows, sizes, progress, sun_masks));
+    out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
+    out.plan.coarse_cloud_bytes = coarse->Bytes();
   }
+  // The last tile that needs each model's fine surfels: they leave the cache after it.
+  std::vector<std::vector<size_t>> release(tiles.size());
+  {
+    std::vector<size_t> last(count, tiles.size());
+    for (size_t t = 0; t < tiles.size(); ++t) {
+      for (const size_t m : tiles[t].nearby) last[m] = t;
+    }
+    for (size_t m = 0; m < count; ++m) {
+      if (last[m] < tiles.size()) release[last[m]].push_back(m);
+    }
+  }
+  SurfelCache cache;
   std::vector<std::optional<Lightmap>> lightmaps(count);
   size_t baked = 0;
   for (size_t t = 0; t < tiles.size(); ++t) {
@@ -312,7 +336,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
     }
     std::optional<IndirectLight> light;
     if (indirect) {
-      const TileScope scope{tile.nearby, coarse ? &*coarse : nullptr};
+      const TileScope scope{tile.nearby, coarse ? &*coarse : nullptr, &cache, release[t]};
       ASSIGN_OR_RETURN(light, IndirectLight::Compute(
                                   ctx, passes.gbuffer, passes.direct, passes.textures, input,
                                   shadows, sizes, progress, sun_masks, tiled ? &scope : nullptr));

@@ -28,10 +28,23 @@ struct BakeWarning {
   std::string message;
 };
 
+// How the bake was cut up and what it expected to hold (server/bake/memory_plan.h).
+struct BakePlanSummary {
+  bool tiled = false;
+  float tile_size = 0, tile_margin = 0;  // metres (tiled)
+  int tiles = 1;
+  int64_t memory_budget = 0;     // bytes
+  int64_t estimated_peak = 0;    // bytes
+  std::string estimate;          // the estimate's breakdown, for logs
+  int64_t coarse_surfels = 0;    // surfels of the coarse whole-scene cloud (tiled)
+  int64_t coarse_cloud_bytes = 0;  // what the cloud holds for the whole bake (tiled)
+};
+
 struct BakeOutput {
   std::vector<Lightmap> lightmaps;  // one per model, in scene.models order
   std::vector<BakeWarning> warnings;
   int64_t texels = 0;
+  BakePlanSummary plan;
 };
 
 struct BakeProgress {

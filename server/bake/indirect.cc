@@ -11,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
+#include "server/bake/far_field.h"
 #include "server/bake/lights.h"
 #include "server/bake/octree/gather.h"
 #include "server/bake/octree/octree.h"
@@ -71,12 +72,6 @@ float AlphaFactor(const Material* material, float alpha) {
   return 1.0f;
 }
 
-struct ModelSurfels {
-  std::vector<Surfel> surfels;
-  std::vector<glm::vec3> direct;  // E_direct per surfel, lux
-  std::vector<bool> coarse;       // on the even rows and columns of its raster (SolveBounces)
-};
-
 struct SurfelPasses {
   const GBufferPass& gbuffer;
   const DirectLightPass& direct;
@@ -84,14 +79,6 @@ struct SurfelPasses {
   const ShadowMapPass::Maps& shadows;
   const SunMaskFn& sun_masks;
 };
-
-// Samples per surfel per axis for the surfels' direct light: a surfel stands for its whole
-// footprint, so its radiosity needs the footprint's mean irradiance, not the value at its
-// centre (next to a light, e.g. a ceiling 0.1 m below a bulb, the two differ by tens of percent
-// and the error goes straight into the bounce). At most kChunkSamples per side in all.
-int SurfelSupersample(int size) {
-  return std::clamp(BakeSettings::kChunkSamples / std::max(1, size), 1, 4);
-}
 
 // Rasterises `model` at (size·f)² samples (f = SurfelSupersample), lights them with the direct
 // pass and makes one surfel per surfel texel with covered samples: the mean position, normal,
@@ -192,6 +179,13 @@ struct SurfelSet {
   std::vector<glm::vec3> direct;  // E_direct, lux
   std::vector<int32_t> models;    // scene-order model index
   std::vector<bool> coarse;       // the receivers of the intermediate bounces
+
+  void Append(const ModelSurfels& m, size_t model) {
+    surfels.insert(surfels.end(), m.surfels.begin(), m.surfels.end());
+    direct.insert(direct.end(), m.direct.begin(), m.direct.end());
+    coarse.insert(coarse.end(), m.coarse.begin(), m.coarse.end());
+    models.resize(surfels.size(), static_cast<int32_t>(model));
+  }
 };
 
 // E at every surfel from E at the coarse receivers `coarse` (indices into set.surfels, those
@@ -324,10 +318,15 @@ bool NeedsIndirect(const BakeInput& input) {
   return input.settings.bounces > 0 || sky.r > 0 || sky.g > 0 || sky.b > 0;
 }
 
-int IndirectSizeFor(int lightmap_size, const BakeSettings& settings) {
-  const int size =
-      static_cast<int>(std::lround(lightmap_size * settings.indirect_resolution_scale));
-  return std::max(4, size);
+int IndirectSizeFor(int lightmap_size, const BakeSettings& settings, float scale) {
+  const int full =
+      std::max(4, static_cast<int>(std::lround(lightmap_size * settings.indirect_resolution_scale)));
+  return scale == 1.0f ? full
+                       : std::max(std::min(full, 4), static_cast<int>(std::lround(full * scale)));
+}
+
+int SurfelSupersample(int size) {
+  return std::clamp(BakeSettings::kChunkSamples / std::max(1, size), 1, 4);
 }
 
 std::vector<TexelArea> RasteriseTexelAreas(const MeshData& mesh, const glm::mat4& world, int size) {
@@ -380,7 +379,8 @@ namespace {
 absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPasses& passes,
                                         const BakeInput& input,
                                         const std::vector<int>& lightmap_sizes,
-                                        const std::vector<size_t>& which, float scale) {
+                                        const std::vector<size_t>& which, float scale,
+                                        SurfelCache* cache = nullptr) {
   std::vector<const Model*> models;
   for (const auto& [id, model] : input.scene.models) models.push_back(&model);
   std::vector<size_t> order = which;
@@ -389,16 +389,22 @@ absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPas
   }
   SurfelSet set;
   for (const size_t index : order) {
-    const int full = IndirectSizeFor(lightmap_sizes.at(index), input.settings);
-    const int size = std::max(std::min(full, 4), static_cast<int>(std::lround(full * scale)));
-    ASSIGN_OR_RETURN(ModelSurfels m, MakeModelSurfels(ctx, passes, input, *models[index], size));
-    set.surfels.insert(set.surfels.end(), m.surfels.begin(), m.surfels.end());
-    set.direct.insert(set.direct.end(), m.direct.begin(), m.direct.end());
-    set.coarse.insert(set.coarse.end(), m.coarse.begin(), m.coarse.end());
-    set.models.resize(set.surfels.size(), static_cast<int32_t>(index));
+    const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings, scale);
+    auto cached = cache ? cache->models.find(index) : SurfelCache::Models::iterator();
+    if (!cache || cached == cache->models.end()) {
+      ASSIGN_OR_RETURN(ModelSurfels made,
+                       MakeModelSurfels(ctx, passes, input, *models[index], size));
+      if (!cache) {
+        set.Append(made, index);
+        continue;
+      }
+      cached = cache->models.emplace(index, std::move(made)).first;
+    }
+    set.Append(cached->second, index);
   }
   return set;
 }
+
 
 }  // namespace
 
@@ -408,29 +414,26 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks, const TileScope* tile) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
-                                                tile ? tile->nearby : std::vector<size_t>(), 1.0f));
+  ASSIGN_OR_RETURN(SurfelSet set,
+                   MakeSurfelSet(ctx, passes, input, lightmap_sizes,
+                                 tile ? tile->nearby : std::vector<size_t>(), 1.0f,
+                                 tile ? tile->cache : nullptr));
+  if (tile && tile->cache) {  // models no later tile needs
+    for (const size_t m : tile->release) tile->cache->models.erase(m);
+  }
   // A tile sees the world beyond its margin through the coarse cloud's surfels of the models
-  // it does not hold.
-  std::vector<Surfel> far;
-  PerBounce far_radiosity;
-  if (tile) {
+  // it does not hold, merged into clusters that grow with the distance (far_field.h).
+  FarField far;
+  if (tile && !set.surfels.empty()) {
     std::vector<bool> near(input.scene.models.size(), false);
     for (const size_t m : tile->nearby) near[m] = true;
-    const CoarseCloud& coarse = *tile->coarse;
-    far_radiosity.resize(coarse.radiosity.size());
-    for (size_t i = 0; i < coarse.surfels.size(); ++i) {
-      if (near[static_cast<size_t>(coarse.models[i])]) continue;
-      far.push_back(coarse.surfels[i]);
-      for (size_t k = 0; k < coarse.radiosity.size(); ++k) {
-        far_radiosity[k].push_back(coarse.radiosity[k][i]);
-      }
-    }
+    far = MergeFarField(*tile->coarse, near, SurfelBounds(set.surfels),
+                        input.settings.far_cluster_ratio);
   }
   std::vector<bool> inside;
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
-                   SolveBounces(ctx, set, input, progress, &inside, tile ? &far : nullptr,
-                                tile ? &far_radiosity : nullptr));
+                   SolveBounces(ctx, set, input, progress, &inside, tile ? &far.surfels : nullptr,
+                                tile ? &far.radiosity : nullptr));
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
   ASSIGN_OR_RETURN(IndirectLight light, FromSurfels(ctx, std::move(set.surfels), std::move(e_in),
                                                     std::move(set.models)));

@@ -31,8 +31,15 @@ namespace cloudgi {
 bool NeedsIndirect(const BakeInput& input);
 
 // Side of a model's indirect (surfel) raster for a lightmap of side `lightmap_size`:
-// round(lightmap_size · indirect_resolution_scale), at least 4.
-int IndirectSizeFor(int lightmap_size, const BakeSettings& settings);
+// full = round(lightmap_size · indirect_resolution_scale), at least 4; with `scale` < 1 (the
+// coarse cloud's kCoarseCloudScale) round(full · scale), never below min(full, 4).
+int IndirectSizeFor(int lightmap_size, const BakeSettings& settings, float scale = 1.0f);
+
+// Samples per surfel per axis of a surfel raster of side `size`: a surfel stands for its whole
+// footprint, so its radiosity needs the footprint's mean irradiance, not the value at its
+// centre (next to a light, e.g. a ceiling 0.1 m below a bulb, the two differ by tens of percent
+// and the error goes straight into the bounce). At most kChunkSamples per side in all, 4 at most.
+int SurfelSupersample(int size);
 
 // One texel of the CPU raster of a model's TEXCOORD_1 triangles (centre sampling, the same
 // top-left rule as the overlap check): the world area the texel stands for,
@@ -74,13 +81,36 @@ struct CoarseCloud {
   std::vector<Surfel> surfels;
   std::vector<int32_t> models;                    // scene-order model index per surfel
   std::vector<std::vector<glm::vec3>> radiosity;  // [bounce - 1][surfel], lm/m²
+
+  int64_t Bytes() const {
+    return static_cast<int64_t>(surfels.size() * (sizeof(Surfel) + sizeof(int32_t) +
+                                                  radiosity.size() * sizeof(glm::vec3)));
+  }
+};
+
+// One model's surfels before any bounce.
+struct ModelSurfels {
+  std::vector<Surfel> surfels;
+  std::vector<glm::vec3> direct;  // E_direct per surfel, lux
+  std::vector<bool> coarse;       // on the even rows and columns of its raster (SolveBounces)
+};
+
+// The fine surfels of a tiled bake's models, made once (raster, direct light, read-back: most of
+// a tile's time) and kept from the first tile whose margin a model meets to the last: a model
+// is near several tiles, and its surfels do not depend on the tile.
+struct SurfelCache {
+  using Models = std::map<size_t, ModelSurfels>;  // by scene-order model index
+  Models models;
 };
 
 // One tile's part of a tiled bake: fine surfels for `nearby` (scene-order model indices), the
-// rest of the world from `coarse`.
+// rest of the world from `coarse`. With `cache`, surfels come from it (made on first use), and
+// `release` (models this tile is the last to need) leave it afterwards.
 struct TileScope {
   std::vector<size_t> nearby;
   const CoarseCloud* coarse = nullptr;
+  SurfelCache* cache = nullptr;
+  std::vector<size_t> release;
 };
 
 // Surfels and their indirect irradiance, with a uniform grid for K-nearest queries (CPU).

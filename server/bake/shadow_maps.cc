@@ -265,16 +265,22 @@ VkRenderingAttachmentInfo Attachment(const gpu::Image& image, VkImageLayout layo
 
 }  // namespace
 
-absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
-    const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
-    const std::vector<ModelExtent>& models) const {
-  Maps out;
+std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
+                                       std::vector<std::string>* over_budget) {
   std::vector<ShadowPlan> plans;
   for (const auto& [id, light] : scene.lights) {
     ShadowPlan plan = PlanShadow(light, models);
     if (plan.faces > 0) plans.push_back(std::move(plan));
   }
-  out.over_budget = FitShadowBudget(plans, kShadowTexelBudget);
+  *over_budget = FitShadowBudget(plans, kShadowTexelBudget);
+  return plans;
+}
+
+absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
+    const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
+    const std::vector<ModelExtent>& models) const {
+  Maps out;
+  std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget);
   for (ShadowPlan& plan : plans) {
     out.by_light[plan.light_id] = out.maps.size();
     out.maps.push_back({std::move(plan), gpu::Image()});

@@ -74,6 +74,11 @@ std::vector<std::string> FitShadowBudget(std::vector<ShadowPlan>& plans, int64_t
 // directional light, casts_shadows off, no caster in range or no receiver it reaches).
 ShadowPlan PlanShadow(const Light& light, const std::vector<ModelExtent>& models);
 
+// Every point/spot light's plan fitted into kShadowTexelBudget (what Render renders); the
+// lights left unshadowed go to `over_budget`.
+std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
+                                       std::vector<std::string>* over_budget);
+
 // One draw of caster triangles: the opaque triangles of a model together, or one alpha-tested
 // (MASK) or translucent (BLEND) primitive with its base colour texture.
 struct CasterDraw {

@@ -188,10 +188,14 @@ absl::Status ValidateBakeSettings(const BakeSettings& s) {
   }
   if (!(Finite(s.tile_size) && s.tile_size >= 0)) {
     return bad(
-        absl::StrCat("tile_size must be finite and >= 0 (m; 0 = one tile), got ", s.tile_size));
+        absl::StrCat("tile_size must be finite and >= 0 (m; 0 = automatic), got ", s.tile_size));
   }
   if (!(Finite(s.tile_margin) && s.tile_margin >= 0)) {
     return bad(absl::StrCat("tile_margin must be finite and >= 0 (m), got ", s.tile_margin));
+  }
+  if (s.memory_budget_bytes < 0) {
+    return bad(absl::StrCat("memory_budget_bytes must be >= 0 (0 = from the machine), got ",
+                            s.memory_budget_bytes));
   }
   return absl::OkStatus();
 }

@@ -138,6 +138,10 @@ absl::StatusOr<std::shared_ptr<Job>> BakeCore::Start(const v1::BakeRequest& req)
     revision = *head;
   }
   ASSIGN_OR_RETURN(BakeSettings settings, FromProto(req.settings()));
+  // Resolved here, not in the child: the plan (tiles) depends on it, so the action key must.
+  if (settings.memory_budget_bytes == 0) {
+    settings.memory_budget_bytes = runner_->DefaultMemoryBudget() >> 20 << 20;
+  }
   ASSIGN_OR_RETURN(std::vector<v1::Entity> entities,
                    scenes_->LoadEntities(req.scene_id(), revision));
   RETURN_IF_ERROR(EntitiesToScene(entities).status());

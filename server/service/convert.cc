@@ -394,6 +394,7 @@ v1::BakeSettings ToProto(const BakeSettings& s) {
   p.set_sun_shadow_cache_mb(s.sun_shadow_cache_bytes >> 20);
   p.set_tile_size(s.tile_size);
   p.set_tile_margin(s.tile_margin);
+  p.set_memory_budget_mb(s.memory_budget_bytes >> 20);
   return p;
 }
 
@@ -455,6 +456,14 @@ absl::StatusOr<BakeSettings> FromProto(const v1::BakeSettings& p) {
   }
   s.tile_size = p.tile_size();
   s.tile_margin = p.tile_margin();
+  if (p.memory_budget_mb() != 0) {
+    constexpr int64_t kMinMb = 64, kMaxMb = int64_t{1} << 24;
+    if (p.memory_budget_mb() < kMinMb || p.memory_budget_mb() > kMaxMb) {
+      return f.Error("memory_budget_mb", absl::StrCat("must be in [", kMinMb, ", ", kMaxMb,
+                                                      "] MiB, got ", p.memory_budget_mb()));
+    }
+    s.memory_budget_bytes = p.memory_budget_mb() << 20;
+  }
   return s;
 }
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "common/machine.h"
 #include "common/status_macros.h"
 #include "server/service/convert.h"
 #include "server/worker/protocol.h"
@@ -65,6 +66,10 @@ void JobRunner::Shutdown() {
     cv_.notify_all();
   }
   for (Worker& w : threads) w.thread.join();
+}
+
+int64_t JobRunner::DefaultMemoryBudget() const {
+  return cloudgi::DefaultMemoryBudget(options_.address_space_bytes, options_.max_concurrent);
 }
 
 void JobRunner::Submit(std::shared_ptr<Job> job, v1::WorkerJob work) {

@@ -35,6 +35,10 @@ class JobRunner {
   JobRunner(const JobRunner&) = delete;
   JobRunner& operator=(const JobRunner&) = delete;
 
+  // The memory budget of a bake that asks for none: DefaultMemoryBudget over this runner's
+  // concurrent children and their address-space limit.
+  int64_t DefaultMemoryBudget() const;
+
   // Starts `job` on its own thread; `work` is what the worker child receives.
   void Submit(std::shared_ptr<Job> job, v1::WorkerJob work);
   void Shutdown();

@@ -37,3 +37,7 @@ if(CLOUDGI_BUILD_BENCH)  # the level comes from bench/city_scene
   cloudgi_test(tiles_gpu_test LABELS gpu SOURCES tiles_gpu_test.cc
                LIBS cloudgi_bake cloudgi_bench_scene)
 endif()
+
+# The plan and its memory budget (CPU), on the procedural city of examples/city.
+cloudgi_test(memory_plan_test LABELS unit SOURCES memory_plan_test.cc
+             LIBS cloudgi_bake cloudgi_city cloudgi_common)

@@ -7,6 +7,7 @@
 
 #include "server/bake/bake.h"
 #include "server/bake/chunks.h"
+#include "server/bake/far_field.h"
 #include "server/bake/lights.h"
 #include "server/bake/tiles.h"
 #include "server/bake/uv_analysis.h"
@@ -238,6 +239,83 @@ TEST(TilesTest, ModelsBelongToTheTileOfTheirCentreAndMarginsReachNeighbours) {
   EXPECT_EQ(owners, (std::vector<int>{1, 1, 1, 1}));
   // Moving the grid's origin moves the cells.
   EXPECT_EQ(PlanTiles(models, 10.0f, 2.0f, {5.0f, 5.0f}).front().cell, glm::ivec2(-1, -1));
+}
+
+// A 200 m ground strip (model 1) and a wall (model 2) seen from a tile at the origin, whose own
+// model 0 must not appear in its far field.
+TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
+  CoarseCloud coarse;
+  coarse.radiosity.resize(2);
+  auto add = [&](glm::vec3 p, glm::vec3 n, int32_t model, float b) {
+    Surfel s;
+    s.position = p;
+    s.normal = n;
+    s.area = 1.0f;  // 1 m spacing
+    s.albedo = glm::vec3(0.5f);
+    coarse.surfels.push_back(s);
+    coarse.models.push_back(model);
+    coarse.radiosity[0].push_back(glm::vec3(b, 2 * b, 3 * b));
+    coarse.radiosity[1].push_back(glm::vec3(0.5f * b));
+  };
+  for (int x = 0; x < 200; ++x) {
+    for (int z = 0; z < 10; ++z) {
+      add({x + 0.5f, 0.0f, z + 0.5f}, {0, 1, 0}, x < 2 ? 0 : 1, 1.0f + 0.01f * x);
+    }
+  }
+  for (int y = 0; y < 10; ++y) {
+    for (int z = 0; z < 10; ++z) add({150.0f, y + 0.5f, z + 0.5f}, {-1, 0, 0}, 2, 7.0f);
+  }
+  const std::vector<bool> near = {true, false, false};
+  const Bounds receivers{{0, 0, 0}, {2, 1, 10}};
+  const FarField far = MergeFarField(coarse, near, receivers, 0.1f);
+  ASSERT_EQ(far.radiosity.size(), 2u);
+  ASSERT_EQ(far.radiosity[0].size(), far.surfels.size());
+
+  // Power (Σ area · B) per bounce and per facing is kept; model 0 is gone.
+  glm::dvec3 power_in[2][2] = {}, power_out[2][2] = {};
+  for (size_t i = 0; i < coarse.surfels.size(); ++i) {
+    if (coarse.models[i] == 0) continue;
+    const int wall = coarse.surfels[i].normal.x < 0;
+    for (int k = 0; k < 2; ++k) power_in[k][wall] += glm::dvec3(coarse.radiosity[k][i]);
+  }
+  double ground_area = 0;
+  for (size_t i = 0; i < far.surfels.size(); ++i) {
+    const Surfel& s = far.surfels[i];
+    // A cluster is either all ground (+y) or all wall (−x): no tilted mixture.
+    ASSERT_TRUE(s.normal == glm::vec3(0, 1, 0) || s.normal == glm::vec3(-1, 0, 0)) << i;
+    const int wall = s.normal.x < 0;
+    if (!wall) ground_area += s.area;
+    EXPECT_GE(s.position.x, 2.0f) << "model 0 is the tile's own";
+    for (int k = 0; k < 2; ++k) {
+      power_out[k][wall] += double{s.area} * glm::dvec3(far.radiosity[k][i]);
+    }
+  }
+  EXPECT_NEAR(ground_area, 198 * 10, 1e-2);
+  for (int k = 0; k < 2; ++k) {
+    for (int wall = 0; wall < 2; ++wall) {
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(power_out[k][wall][c], power_in[k][wall][c], 1e-5 * power_in[k][wall][c]);
+      }
+    }
+  }
+  // Within 20 m (cells of 2 m = 0.1 x 20 m) surfels stay as they are; further out each cluster
+  // is no wider than a tenth of its distance, so far fewer surfels reach the gather.
+  for (const Surfel& s : far.surfels) {
+    const float d = s.position.x - receivers.hi.x;
+    if (d < 19.0f) {
+      EXPECT_FLOAT_EQ(s.area, 1.0f) << s.position.x;
+    }
+    if (s.normal.y > 0) {
+      EXPECT_LE(std::sqrt(s.area), std::max(1.0f, 0.1f * d)) << d;
+    }
+  }
+  EXPECT_LT(far.surfels.size(), coarse.surfels.size() / 4);
+  // Deterministic.
+  const FarField again = MergeFarField(coarse, near, receivers, 0.1f);
+  ASSERT_EQ(again.surfels.size(), far.surfels.size());
+  for (size_t i = 0; i < far.surfels.size(); ++i) {
+    EXPECT_EQ(again.surfels[i].position, far.surfels[i].position);
+  }
 }
 
 }  // namespace

@@ -118,5 +118,32 @@ TEST(TiledBakeTest, TilesMatchTheSingleTileBakeAndTheGridOrigin) {
   }
 }
 
+// The far field merged into clusters five times coarser than the bake's default, so that they
+// form in this small level (at the default 0.1 they start ~40 m from a tile), still matches.
+TEST(TiledBakeTest, FarFieldClustersKeepTheTiledBakeWithinTolerance) {
+  const BakeInput whole = Level();
+  const std::vector<Lightmap> reference = BakeLevel(whole);
+  ASSERT_FALSE(reference.empty());
+  constexpr float kTile = 12.0f, kMargin = 3.0f;
+  double mean[2] = {0, 0};
+  for (const float ratio : {0.0f, 0.5f}) {
+    BakeInput tiled = whole;
+    tiled.settings.tile_size = kTile;
+    tiled.settings.tile_margin = kMargin;
+    tiled.settings.far_cluster_ratio = ratio;
+    const std::vector<Lightmap> got = BakeLevel(tiled);
+    ASSERT_EQ(got.size(), reference.size());
+    const Difference d = Compare(got, reference, whole, kTile, glm::vec2(0.0f));
+    std::printf(
+        "tiles of %.0f m, margin %.0f m, far clusters %.1f x distance: mean relative difference "
+        "%.4f, p99 %.4f\n",
+        kTile, kMargin, ratio, d.mean, d.p99);
+    EXPECT_LE(d.mean, 0.01);
+    EXPECT_LE(d.p99, 0.05);
+    mean[ratio > 0] = d.mean;
+  }
+  EXPECT_LE(mean[1], mean[0] + 0.005);  // the clusters add little to the margin's own error
+}
+
 }  // namespace
 }  // namespace cloudgi

@@ -43,6 +43,20 @@ TEST(ParseBakeArgsTest, AllFlagsBothSpellings) {
   EXPECT_FLOAT_EQ(tiled->settings.tile_margin, 16.0f);
   EXPECT_EQ(ParseBakeArgs({"a.gltf", "-o", "o", "--margin", "-2"}, "/s").status().code(),
             absl::StatusCode::kInvalidArgument);
+  // --memory-budget: K/M/G/T suffixes, a bare number is MiB, 64 MiB at least.
+  const auto budget = [](const std::string& v) {
+    absl::StatusOr<BakeCommand> cmd =
+        ParseBakeArgs({"a.gltf", "-o", "o", "--memory-budget", v}, "/s");
+    return cmd.ok() ? cmd->settings.memory_budget_bytes : int64_t{-1};
+  };
+  EXPECT_EQ(budget("8G"), int64_t{8} << 30);
+  EXPECT_EQ(budget("512m"), int64_t{512} << 20);
+  EXPECT_EQ(budget("1.5G"), int64_t{3} << 29);
+  EXPECT_EQ(budget("2048"), int64_t{2} << 30);
+  EXPECT_EQ(budget("32M"), -1);
+  EXPECT_EQ(budget("lots"), -1);
+  EXPECT_EQ(budget("8X"), -1);
+  EXPECT_EQ(ParseBakeArgs({"a.gltf", "-o", "o"}, "/s")->settings.memory_budget_bytes, 0);
 }
 
 TEST(ParseBakeArgsTest, UsageErrorsNameTheProblem) {

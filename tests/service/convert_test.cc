@@ -248,6 +248,20 @@ TEST(ConvertTest, TileSettingsRoundTripAndAreChecked) {
   }
 }
 
+TEST(ConvertTest, MemoryBudgetRoundTripsInMibAndIsChecked) {
+  BakeSettings custom;
+  custom.memory_budget_bytes = int64_t{6} << 30;
+  auto back = FromProto(ToProto(custom));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->memory_budget_bytes, int64_t{6} << 30);
+  EXPECT_EQ(FromProto(v1::BakeSettings())->memory_budget_bytes, 0);  // the server's default
+  for (const int64_t bad_value : {int64_t{-1}, int64_t{63}, int64_t{1} << 25}) {
+    v1::BakeSettings bad;
+    bad.set_memory_budget_mb(bad_value);
+    EXPECT_THAT(std::string(FromProto(bad).status().message()), HasSubstr("field memory_budget_mb"));
+  }
+}
+
 TEST(ConvertTest, IndirectResolutionScaleRoundTripsAndIsChecked) {
   auto s = FromProto(v1::BakeSettings());
   ASSERT_TRUE(s.ok());

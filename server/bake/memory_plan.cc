@@ -1,0 +1,284 @@
+#include "server/bake/memory_plan.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/machine.h"
+#include "server/bake/indirect.h"
+#include "server/bake/octree/surfel.h"
+#include "server/bake/sun_shadow.h"
+#include "server/bake/uv_analysis.h"
+
+namespace cloudgi {
+namespace {
+
+constexpr int64_t kMiB = int64_t{1} << 20;
+
+// Measured on lavapipe (bench/tiles, bench/indirect: peak RSS against surfels), rounded up.
+// The process with its Vulkan instance, device and every pass's pipelines, before any scene.
+constexpr int64_t kRuntimeBytes = 256 * kMiB;
+// A surfel gathered at: its copies in the solve, its receiver, its node share of the octree
+// (CPU and GPU), the gather's per-receiver buffers, the interpolation grid that keeps it.
+constexpr int64_t kBytesPerReceiver = 3 * 1024;
+// A surfel only seen (a tile's far field): its copies in the solve and its share of the octree.
+constexpr int64_t kBytesPerSource = 1024;
+// A fine surfel kept between tiles (SurfelCache): Surfel, E_direct, the map's share.
+constexpr int64_t kBytesPerCachedSurfel = sizeof(Surfel) + 12 + 8;
+// A G-buffer sample in flight: 4 RGBA32F G-buffer images, radiance, a sun mask (R32F).
+constexpr int64_t kBytesPerSample = 5 * 16 + 4;
+// A surfel raster's sample: the G-buffer and radiance on the GPU, and their 5 downloads.
+constexpr int64_t kBytesPerSurfelSample = 2 * 5 * 16;
+// A finished lightmap texel: RGB half in the output, and once more while it is encoded.
+constexpr int64_t kBytesPerLightmapTexel = 2 * 3 * 2;
+// Covered texels of a UV layout are utilisation × size², plus the partly covered texels on the
+// charts' borders: this much more, and a few per model.
+constexpr double kCoverageSlack = 1.15;
+// Tile sides tried, largest first, when the bake does not fit untiled (those at least as wide
+// as the margin).
+constexpr float kTileLadder[] = {1024, 512, 256, 128, 64, 32, 16, 8};
+
+double Mib(int64_t bytes) { return static_cast<double>(bytes) / static_cast<double>(kMiB); }
+
+// Surfels of a model on a raster of side `side` whose layout covers `utilisation` of it.
+int64_t CoveredTexels(int side, double utilisation) {
+  return static_cast<int64_t>(std::ceil(kCoverageSlack * utilisation * side * side)) + 4;
+}
+
+// What the plan needs per model, computed once.
+struct ModelCost {
+  int64_t fine = 0, coarse = 0;  // surfels
+  int64_t raster = 0;            // bytes of its largest raster in flight
+};
+
+class Planner {
+ public:
+  Planner(const BakeInput& input, const std::vector<int>& sizes, const std::vector<Bounds>& bounds,
+          const std::vector<ModelExtent>& extents)
+      : input_(input), sizes_(sizes), bounds_(bounds), extents_(extents) {
+    const BakeSettings& s = input.settings;
+    std::map<std::string, double> utilisation;  // by mesh hash
+    size_t i = 0;
+    for (const auto& [id, model] : input.scene.models) {
+      const MeshData& mesh = input.meshes.at(model.mesh.hash);
+      auto [it, fresh] = utilisation.try_emplace(model.mesh.hash, 0.0);
+      if (fresh) it->second = std::min(1.0, UvArea(mesh));
+      const int size = sizes[i++];
+      ModelCost c;
+      c.fine = CoveredTexels(IndirectSizeFor(size, s), it->second);
+      c.coarse = CoveredTexels(IndirectSizeFor(size, s, kCoarseCloudScale), it->second);
+      const int64_t samples = static_cast<int64_t>(size) * s.supersample;
+      const int64_t chunk = std::min<int64_t>(samples, BakeSettings::kChunkSamples);
+      const int64_t surfel_side =
+          static_cast<int64_t>(IndirectSizeFor(size, s)) * SurfelSupersample(IndirectSizeFor(size, s));
+      c.raster = std::max(chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3,
+                          NeedsIndirect(input) ? surfel_side * surfel_side * kBytesPerSurfelSample
+                                               : int64_t{0});
+      costs_.push_back(c);
+      coarse_total_ += c.coarse;
+      lightmaps_ += int64_t{size} * size * kBytesPerLightmapTexel;
+    }
+    for (const auto& [hash, mesh] : input.meshes) {
+      // The input's arrays, and the casters' world-space corners (vec3 + vec2 per index).
+      scene_ += static_cast<int64_t>(mesh.positions.size() * sizeof(glm::vec3) +
+                                     mesh.normals.size() * sizeof(glm::vec3) +
+                                     (mesh.uv0.size() + mesh.uv1.size()) * sizeof(glm::vec2) +
+                                     mesh.indices.size() * (sizeof(uint32_t) + 20));
+    }
+    for (const auto& [hash, image] : input.textures) {
+      scene_ += 2 * static_cast<int64_t>(image.rgba.size());  // CPU and its upload
+    }
+    std::vector<std::string> unshadowed;
+    for (const ShadowPlan& p : PlanShadowMaps(input.scene, extents, &unshadowed)) {
+      const int64_t bytes = int64_t{p.faces} * p.resolution * p.resolution * 4;
+      shadow_maps_ += bytes;
+      largest_shadow_ = std::max(largest_shadow_, bytes);  // its depth buffer while it renders
+    }
+    shadow_maps_ += largest_shadow_;
+  }
+
+  // The sun caches as planned under `cache_bytes` (shared equally, as RenderSuns shares it),
+  // plus the largest tile being rendered (R32F distance and D32 depth) before its read-back.
+  int64_t SunBytes(int64_t cache_bytes) const {
+    int64_t suns = 0, bytes = 0, render = 0;
+    for (const auto& [id, light] : input_.scene.lights) {
+      suns += light.type == LightType::kDirectional && light.casts_shadows;
+    }
+    for (const auto& [id, light] : input_.scene.lights) {
+      if (light.type != LightType::kDirectional || !light.casts_shadows) continue;
+      const SunShadowPlan p = PlanSunShadow(light, extents_, cache_bytes / suns);
+      bytes += p.Bytes();
+      render = std::max(render, int64_t{8} * std::min(p.width, SunTileSize()) *
+                                    std::min(p.height, SunTileSize()));
+    }
+    return bytes + render;
+  }
+
+  // The estimate without the sun cache for one candidate (tile_size 0 = untiled).
+  MemoryEstimate Estimate(const std::vector<Tile>& tiles, bool tiled) const {
+    MemoryEstimate e;
+    e.runtime = kRuntimeBytes;
+    e.scene = scene_;
+    e.shadow_maps = shadow_maps_;
+    e.lightmaps = lightmaps_;
+    for (const ModelCost& c : costs_) e.raster = std::max(e.raster, c.raster);
+    if (!NeedsIndirect(input_)) return e;
+    const int64_t bounces = std::max(1, input_.settings.bounces);
+    if (tiled) {
+      e.coarse_cloud = coarse_total_ * static_cast<int64_t>(sizeof(Surfel) + 4 + 12 * bounces);
+      e.coarse_solve = coarse_total_ * kBytesPerReceiver;
+    }
+    // A tiled bake keeps each model's fine surfels from the first tile that needs them to the
+    // last (SurfelCache): at tile t, those of every model with first <= t <= last.
+    std::vector<int64_t> live(tiles.size() + 1, 0);  // differences, then a running sum
+    if (tiled) {
+      std::vector<size_t> first(costs_.size(), tiles.size()), last(costs_.size(), 0);
+      for (size_t t = 0; t < tiles.size(); ++t) {
+        for (const size_t m : tiles[t].nearby) {
+          first[m] = std::min(first[m], t);
+          last[m] = t;
+        }
+      }
+      for (size_t m = 0; m < costs_.size(); ++m) {
+        if (first[m] == tiles.size()) continue;
+        live[first[m]] += costs_[m].fine * kBytesPerCachedSurfel;
+        live[last[m] + 1] -= costs_[m].fine * kBytesPerCachedSurfel;
+      }
+    }
+    int64_t cached = 0;
+    for (size_t t = 0; t < tiles.size(); ++t) {
+      cached += live[t];
+      int64_t fine = 0;
+      for (const size_t m : tiled ? tiles[t].nearby : tiles[t].owned) fine += costs_[m].fine;
+      // The far field is at most the coarse cloud (far_field.h merges most of it).
+      e.tile_solve =
+          std::max(e.tile_solve, fine * kBytesPerReceiver + cached +
+                                     (tiled ? coarse_total_ * kBytesPerSource : 0));
+    }
+    return e;
+  }
+
+  const BakeInput& input() const { return input_; }
+  const std::vector<Bounds>& bounds() const { return bounds_; }
+  const std::vector<int>& sizes() const { return sizes_; }
+
+ private:
+  const BakeInput& input_;
+  const std::vector<int>& sizes_;
+  const std::vector<Bounds>& bounds_;
+  const std::vector<ModelExtent>& extents_;
+  std::vector<ModelCost> costs_;
+  int64_t coarse_total_ = 0, lightmaps_ = 0, scene_ = 0, shadow_maps_ = 0, largest_shadow_ = 0;
+};
+
+// The median lightmap density (texels/m) of the models, for the default margin.
+double MedianDensity(const BakeInput& input, const std::vector<int>& sizes) {
+  std::vector<double> d;
+  size_t i = 0;
+  for (const auto& [id, model] : input.scene.models) {
+    d.push_back(LightmapDensity(model, input.meshes.at(model.mesh.hash), sizes[i++],
+                                input.settings.texel_density));
+  }
+  if (d.empty()) return input.settings.texel_density;
+  std::nth_element(d.begin(), d.begin() + static_cast<ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+}  // namespace
+
+std::string MemoryEstimate::Describe() const {
+  return absl::StrFormat(
+      "%.0f MiB: runtime %.0f + scene %.0f + shadow maps %.0f + sun cache %.0f + lightmaps %.0f + "
+      "coarse cloud %.0f + max(coarse solve %.0f, largest tile %.0f) + largest raster %.0f MiB",
+      Mib(Peak()), Mib(runtime), Mib(scene), Mib(shadow_maps), Mib(sun_cache), Mib(lightmaps),
+      Mib(coarse_cloud), Mib(coarse_solve), Mib(tile_solve), Mib(raster));
+}
+
+int64_t DefaultBakeMemoryBudget() {
+  rlimit as{};
+  const bool limited = getrlimit(RLIMIT_AS, &as) == 0 && as.rlim_cur != RLIM_INFINITY;
+  return DefaultMemoryBudget(limited ? static_cast<int64_t>(as.rlim_cur) : 0);
+}
+
+float DefaultTileMargin(double texel_density, const BakeSettings& settings) {
+  const double spacing =
+      1.0 / std::max(1e-6, texel_density * settings.indirect_resolution_scale * kCoarseCloudScale);
+  return static_cast<float>(std::max(8.0, 4.0 * spacing));
+}
+
+absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>& sizes,
+                                  const std::vector<Bounds>& bounds,
+                                  const std::vector<ModelExtent>& extents) {
+  const BakeSettings& s = input.settings;
+  const Planner planner(input, sizes, bounds, extents);
+  BakePlan plan;
+  plan.memory_budget = s.memory_budget_bytes > 0 ? s.memory_budget_bytes : DefaultBakeMemoryBudget();
+  const int64_t sun_wanted = planner.SunBytes(s.sun_shadow_cache_bytes);
+  const bool indirect = NeedsIndirect(input);
+  const float margin =
+      s.tile_margin > 0 ? s.tile_margin : DefaultTileMargin(MedianDensity(input, sizes), s);
+
+  // Candidates: the tile size asked for, or untiled and then the ladder.
+  std::vector<float> candidates;
+  if (indirect && s.tile_size > 0) {
+    candidates.push_back(s.tile_size);
+  } else {
+    candidates.push_back(0.0f);
+    // Tiles narrower than their margin hardly shrink what a tile holds: (size + 2 margin)².
+    for (const float size : kTileLadder) {
+      if (indirect && size >= margin) candidates.push_back(size);
+    }
+  }
+  // First choice: the first candidate that fits with the sun maps at the resolution asked.
+  // Then the first that fits with what the budget leaves to the sun caches (their texels grow,
+  // with a warning). Else the refusal names the cheapest candidate.
+  std::vector<BakePlan> plans;
+  for (const float size : candidates) {
+    BakePlan p = plan;
+    p.tiled = size > 0;
+    if (p.tiled) {
+      p.tile_size = size;
+      p.tile_margin = margin;
+      p.tiles = PlanTiles(bounds, size, margin, s.tile_origin);
+    } else {
+      p.tiles.push_back({});
+      for (size_t m = 0; m < bounds.size(); ++m) p.tiles.back().owned.push_back(m);
+    }
+    p.memory = planner.Estimate(p.tiles, p.tiled);
+    if (p.memory.Peak() + sun_wanted <= p.memory_budget) {
+      p.sun_cache_bytes = s.sun_shadow_cache_bytes;
+      p.memory.sun_cache = sun_wanted;
+      return p;
+    }
+    plans.push_back(std::move(p));
+  }
+  constexpr int64_t kMinSunCache = 4 * kMiB;  // 1024² shadow texels
+  for (BakePlan& p : plans) {
+    for (int64_t cache = std::min(s.sun_shadow_cache_bytes, p.memory_budget - p.memory.Peak());
+         sun_wanted > 0 && cache >= kMinSunCache; cache = cache / 4 * 3) {
+      p.sun_cache_bytes = cache;
+      p.memory.sun_cache = planner.SunBytes(cache);
+      if (p.memory.Peak() <= p.memory_budget) return p;
+    }
+  }
+  BakePlan& p = *std::min_element(plans.begin(), plans.end(), [](const BakePlan& a, const BakePlan& b) {
+    return a.memory.Peak() < b.memory.Peak();
+  });
+  p.memory.sun_cache = sun_wanted;
+  std::string what = "the bake";
+  if (p.tiled) {
+    what = absl::StrFormat("the bake in tiles of %g m (margin %g m, %d tiles)", p.tile_size,
+                           p.tile_margin, static_cast<int>(p.tiles.size()));
+  }
+  return absl::ResourceExhaustedError(absl::StrFormat(
+      "%s needs about %s, over the memory budget of %.0f MiB: raise --memory-budget%s, or lower "
+      "--texel-density or --bounces",
+      what, p.memory.Describe(), Mib(p.memory_budget),
+      s.tile_size > 0 ? " or lower --tile-size / --margin" : ""));
+}
+
+}  // namespace cloudgi

@@ -1,0 +1,78 @@
+// The bake's plan before any GPU work (issue 5, design §4 step 1): how the world is tiled and
+// what that costs in resident memory, checked against the memory budget. A bake that cannot
+// fit is refused with RESOURCE_EXHAUSTED naming the setting to change; it never runs out of
+// memory halfway.
+//
+// The estimate is a model, not an accounting of every allocation: per-surfel and per-texel
+// costs measured on lavapipe (which keeps "GPU" memory in the process) plus the exact sizes of
+// the largest buffers (shadow maps, the sun cache, G-buffer chunks). bench/tiles reports it
+// next to the measured peak RSS.
+#ifndef CLOUDGI_SERVER_BAKE_MEMORY_PLAN_H_
+#define CLOUDGI_SERVER_BAKE_MEMORY_PLAN_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "server/bake/bake.h"
+#include "server/bake/shadow_maps.h"
+#include "server/bake/tiles.h"
+
+namespace cloudgi {
+
+// Peak resident bytes of a bake, by what holds them.
+struct MemoryEstimate {
+  // Held for the whole bake.
+  int64_t runtime = 0;       // the process, the Vulkan driver, pipelines
+  int64_t scene = 0;         // the input's meshes and textures, and the shadow casters' copy
+  int64_t shadow_maps = 0;   // point and spot maps (R32F), planned as Render plans them
+  int64_t sun_cache = 0;     // the sun shadow caches (R32F), as planned under the cache budget
+  int64_t lightmaps = 0;     // every finished lightmap (RGB half)
+  int64_t coarse_cloud = 0;  // the coarse whole-scene cloud and its per-bounce radiosity
+  // Held one at a time.
+  int64_t coarse_solve = 0;  // while the coarse cloud bounces
+  int64_t tile_solve = 0;    // the largest tile's fine surfels, octree and gathers
+  int64_t raster = 0;        // the largest raster in flight: a G-buffer chunk or surfel raster
+
+  int64_t Persistent() const {
+    return runtime + scene + shadow_maps + sun_cache + lightmaps + coarse_cloud;
+  }
+  int64_t Peak() const { return Persistent() + std::max(coarse_solve, tile_solve) + raster; }
+  // "1234 MiB: runtime 224 + scene 12 + … MiB".
+  std::string Describe() const;
+};
+
+struct BakePlan {
+  bool tiled = false;
+  float tile_size = 0, tile_margin = 0;  // metres, resolved (tiled only)
+  std::vector<Tile> tiles;               // untiled: one tile owning every model
+  int64_t memory_budget = 0;             // bytes, resolved
+  int64_t sun_cache_bytes = 0;           // the suns' cache budget, within the memory budget
+  MemoryEstimate memory;
+};
+
+// The memory budget of a bake whose settings give none, in this process: DefaultMemoryBudget
+// (common/machine.h) under this process's RLIMIT_AS. The server fills it in before a bake's
+// action key is made (the plan depends on it).
+int64_t DefaultBakeMemoryBudget();
+
+// Default safety margin (m) around tiles of a bake at `texel_density` (texels/m; the models'
+// median) with these settings: four coarse-cloud surfel spacings, and at least 8 m. Beyond the
+// margin a tile sees the coarse cloud only, so the margin must hold several of its surfels
+// before the coarse geometry stands in for the fine.
+float DefaultTileMargin(double texel_density, const BakeSettings& settings);
+
+// Plans `input` (validated): `sizes[i]` and `extents[i]` are the lightmap side and shadow extent
+// of the i-th model (scene order), `bounds[i]` its world bounds.
+//   tile_size > 0: that grid (when the bake has indirect light); the bake must fit the budget.
+//   tile_size = 0: untiled when it fits, else the largest tile of 1024, 512, …, 8 m that fits.
+// RESOURCE_EXHAUSTED when nothing fits, naming --memory-budget (and --tile-size when it was
+// given), with the estimate's breakdown.
+absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>& sizes,
+                                  const std::vector<Bounds>& bounds,
+                                  const std::vector<ModelExtent>& extents);
+
+}  // namespace cloudgi
+
+#endif  // CLOUDGI_SERVER_BAKE_MEMORY_PLAN_H_

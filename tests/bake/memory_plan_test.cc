@@ -1,0 +1,145 @@
+// The bake's plan and memory budget (issue 5, server/bake/memory_plan.h): CPU only, before any
+// Vulkan work. A budget too small is refused with RESOURCE_EXHAUSTED naming --memory-budget; a
+// budget that does not fit the whole scene tiles it, and every plan fits the budget it was
+// made for.
+#include "server/bake/memory_plan.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "common/machine.h"
+#include "examples/city/city.h"
+#include "server/bake/bake.h"
+#include "server/bake/uv_analysis.h"
+
+namespace cloudgi {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr int64_t kMiB = int64_t{1} << 20;
+
+// A 245 m city (0.06 km²: ~180 models, ~36 lamps, a sun, a sky) at 1 texel/m, 2 bounces.
+BakeInput City() {
+  CityWorldOptions o;
+  o.side_m = 245.0f;
+  o.texel_density = 1.0f;
+  absl::StatusOr<BakeInput> in = MakeCity(o);
+  EXPECT_TRUE(in.ok()) << in.status();
+  in->settings.bounces = 2;
+  in->settings.min_size = 4;
+  return *in;
+}
+
+absl::StatusOr<BakePlan> Plan(const BakeInput& in) {
+  std::vector<int> sizes;
+  std::vector<Bounds> bounds;
+  std::vector<ModelExtent> extents;
+  for (const auto& [id, model] : in.scene.models) {
+    const MeshData& mesh = in.meshes.at(model.mesh.hash);
+    sizes.push_back(LightmapSizeFor(model, mesh, in.settings));
+    bounds.push_back(WorldBounds(mesh.positions, model.world));
+    extents.push_back({&model, bounds.back(),
+                       2.0 * LightmapDensity(model, mesh, sizes.back(), in.settings.texel_density)});
+  }
+  return PlanBake(in, sizes, bounds, extents);
+}
+
+TEST(MemoryPlanTest, AGenerousBudgetBakesUntiledWithTheSunAsAsked) {
+  BakeInput in = City();
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  absl::StatusOr<BakePlan> plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_FALSE(plan->tiled);
+  ASSERT_EQ(plan->tiles.size(), 1u);
+  EXPECT_EQ(plan->tiles[0].owned.size(), in.scene.models.size());
+  EXPECT_EQ(plan->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);
+  EXPECT_GT(plan->memory.sun_cache, 0);
+  EXPECT_GT(plan->memory.tile_solve, 0);
+  EXPECT_LE(plan->memory.Peak(), plan->memory_budget);
+}
+
+TEST(MemoryPlanTest, ATighterBudgetTilesTheWorldAndStillFits) {
+  BakeInput in = City();
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  absl::StatusOr<BakePlan> whole = Plan(in);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  // What 64 m tiles need: less than the untiled bake.
+  BakeInput tiles = in;
+  tiles.settings.tile_size = 64.0f;
+  absl::StatusOr<BakePlan> tiled = Plan(tiles);
+  ASSERT_TRUE(tiled.ok()) << tiled.status();
+  ASSERT_LT(tiled->memory.Peak(), whole->memory.Peak());
+  // A budget between the two: the automatic plan tiles (64 m or wider), with the sun as asked.
+  in.settings.memory_budget_bytes = tiled->memory.Peak();
+  absl::StatusOr<BakePlan> plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_TRUE(plan->tiled) << plan->memory.Describe();
+  EXPECT_GE(plan->tile_size, 64.0f);
+  EXPECT_EQ(plan->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);
+  EXPECT_GE(plan->tiles.size(), 2u);
+  EXPECT_LE(plan->memory.Peak(), in.settings.memory_budget_bytes) << plan->memory.Describe();
+  EXPECT_LT(plan->memory.tile_solve, whole->memory.tile_solve);
+  // The default margin: 4 coarse surfel spacings, 32 m at exactly 1 texel/m (the models'
+  // median density is near that).
+  EXPECT_NEAR(plan->tile_margin, DefaultTileMargin(1.0, in.settings), 0.2 * 32.0);
+  // Every model is owned by exactly one tile.
+  std::vector<int> owners(in.scene.models.size(), 0);
+  for (const Tile& t : plan->tiles) {
+    for (size_t m : t.owned) ++owners[m];
+  }
+  EXPECT_EQ(std::count(owners.begin(), owners.end(), 1), static_cast<long>(owners.size()));
+}
+
+TEST(MemoryPlanTest, ABudgetTooSmallForOneTileIsRefusedNamingTheSetting) {
+  BakeInput in = City();
+  in.settings.memory_budget_bytes = 100 * kMiB;  // under the runtime alone
+  absl::StatusOr<BakePlan> plan = Plan(in);
+  ASSERT_EQ(plan.status().code(), absl::StatusCode::kResourceExhausted) << plan.status();
+  EXPECT_THAT(plan.status().message(), HasSubstr("--memory-budget"));
+  EXPECT_THAT(plan.status().message(), HasSubstr("100 MiB"));
+  EXPECT_THAT(plan.status().message(), HasSubstr("runtime"));  // the breakdown
+
+  // Bake() refuses the same way before it opens a Vulkan device (this test needs none).
+  absl::StatusOr<BakeOutput> out = Bake(in, nullptr);
+  ASSERT_EQ(out.status().code(), absl::StatusCode::kResourceExhausted) << out.status();
+  EXPECT_THAT(out.status().message(), HasSubstr("--memory-budget"));
+
+  // An explicit tile size that cannot fit names it too.
+  in.settings.tile_size = 64.0f;
+  plan = Plan(in);
+  ASSERT_EQ(plan.status().code(), absl::StatusCode::kResourceExhausted) << plan.status();
+  EXPECT_THAT(plan.status().message(), HasSubstr("--tile-size"));
+  EXPECT_THAT(plan.status().message(), HasSubstr("tiles of 64 m"));
+}
+
+TEST(MemoryPlanTest, TheSunCacheShrinksToWhatTheBudgetLeaves) {
+  BakeInput in = City();
+  in.settings.bounces = 0;  // direct light only: nothing to tile, the sun cache is what gives
+  in.scene.environment.sky_radiance = glm::vec3(0.0f);
+  in.settings.texel_density = 8.0f;
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  absl::StatusOr<BakePlan> full = Plan(in);
+  ASSERT_TRUE(full.ok()) << full.status();
+  const int64_t without_sun = full->memory.Peak() - full->memory.sun_cache;
+  ASSERT_GT(full->memory.sun_cache, 64 * kMiB) << full->memory.Describe();
+  in.settings.memory_budget_bytes = without_sun + full->memory.sun_cache / 2;
+  absl::StatusOr<BakePlan> plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_FALSE(plan->tiled);
+  EXPECT_LT(plan->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);
+  EXPECT_LT(plan->memory.sun_cache, full->memory.sun_cache);
+  EXPECT_LE(plan->memory.Peak(), in.settings.memory_budget_bytes) << plan->memory.Describe();
+}
+
+TEST(MemoryPlanTest, TheDefaultBudgetComesFromTheMachine) {
+  EXPECT_GT(DefaultBakeMemoryBudget(), 256 * kMiB);
+  EXPECT_EQ(DefaultMemoryBudget(int64_t{4} << 30),
+            std::min(DefaultMemoryBudget(0), int64_t{2} << 30));
+  EXPECT_LE(DefaultMemoryBudget(0, 2), DefaultMemoryBudget(0, 1) / 2 + 1);
+}
+
+}  // namespace
+}  // namespace cloudgi

@@ -336,7 +336,8 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
     }
     std::optional<IndirectLight> light;
     if (indirect) {
-      const TileScope scope{tile.nearby, coarse ? &*coarse : nullptr, &cache, release[t]};
+      TileScope scope{tile.nearby, coarse ? &*coarse : nullptr, &cache, release[t], tile.owned, {}};
+      for (const size_t m : tile.owned) scope.owned_bounds.push_back(bounds[m]);
       ASSIGN_OR_RETURN(light, IndirectLight::Compute(
                                   ctx, passes.gbuffer, passes.direct, passes.textures, input,
                                   shadows, sizes, progress, sun_masks, tiled ? &scope : nullptr));

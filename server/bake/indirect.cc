@@ -179,6 +179,7 @@ struct SurfelSet {
   std::vector<glm::vec3> direct;  // E_direct, lux
   std::vector<int32_t> models;    // scene-order model index
   std::vector<bool> coarse;       // the receivers of the intermediate bounces
+  std::vector<bool> final;        // the receivers of the last bounce (empty: every surfel)
 
   void Append(const ModelSurfels& m, size_t model) {
     surfels.insert(surfels.end(), m.surfels.begin(), m.surfels.end());
@@ -242,10 +243,11 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   if (fixed) everything.insert(everything.end(), fixed->begin(), fixed->end());
   const Bounds bounds = SurfelBounds(everything);
   std::vector<Receiver> all, coarse;
-  std::vector<uint32_t> coarse_index;
+  std::vector<uint32_t> all_index, coarse_index;
   for (uint32_t i = 0; i < surfels.size(); ++i) {
-    all.push_back({surfels[i].position, surfels[i].normal});
-    if (set.coarse[i]) coarse.push_back(all.back()), coarse_index.push_back(i);
+    const Receiver r{surfels[i].position, surfels[i].normal};
+    if (set.final.empty() || set.final[i]) all.push_back(r), all_index.push_back(i);
+    if (set.coarse[i]) coarse.push_back(r), coarse_index.push_back(i);
   }
   GatherOptions options;
   options.sky_radiance = input.scene.environment.sky_radiance;
@@ -296,11 +298,11 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     ASSIGN_OR_RETURN(std::vector<glm::vec3> e,
                      GatherIrradiance(ctx, tree, sources, receivers, options, &back));
     for (size_t j = 0; j < back.size(); ++j) {
-      const size_t i = last ? j : coarse_index[j];
+      const size_t i = last ? all_index[j] : coarse_index[j];
       (*inside)[i] = (*inside)[i] || back[j] > kInsideBackFraction;
     }
-    if (last) {
-      e_in = std::move(e);
+    if (last) {  // surfels that are not final receivers keep the previous bounce's E
+      for (size_t j = 0; j < e.size(); ++j) e_in[all_index[j]] = e[j];
     } else {
       ASSIGN_OR_RETURN(e_in, SpreadFromCoarse(ctx, set, coarse_index, e, *inside));
     }
@@ -406,6 +408,35 @@ absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPas
 }
 
 
+// The surfels of a tile whose light the tile's own models interpolate: those of its owned
+// models, and those within kFinalReach surfel spacings of an owned model's bounds (the
+// neighbours whose surfels a texel near the border blends in). The rest of the margin is only
+// lit to light these: its last gather would be wasted, and it is most of the tile's receivers.
+constexpr float kFinalReach = 4.0f;
+std::vector<bool> FinalReceivers(const SurfelSet& set, const TileScope& tile) {
+  std::vector<bool> final(set.surfels.size(), false);
+  if (set.surfels.empty()) return final;
+  double area = 0;
+  for (const Surfel& s : set.surfels) area += s.area;
+  const float reach =
+      kFinalReach * static_cast<float>(std::sqrt(area / static_cast<double>(set.surfels.size())));
+  std::vector<bool> owned(static_cast<size_t>(
+                              *std::max_element(set.models.begin(), set.models.end()) + 1),
+                          false);
+  for (const size_t m : tile.owned) {
+    if (m < owned.size()) owned[m] = true;
+  }
+  for (size_t i = 0; i < set.surfels.size(); ++i) {
+    final[i] = owned[static_cast<size_t>(set.models[i])];
+    for (size_t k = 0; !final[i] && k < tile.owned_bounds.size(); ++k) {
+      const Bounds& b = tile.owned_bounds[k];
+      const glm::vec3 p = set.surfels[i].position;
+      final[i] = glm::length(glm::max(glm::max(b.lo - p, p - b.hi), glm::vec3(0.0f))) <= reach;
+    }
+  }
+  return final;
+}
+
 }  // namespace
 
 absl::StatusOr<IndirectLight> IndirectLight::Compute(
@@ -421,6 +452,7 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   if (tile && tile->cache) {  // models no later tile needs
     for (const size_t m : tile->release) tile->cache->models.erase(m);
   }
+  if (tile) set.final = FinalReceivers(set, *tile);
   // A tile sees the world beyond its margin through the coarse cloud's surfels of the models
   // it does not hold, merged into clusters that grow with the distance (far_field.h).
   FarField far;
@@ -434,6 +466,15 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
                    SolveBounces(ctx, set, input, progress, &inside, tile ? &far.surfels : nullptr,
                                 tile ? &far.radiosity : nullptr));
+  if (!set.final.empty()) {  // only the final receivers have the last bounce's light
+    size_t n = 0;
+    for (size_t i = 0; i < set.surfels.size(); ++i) {
+      if (!set.final[i]) continue;
+      set.surfels[n] = set.surfels[i], e_in[n] = e_in[i], set.models[n] = set.models[i];
+      inside[n++] = inside[i];
+    }
+    set.surfels.resize(n), e_in.resize(n), set.models.resize(n), inside.resize(n);
+  }
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
   ASSIGN_OR_RETURN(IndirectLight light, FromSurfels(ctx, std::move(set.surfels), std::move(e_in),
                                                     std::move(set.models)));

@@ -111,6 +111,10 @@ struct TileScope {
   const CoarseCloud* coarse = nullptr;
   SurfelCache* cache = nullptr;
   std::vector<size_t> release;
+  // The models the tile bakes and their world bounds: the last bounce gathers only at their
+  // surfels and their neighbours' (the interpolation's reach); the margin's only light them.
+  std::vector<size_t> owned;
+  std::vector<Bounds> owned_bounds;
 };
 
 // Surfels and their indirect irradiance, with a uniform grid for K-nearest queries (CPU).

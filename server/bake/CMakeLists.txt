@@ -13,6 +13,7 @@ add_library(cloudgi_bake STATIC
   lights.cc
   memory_plan.cc
   seams.cc
+  tile_digest.cc
   tiles.cc
   uv_analysis.cc
   validate.cc

@@ -23,6 +23,7 @@
 #include "server/bake/seams.h"
 #include "server/bake/shadow_maps.h"
 #include "server/bake/sun_shadow.h"
+#include "server/bake/tile_digest.h"
 #include "server/bake/tiles.h"
 #include "server/bake/uv_analysis.h"
 #include "server/bake/validate.h"
@@ -312,6 +313,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
   }
+  const std::string far_digest = FarFieldDigest(input, coarse ? coarse->RawBytes() : "");
   // The last tile that needs each model's fine surfels: they leave the cache after it.
   std::vector<std::vector<size_t>> release(tiles.size());
   {
@@ -328,11 +330,16 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   size_t baked = 0;
   for (size_t t = 0; t < tiles.size(); ++t) {
     const Tile& tile = tiles[t];
+    const TileDigests digests = DigestTile(input, bounds, tile, plan.tile_size, plan.tile_margin,
+                                           plan.sun_cache_bytes, far_digest);
+    BakeTileRecord record{tile.cell, {}, digests.near, digests.inputs};
+    for (const size_t m : tile.owned) record.owned.push_back(models[m]->id);
+    out.tiles.push_back(std::move(record));
     if (progress && tiled) {
       progress({"tile", static_cast<double>(t) / static_cast<double>(tiles.size()),
                 absl::StrCat("tile ", t + 1, " of ", tiles.size(), " (cell ", tile.cell.x, ",",
                              tile.cell.y, "): ", tile.owned.size(), " models, ", tile.nearby.size(),
-                             " within its margin")});
+                             " within its margin; inputs ", digests.inputs.substr(0, 12))});
     }
     std::optional<IndirectLight> light;
     if (indirect) {

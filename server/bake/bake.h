@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <glm/glm.hpp>
 #include <map>
 #include <string>
 #include <vector>
@@ -40,11 +41,20 @@ struct BakePlanSummary {
   int64_t coarse_cloud_bytes = 0;  // what the cloud holds for the whole bake (tiled)
 };
 
+// One tile of the bake, as an independent job (server/bake/tile_digest.h).
+struct BakeTileRecord {
+  glm::ivec2 cell{0};
+  std::vector<std::string> owned;  // model ids whose lightmaps it bakes, scene order
+  std::string near_digest;         // its nearby models, their lights and casters, settings
+  std::string inputs_digest;       // near + the far field: equal digests, equal lightmaps
+};
+
 struct BakeOutput {
   std::vector<Lightmap> lightmaps;  // one per model, in scene.models order
   std::vector<BakeWarning> warnings;
   int64_t texels = 0;
   BakePlanSummary plan;
+  std::vector<BakeTileRecord> tiles;  // in the order they were baked
 };
 
 struct BakeProgress {

@@ -505,6 +505,17 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
   return cloud;
 }
 
+std::string CoarseCloud::RawBytes() const {
+  std::string out;
+  auto append = [&](const auto& v) {
+    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+  };
+  append(surfels);
+  append(models);
+  for (const std::vector<glm::vec3>& b : radiosity) append(b);
+  return out;
+}
+
 absl::StatusOr<IndirectLight> IndirectLight::FromSurfels(const gpu::Context& ctx,
                                                          std::vector<Surfel> surfels,
                                                          std::vector<glm::vec3> indirect,

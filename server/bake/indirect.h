@@ -82,6 +82,8 @@ struct CoarseCloud {
   std::vector<int32_t> models;                    // scene-order model index per surfel
   std::vector<std::vector<glm::vec3>> radiosity;  // [bounce - 1][surfel], lm/m²
 
+  // The surfels, model indices and radiosity as raw bytes (for digests: bit for bit).
+  std::string RawBytes() const;
   int64_t Bytes() const {
     return static_cast<int64_t>(surfels.size() * (sizeof(Surfel) + sizeof(int32_t) +
                                                   radiosity.size() * sizeof(glm::vec3)));

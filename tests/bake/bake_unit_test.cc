@@ -9,6 +9,7 @@
 #include "server/bake/chunks.h"
 #include "server/bake/far_field.h"
 #include "server/bake/lights.h"
+#include "server/bake/tile_digest.h"
 #include "server/bake/tiles.h"
 #include "server/bake/uv_analysis.h"
 #include "server/gpu/context.h"
@@ -316,6 +317,56 @@ TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
   for (size_t i = 0; i < far.surfels.size(); ++i) {
     EXPECT_EQ(again.surfels[i].position, far.surfels[i].position);
   }
+}
+
+// Tiles are named by their inputs: an edit changes the digests of the tiles it can reach and
+// no others (issue 5; the minpatch re-bake builds on this).
+TEST(TileDigestTest, EditsChangeOnlyTheTilesTheyReach) {
+  BakeInput in;
+  AddModel(in, "a", Quad(2.0f), glm::translate(glm::mat4(1.0f), {1, 0, 1}));     // tile (0, 0)
+  AddModel(in, "b", Quad(2.0f), glm::translate(glm::mat4(1.0f), {41, 0, 1}));    // tile (4, 0)
+  Light& lamp = AddLight(in, "lamp", LightType::kPoint);
+  lamp.position = {1, 2, 1};
+  lamp.range = 5.0f;
+  auto digests = [](const BakeInput& input) {
+    std::vector<Bounds> bounds;
+    for (const auto& [id, m] : input.scene.models) {
+      bounds.push_back(WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world));
+    }
+    const std::vector<Tile> tiles = PlanTiles(bounds, 10.0f, 3.0f);
+    std::vector<TileDigests> out;
+    for (const Tile& t : tiles) out.push_back(DigestTile(input, bounds, t, 10, 3, 1 << 20, "far"));
+    return out;
+  };
+  const std::vector<TileDigests> base = digests(in);
+  ASSERT_EQ(base.size(), 2u);
+  EXPECT_NE(base[0].near, base[1].near);
+  EXPECT_EQ(digests(in)[0].inputs, base[0].inputs);  // deterministic
+
+  BakeInput moved = in;  // b moves within its tile: tile (0, 0) is untouched
+  moved.scene.models["b"].world = glm::translate(glm::mat4(1.0f), {42, 0, 2});
+  EXPECT_EQ(digests(moved)[0].near, base[0].near);
+  EXPECT_NE(digests(moved)[1].near, base[1].near);
+
+  BakeInput relit = in;  // the lamp reaches a only
+  relit.scene.lights["lamp"].color = {1, 0.5f, 0.5f};
+  EXPECT_NE(digests(relit)[0].near, base[0].near);
+  EXPECT_EQ(digests(relit)[1].near, base[1].near);
+
+  BakeInput denser = in;  // settings reach every tile
+  denser.settings.texel_density = 32.0f;
+  EXPECT_NE(digests(denser)[1].near, base[1].near);
+
+  // The far field changes every tile's inputs digest but no near digest.
+  std::vector<Bounds> bounds;
+  for (const auto& [id, m] : in.scene.models) {
+    bounds.push_back(WorldBounds(in.meshes.at(m.mesh.hash).positions, m.world));
+  }
+  const Tile tile = PlanTiles(bounds, 10.0f, 3.0f)[0];
+  const TileDigests other = DigestTile(in, bounds, tile, 10, 3, 1 << 20, "another far field");
+  EXPECT_EQ(other.near, base[0].near);
+  EXPECT_NE(other.inputs, base[0].inputs);
+  EXPECT_NE(FarFieldDigest(in, "x"), FarFieldDigest(in, "y"));
 }
 
 }  // namespace

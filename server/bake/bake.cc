@@ -190,7 +190,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
                                                      const BakeInput& input,
                                                      const CasterGeometry& casters,
                                                      const std::vector<ModelExtent>& extents,
-                                                     int64_t cache_bytes,
+                                                     int64_t cache_bytes, bool on_disk,
                                                      std::vector<BakeWarning>* warnings) {
   std::vector<SunShadowPlan> plans;
   int64_t suns = 0;
@@ -215,7 +215,8 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
   std::vector<SunShadowMap> maps;
   if (plans.empty()) return maps;
   for (const SunShadowPlan& plan : plans) {
-    ASSIGN_OR_RETURN(SunShadowMap map, passes.sun.Render(ctx, passes.shadow, casters, plan));
+    ASSIGN_OR_RETURN(SunShadowMap map,
+                     passes.sun.Render(ctx, passes.shadow, casters, plan, on_disk));
     maps.push_back(std::move(map));
   }
   return maps;
@@ -251,15 +252,21 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
                                                         static_cast<int>(tiles.size()),
                                                         plan.tile_size, plan.tile_margin)
                                       : std::string("untiled"),
+                           plan.sun_on_disk ? "; sun shadow maps in temporary files" : "",
                            "; estimated peak memory ", plan.memory.Describe(), " of a budget of ",
                            plan.memory_budget >> 20, " MiB")});
   }
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
 
   BakeOutput out;
-  out.plan = {plan.tiled,          plan.tile_size,          plan.tile_margin,
-              static_cast<int>(tiles.size()), plan.memory_budget, plan.memory.Peak(),
-              plan.memory.Describe()};
+  out.plan.tiled = plan.tiled;
+  out.plan.tile_size = plan.tile_size;
+  out.plan.tile_margin = plan.tile_margin;
+  out.plan.tiles = static_cast<int>(tiles.size());
+  out.plan.sun_on_disk = plan.sun_on_disk;
+  out.plan.memory_budget = plan.memory_budget;
+  out.plan.estimated_peak = plan.memory.Peak();
+  out.plan.estimate = plan.memory.Describe();
   // Every shadow map (point, spot, sun) draws from the same caster geometry.
   ASSIGN_OR_RETURN(const CasterGeometry casters,
                    passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
@@ -273,7 +280,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   }
   ASSIGN_OR_RETURN(const std::vector<SunShadowMap> suns,
                    RenderSuns(ctx, passes, input, casters, extents, plan.sun_cache_bytes,
-                              &out.warnings));
+                              plan.sun_on_disk, &out.warnings));
   if (progress) {
     std::string lights;
     for (const ShadowMapPass::Map& m : shadows.maps) {

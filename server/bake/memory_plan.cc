@@ -102,20 +102,28 @@ class Planner {
   }
 
   // The sun caches as planned under `cache_bytes` (shared equally, as RenderSuns shares it),
-  // plus the largest tile being rendered (R32F distance and D32 depth) before its read-back.
-  int64_t SunBytes(int64_t cache_bytes) const {
-    int64_t suns = 0, bytes = 0, render = 0;
+  // and the largest tile being rendered (R32F distance and D32 depth) before its read-back.
+  struct SunCost {
+    int64_t cache = 0, render = 0;
+  };
+  SunCost Sun(int64_t cache_bytes) const {
+    SunCost cost;
+    int64_t suns = 0;
     for (const auto& [id, light] : input_.scene.lights) {
       suns += light.type == LightType::kDirectional && light.casts_shadows;
     }
     for (const auto& [id, light] : input_.scene.lights) {
       if (light.type != LightType::kDirectional || !light.casts_shadows) continue;
       const SunShadowPlan p = PlanSunShadow(light, extents_, cache_bytes / suns);
-      bytes += p.Bytes();
-      render = std::max(render, int64_t{8} * std::min(p.width, SunTileSize()) *
-                                    std::min(p.height, SunTileSize()));
+      cost.cache += p.Bytes();
+      cost.render = std::max(cost.render, int64_t{8} * std::min(p.width, SunTileSize()) *
+                                              std::min(p.height, SunTileSize()));
     }
-    return bytes + render;
+    return cost;
+  }
+  int64_t SunBytes(int64_t cache_bytes) const {
+    const SunCost c = Sun(cache_bytes);
+    return c.cache + c.render;
   }
 
   // The estimate without the sun cache for one candidate (tile_size 0 = untiled).
@@ -233,9 +241,8 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
       if (indirect && size >= margin) candidates.push_back(size);
     }
   }
-  // First choice: the first candidate that fits with the sun maps at the resolution asked.
-  // Then the first that fits with what the budget leaves to the sun caches (their texels grow,
-  // with a warning). Else the refusal names the cheapest candidate.
+  // First choice: the first candidate that fits with the sun maps in memory at the resolution
+  // asked. Else the refusal names the cheapest candidate.
   std::vector<BakePlan> plans;
   for (const float size : candidates) {
     BakePlan p = plan;
@@ -256,6 +263,17 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
     }
     plans.push_back(std::move(p));
   }
+  // Second: the sun maps at the resolution asked, in temporary files (sun_shadow.h DepthStore):
+  // only the tile being rendered stays resident.
+  const int64_t sun_render = planner.Sun(s.sun_shadow_cache_bytes).render;
+  for (BakePlan& p : plans) {
+    if (sun_wanted == 0 || p.memory.Peak() + sun_render > p.memory_budget) continue;
+    p.sun_cache_bytes = s.sun_shadow_cache_bytes;
+    p.sun_on_disk = true;
+    p.memory.sun_cache = sun_render;
+    return p;
+  }
+  // Third: coarser sun maps, as much as the budget leaves.
   constexpr int64_t kMinSunCache = 4 * kMiB;  // 1024² shadow texels
   for (BakePlan& p : plans) {
     for (int64_t cache = std::min(s.sun_shadow_cache_bytes, p.memory_budget - p.memory.Peak());

@@ -48,7 +48,8 @@ struct BakePlan {
   float tile_size = 0, tile_margin = 0;  // metres, resolved (tiled only)
   std::vector<Tile> tiles;               // untiled: one tile owning every model
   int64_t memory_budget = 0;             // bytes, resolved
-  int64_t sun_cache_bytes = 0;           // the suns' cache budget, within the memory budget
+  int64_t sun_cache_bytes = 0;           // the suns' cache budget (map size cap)
+  bool sun_on_disk = false;              // the maps live in temporary files, not in memory
   MemoryEstimate memory;
 };
 
@@ -67,6 +68,8 @@ float DefaultTileMargin(double texel_density, const BakeSettings& settings);
 // of the i-th model (scene order), `bounds[i]` its world bounds.
 //   tile_size > 0: that grid (when the bake has indirect light); the bake must fit the budget.
 //   tile_size = 0: untiled when it fits, else the largest tile of 1024, 512, …, 8 m that fits.
+// The sun maps stay in memory when that fits; else they go to temporary files; else they get
+// coarser until they fit.
 // RESOURCE_EXHAUSTED when nothing fits, naming --memory-budget (and --tile-size when it was
 // given), with the estimate's breakdown.
 absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>& sizes,

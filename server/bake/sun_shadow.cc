@@ -1,12 +1,19 @@
 #include "server/bake/sun_shadow.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "cloudgi_shaders.h"
+#include "common/check.h"
 #include "common/status_macros.h"
 #include "server/bake/direct_light_pass.h"
 #include "server/gpu/commands.h"
@@ -167,13 +174,93 @@ absl::StatusOr<SunShadowPass> SunShadowPass::Create(const gpu::Context& ctx) {
   return p;
 }
 
+absl::StatusOr<DepthStore> DepthStore::Create(int width, int height, bool on_disk) {
+  DepthStore d;
+  d.width_ = width;
+  d.height_ = height;
+  const size_t texels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  if (!on_disk) {
+    d.memory_.assign(texels, kNothing);
+    return d;
+  }
+  const char* env = std::getenv("TMPDIR");
+  std::string path = absl::StrCat(env && *env ? env : "/tmp", "/cloudgi-sun-XXXXXX");
+  d.fd_ = mkstemp(path.data());
+  if (d.fd_ < 0) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "sun shadow cache: cannot create a temporary file in ", path, ": ", std::strerror(errno)));
+  }
+  unlink(path.c_str());  // gone when closed, whatever happens to the bake
+  const std::vector<float> row(static_cast<size_t>(width), kNothing);
+  for (int y = 0; y < height; ++y) RETURN_IF_ERROR(d.Write(0, y, width, 1, row.data()));
+  return d;
+}
+
+DepthStore::DepthStore(DepthStore&& other) noexcept
+    : width_(other.width_), height_(other.height_), memory_(std::move(other.memory_)),
+      fd_(std::exchange(other.fd_, -1)) {}
+
+DepthStore& DepthStore::operator=(DepthStore&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) close(fd_);
+    width_ = other.width_, height_ = other.height_;
+    memory_ = std::move(other.memory_);
+    fd_ = std::exchange(other.fd_, -1);
+  }
+  return *this;
+}
+
+DepthStore::~DepthStore() {
+  if (fd_ >= 0) close(fd_);
+}
+
+absl::Status DepthStore::Write(int x, int y, int w, int h, const float* data) {
+  CHECK(x >= 0 && y >= 0 && x + w <= width_ && y + h <= height_);
+  for (int j = 0; j < h; ++j) {
+    const size_t at = static_cast<size_t>(y + j) * width_ + x;
+    const float* row = data + static_cast<size_t>(j) * w;
+    if (fd_ < 0) {
+      std::copy_n(row, w, &memory_[at]);
+      continue;
+    }
+    const size_t bytes = static_cast<size_t>(w) * sizeof(float);
+    if (pwrite(fd_, row, bytes, static_cast<off_t>(at * sizeof(float))) !=
+        static_cast<ssize_t>(bytes)) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "sun shadow cache: writing the temporary file failed (disk full?): ",
+          std::strerror(errno)));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
+  CHECK(x >= 0 && y >= 0 && x + w <= width_ && y + h <= height_);
+  for (int j = 0; j < h; ++j) {
+    const size_t at = static_cast<size_t>(y + j) * width_ + x;
+    float* row = data + static_cast<size_t>(j) * w;
+    if (fd_ < 0) {
+      std::copy_n(&memory_[at], w, row);
+      continue;
+    }
+    const size_t bytes = static_cast<size_t>(w) * sizeof(float);
+    if (pread(fd_, row, bytes, static_cast<off_t>(at * sizeof(float))) !=
+        static_cast<ssize_t>(bytes)) {
+      return absl::InternalError(
+          absl::StrCat("sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
                                                    const ShadowMapPass& shadow,
                                                    const CasterGeometry& casters,
-                                                   const SunShadowPlan& plan) const {
+                                                   const SunShadowPlan& plan,
+                                                   bool on_disk) const {
   SunShadowMap map;
   map.plan = plan;
-  map.depth.assign(static_cast<size_t>(plan.width) * plan.height, kNothing);
+  ASSIGN_OR_RETURN(map.depth, DepthStore::Create(plan.width, plan.height, on_disk));
   const int tile = SunTileSize();
   ShadowMetric metric;
   metric.origin = glm::vec3(glm::dvec3(plan.forward) * plan.depth_origin);
@@ -203,10 +290,8 @@ absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
       RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
                                          VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
                                          texels.size() * sizeof(float)));
-      for (uint32_t j = 0; j < h; ++j) {
-        std::copy_n(&texels[static_cast<size_t>(j) * w], w,
-                    &map.depth[static_cast<size_t>(y0 + j) * plan.width + x0]);
-      }
+      RETURN_IF_ERROR(map.depth.Write(x0, y0, static_cast<int>(w), static_cast<int>(h),
+                                      texels.data()));
     }
   }
   return map;
@@ -234,10 +319,8 @@ absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::st
   for (size_t c = 0; c < chunks.size(); ++c) {
     const Chunk& chunk = chunks[c];
     region.resize(static_cast<size_t>(chunk.region.z) * chunk.region.w);
-    for (int j = 0; j < chunk.region.w; ++j) {
-      std::copy_n(&map.depth[static_cast<size_t>(chunk.region.y + j) * p.width + chunk.region.x],
-                  chunk.region.z, &region[static_cast<size_t>(j) * chunk.region.z]);
-    }
+    RETURN_IF_ERROR(map.depth.Read(chunk.region.x, chunk.region.y, chunk.region.z, chunk.region.w,
+                                   region.data()));
     ASSIGN_OR_RETURN(
         const gpu::Image image,
         gpu::Image::Create(ctx, static_cast<uint32_t>(chunk.region.z),

@@ -68,9 +68,33 @@ struct SunShadowPlan {
 SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
                             int64_t cache_bytes);
 
+// A sun map's texels (R32F, width x height, row-major, row j = v; metres, 1e30 = nothing), held
+// in memory, or in an unlinked temporary file when the memory budget cannot hold them
+// (issue 5): the file's pages are the kernel's page cache, not the bake's resident memory,
+// and a mask reads back only the rows of its region.
+class DepthStore {
+ public:
+  // Filled with 1e30. `on_disk`: in a temporary file under $TMPDIR (else /tmp).
+  static absl::StatusOr<DepthStore> Create(int width, int height, bool on_disk);
+  DepthStore() = default;
+  DepthStore(DepthStore&& other) noexcept;
+  DepthStore& operator=(DepthStore&& other) noexcept;
+  ~DepthStore();
+
+  // Writes / reads the w x h block at (x, y), rows of w floats packed in `data`.
+  absl::Status Write(int x, int y, int w, int h, const float* data);
+  absl::Status Read(int x, int y, int w, int h, float* data) const;
+  bool on_disk() const { return fd_ >= 0; }
+
+ private:
+  int width_ = 0, height_ = 0;
+  std::vector<float> memory_;
+  int fd_ = -1;
+};
+
 struct SunShadowMap {
   SunShadowPlan plan;
-  std::vector<float> depth;  // width x height, row-major (row j = v), metres; 1e30 = nothing
+  DepthStore depth;
 };
 
 // Renders planned sun maps tile by tile into CPU caches, and computes shadow masks from them.
@@ -78,10 +102,11 @@ class SunShadowPass {
  public:
   static absl::StatusOr<SunShadowPass> Create(const gpu::Context& ctx);
 
-  // Tiles of SunTileSize()^2 rendered with `shadow`'s pipeline from `casters`.
+  // Tiles of SunTileSize()^2 rendered with `shadow`'s pipeline from `casters`, into a
+  // DepthStore in memory or (`on_disk`) in a temporary file.
   absl::StatusOr<SunShadowMap> Render(const gpu::Context& ctx, const ShadowMapPass& shadow,
-                                      const CasterGeometry& casters,
-                                      const SunShadowPlan& plan) const;
+                                      const CasterGeometry& casters, const SunShadowPlan& plan,
+                                      bool on_disk = false) const;
 
   // The visibility of the sun for every G-buffer sample of one model: R32F, gbuffer size,
   // GENERAL after (1 where the sample is uncovered or outside the map). `bounds` = the model's

@@ -12,6 +12,7 @@
 #include "common/machine.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
+#include "server/bake/sun_shadow.h"
 #include "server/bake/uv_analysis.h"
 
 namespace cloudgi {
@@ -115,7 +116,9 @@ TEST(MemoryPlanTest, ABudgetTooSmallForOneTileIsRefusedNamingTheSetting) {
   EXPECT_THAT(plan.status().message(), HasSubstr("tiles of 64 m"));
 }
 
-TEST(MemoryPlanTest, TheSunCacheShrinksToWhatTheBudgetLeaves) {
+// Over the budget, the sun maps first move to temporary files at the resolution asked; when
+// even the tile being rendered does not fit, they get coarser.
+TEST(MemoryPlanTest, TheSunCacheGoesToDiskThenShrinksToWhatTheBudgetLeaves) {
   BakeInput in = City();
   in.settings.bounces = 0;  // direct light only: nothing to tile, the sun cache is what gives
   in.scene.environment.sky_radiance = glm::vec3(0.0f);
@@ -123,15 +126,44 @@ TEST(MemoryPlanTest, TheSunCacheShrinksToWhatTheBudgetLeaves) {
   in.settings.memory_budget_bytes = int64_t{64} << 30;
   absl::StatusOr<BakePlan> full = Plan(in);
   ASSERT_TRUE(full.ok()) << full.status();
+  EXPECT_FALSE(full->sun_on_disk);
   const int64_t without_sun = full->memory.Peak() - full->memory.sun_cache;
-  ASSERT_GT(full->memory.sun_cache, 64 * kMiB) << full->memory.Describe();
+  ASSERT_GT(full->memory.sun_cache, 256 * kMiB) << full->memory.Describe();
+
   in.settings.memory_budget_bytes = without_sun + full->memory.sun_cache / 2;
-  absl::StatusOr<BakePlan> plan = Plan(in);
-  ASSERT_TRUE(plan.ok()) << plan.status();
-  EXPECT_FALSE(plan->tiled);
-  EXPECT_LT(plan->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);
-  EXPECT_LT(plan->memory.sun_cache, full->memory.sun_cache);
-  EXPECT_LE(plan->memory.Peak(), in.settings.memory_budget_bytes) << plan->memory.Describe();
+  absl::StatusOr<BakePlan> disk = Plan(in);
+  ASSERT_TRUE(disk.ok()) << disk.status();
+  EXPECT_FALSE(disk->tiled);
+  EXPECT_TRUE(disk->sun_on_disk);
+  EXPECT_EQ(disk->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);  // full resolution
+  EXPECT_LT(disk->memory.sun_cache, full->memory.sun_cache / 2);  // only the tile rendering
+  EXPECT_LE(disk->memory.Peak(), in.settings.memory_budget_bytes) << disk->memory.Describe();
+
+  in.settings.memory_budget_bytes = without_sun + disk->memory.sun_cache / 2;
+  absl::StatusOr<BakePlan> coarse = Plan(in);
+  ASSERT_TRUE(coarse.ok()) << coarse.status();
+  EXPECT_FALSE(coarse->sun_on_disk);
+  EXPECT_LT(coarse->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);
+  EXPECT_LE(coarse->memory.Peak(), in.settings.memory_budget_bytes) << coarse->memory.Describe();
+}
+
+// The two homes of a sun map hold the same texels.
+TEST(DepthStoreTest, DiskAndMemoryStoresAgree) {
+  absl::StatusOr<DepthStore> memory = DepthStore::Create(300, 200, false);
+  absl::StatusOr<DepthStore> disk = DepthStore::Create(300, 200, true);
+  ASSERT_TRUE(memory.ok() && disk.ok()) << memory.status() << disk.status();
+  EXPECT_FALSE(memory->on_disk());
+  EXPECT_TRUE(disk->on_disk());
+  std::vector<float> block(70 * 40);
+  for (size_t i = 0; i < block.size(); ++i) block[i] = static_cast<float>(i) * 0.25f;
+  for (DepthStore* d : {&*memory, &*disk}) ASSERT_TRUE(d->Write(230, 160, 70, 40, block.data()).ok());
+  std::vector<float> a(100 * 60), b(100 * 60);
+  ASSERT_TRUE(memory->Read(200, 140, 100, 60, a.data()).ok());
+  ASSERT_TRUE(disk->Read(200, 140, 100, 60, b.data()).ok());
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a[0], 1e30f);                   // untouched: "no caster"
+  EXPECT_EQ(a[20 * 100 + 30], 0.0f);         // the block's first texel
+  EXPECT_EQ(a[59 * 100 + 99], block.back());  // and its last
 }
 
 TEST(MemoryPlanTest, TheDefaultBudgetComesFromTheMachine) {

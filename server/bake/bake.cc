@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -271,28 +272,41 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   ASSIGN_OR_RETURN(const CasterGeometry casters,
                    passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
                                               passes.textures, extents));
-  ASSIGN_OR_RETURN(const ShadowMapPass::Maps shadows,
-                   passes.shadow.Render(ctx, input.scene, casters, extents));
-  for (const std::string& id : shadows.over_budget) {
-    out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the bake's shadow maps "
-                                             "exceed the budget of ",
-                                             kShadowTexelBudget, " texels")});
+  // Point and spot shadow maps: untiled, once for the bake; tiled, per tile for the lights that
+  // reach its models, so they are bounded by the tile (and kShadowTexelBudget holds per tile).
+  std::set<std::string> unshadowed;
+  const auto render_shadows =
+      [&](const std::set<std::string>* only) -> absl::StatusOr<ShadowMapPass::Maps> {
+    ASSIGN_OR_RETURN(ShadowMapPass::Maps maps,
+                     passes.shadow.Render(ctx, input.scene, casters, extents, only));
+    unshadowed.insert(maps.over_budget.begin(), maps.over_budget.end());
+    return maps;
+  };
+  const IndirectLight::ShadowsFn shadows_for = [&](const std::vector<size_t>& models_of) {
+    const std::set<std::string> only = LightsReaching(input.scene, bounds, models_of);
+    return render_shadows(&only);
+  };
+  std::optional<ShadowMapPass::Maps> whole;
+  if (!plan.tiled) {
+    ASSIGN_OR_RETURN(whole, render_shadows(nullptr));
   }
   ASSIGN_OR_RETURN(const std::vector<SunShadowMap> suns,
                    RenderSuns(ctx, passes, input, casters, extents, plan.sun_cache_bytes,
                               plan.sun_on_disk, &out.warnings));
   if (progress) {
     std::string lights;
-    for (const ShadowMapPass::Map& m : shadows.maps) {
-      absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.plan.light_id, " ", m.plan.faces, "x",
-                      m.plan.resolution, "^2");
+    for (size_t i = 0; whole && i < whole->maps.size(); ++i) {
+      const ShadowPlan& m = whole->maps[i].plan;
+      absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.light_id, " ", m.faces, "x",
+                      m.resolution, "^2");
     }
     for (const SunShadowMap& m : suns) {
       absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.plan.light_id, " sun ", m.plan.width,
                       "x", m.plan.height);
     }
     progress({"shadows", 0.0,
-              absl::StrCat(shadows.maps.size() + suns.size(), " shadow maps: ", lights)});
+              absl::StrCat((whole ? whole->maps.size() : 0) + suns.size(), " shadow maps",
+                           whole ? "" : " (point and spot lights: per tile)", ": ", lights)});
   }
   // Indirect light (server/bake/indirect.h): surfels, bounces, then added to each model's
   // direct samples before the down-sample and the gutter. Untiled: one cloud for the whole
@@ -313,10 +327,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   const bool indirect = NeedsIndirect(input);
   const bool tiled = plan.tiled;
   std::optional<CoarseCloud> coarse;
+  std::vector<std::vector<size_t>> owned_groups;
+  for (const Tile& tile : tiles) owned_groups.push_back(tile.owned);
   if (tiled) {
     ASSIGN_OR_RETURN(
         coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct, passes.textures,
-                                             input, shadows, sizes, progress, sun_masks));
+                                             input, owned_groups, shadows_for, sizes, progress,
+                                             sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
   }
@@ -348,6 +365,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
                              tile.cell.y, "): ", tile.owned.size(), " models, ", tile.nearby.size(),
                              " within its margin; inputs ", digests.inputs.substr(0, 12))});
     }
+    std::optional<ShadowMapPass::Maps> tile_maps;
+    if (!whole) {
+      ASSIGN_OR_RETURN(tile_maps, shadows_for(tile.nearby));
+    }
+    const ShadowMapPass::Maps& shadows = whole ? *whole : *tile_maps;
     std::optional<IndirectLight> light;
     if (indirect) {
       TileScope scope{tile.nearby, coarse ? &*coarse : nullptr, &cache, release[t], tile.owned, {}};
@@ -367,6 +389,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
           BakeModel(ctx, passes, input, shadows, suns, model, static_cast<int32_t>(index),
                     sizes[index], report, &out.warnings, light ? &*light : nullptr));
     }
+  }
+  for (const std::string& id : unshadowed) {
+    out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of its ",
+                                             plan.tiled ? "tile" : "bake", " exceed the budget of ",
+                                             kShadowTexelBudget, " texels")});
   }
   for (std::optional<Lightmap>& lm : lightmaps) {
     out.texels += static_cast<int64_t>(lm->width) * lm->height;

@@ -187,6 +187,12 @@ struct SurfelSet {
     coarse.insert(coarse.end(), m.coarse.begin(), m.coarse.end());
     models.resize(surfels.size(), static_cast<int32_t>(model));
   }
+  void Append(const SurfelSet& other) {
+    surfels.insert(surfels.end(), other.surfels.begin(), other.surfels.end());
+    direct.insert(direct.end(), other.direct.begin(), other.direct.end());
+    coarse.insert(coarse.end(), other.coarse.begin(), other.coarse.end());
+    models.insert(models.end(), other.models.begin(), other.models.end());
+  }
 };
 
 // E at every surfel from E at the coarse receivers `coarse` (indices into set.surfels, those
@@ -484,12 +490,18 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
 
 absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-    TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+    TextureCache& textures, const BakeInput& input,
+    const std::vector<std::vector<size_t>>& groups, const ShadowsFn& shadows_for,
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks) {
-  const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  ASSIGN_OR_RETURN(SurfelSet set,
-                   MakeSurfelSet(ctx, passes, input, lightmap_sizes, {}, kCoarseCloudScale));
+  SurfelSet set;
+  for (const std::vector<size_t>& group : groups) {
+    ASSIGN_OR_RETURN(const ShadowMapPass::Maps shadows, shadows_for(group));
+    const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
+    ASSIGN_OR_RETURN(const SurfelSet part, MakeSurfelSet(ctx, passes, input, lightmap_sizes, group,
+                                                         kCoarseCloudScale));
+    set.Append(part);
+  }
   std::vector<bool> inside;
   PerBounce seen;
   RETURN_IF_ERROR(

@@ -132,10 +132,15 @@ class IndirectLight {
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
       const SunMaskFn& sun_masks = nullptr, const TileScope* tile = nullptr);
 
-  // The coarse whole-scene cloud of a tiled bake (same arguments as Compute).
+  // The coarse whole-scene cloud of a tiled bake: surfels of every model, made group by group
+  // (a tile's models, lit with the shadow maps `shadows_for` renders for the lights that reach
+  // them), then bounced together.
+  using ShadowsFn =
+      std::function<absl::StatusOr<ShadowMapPass::Maps>(const std::vector<size_t>& models)>;
   static absl::StatusOr<CoarseCloud> ComputeCoarse(
       const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-      TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+      TextureCache& textures, const BakeInput& input,
+      const std::vector<std::vector<size_t>>& groups, const ShadowsFn& shadows_for,
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
       const SunMaskFn& sun_masks = nullptr);
 

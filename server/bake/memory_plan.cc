@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -92,13 +93,24 @@ class Planner {
     for (const auto& [hash, image] : input.textures) {
       scene_ += 2 * static_cast<int64_t>(image.rgba.size());  // CPU and its upload
     }
-    std::vector<std::string> unshadowed;
-    for (const ShadowPlan& p : PlanShadowMaps(input.scene, extents, &unshadowed)) {
-      const int64_t bytes = int64_t{p.faces} * p.resolution * p.resolution * 4;
-      shadow_maps_ += bytes;
-      largest_shadow_ = std::max(largest_shadow_, bytes);  // its depth buffer while it renders
+    // Each light's map as planned (it does not depend on the tile), R32F.
+    for (const auto& [id, light] : input.scene.lights) {
+      const ShadowPlan p = PlanShadow(light, extents);
+      if (p.faces > 0) light_bytes_[id] = int64_t{p.faces} * p.resolution * p.resolution * 4;
     }
-    shadow_maps_ += largest_shadow_;
+  }
+
+  // The point and spot maps held at once for the lights in `only` (all when null): what
+  // ShadowMapPass::Render holds, capped by kShadowTexelBudget, plus the depth buffer of the
+  // largest while it renders.
+  int64_t ShadowBytes(const std::set<std::string>* only) const {
+    int64_t sum = 0, largest = 0;
+    for (const auto& [id, bytes] : light_bytes_) {
+      if (only != nullptr && only->count(id) == 0) continue;
+      sum += bytes;
+      largest = std::max(largest, bytes);
+    }
+    return std::min(sum, kShadowTexelBudget * 4) + largest;
   }
 
   // The sun caches as planned under `cache_bytes` (shared equally, as RenderSuns shares it),
@@ -131,7 +143,13 @@ class Planner {
     MemoryEstimate e;
     e.runtime = kRuntimeBytes;
     e.scene = scene_;
-    e.shadow_maps = shadow_maps_;
+    // Untiled: every map for the whole bake. Tiled: per tile, the maps of the lights that reach
+    // its nearby models (the coarse cloud's groups, a tile's owned models, need no more).
+    if (!tiled) e.shadow_maps = ShadowBytes(nullptr);
+    for (size_t t = 0; tiled && t < tiles.size(); ++t) {
+      const std::set<std::string> only = LightsReaching(input_.scene, bounds_, tiles[t].nearby);
+      e.shadow_maps = std::max(e.shadow_maps, ShadowBytes(&only));
+    }
     e.lightmaps = lightmaps_;
     for (const ModelCost& c : costs_) e.raster = std::max(e.raster, c.raster);
     if (!NeedsIndirect(input_)) return e;
@@ -180,7 +198,8 @@ class Planner {
   const std::vector<Bounds>& bounds_;
   const std::vector<ModelExtent>& extents_;
   std::vector<ModelCost> costs_;
-  int64_t coarse_total_ = 0, lightmaps_ = 0, scene_ = 0, shadow_maps_ = 0, largest_shadow_ = 0;
+  std::map<std::string, int64_t> light_bytes_;  // point/spot light id -> its map's bytes
+  int64_t coarse_total_ = 0, lightmaps_ = 0, scene_ = 0;
 };
 
 // The median lightmap density (texels/m) of the models, for the default margin.

@@ -266,9 +266,11 @@ VkRenderingAttachmentInfo Attachment(const gpu::Image& image, VkImageLayout layo
 }  // namespace
 
 std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
-                                       std::vector<std::string>* over_budget) {
+                                       std::vector<std::string>* over_budget,
+                                       const std::set<std::string>* only) {
   std::vector<ShadowPlan> plans;
   for (const auto& [id, light] : scene.lights) {
+    if (only != nullptr && only->count(id) == 0) continue;
     ShadowPlan plan = PlanShadow(light, models);
     if (plan.faces > 0) plans.push_back(std::move(plan));
   }
@@ -278,9 +280,9 @@ std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<Mod
 
 absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
     const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
-    const std::vector<ModelExtent>& models) const {
+    const std::vector<ModelExtent>& models, const std::set<std::string>* only) const {
   Maps out;
-  std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget);
+  std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget, only);
   for (ShadowPlan& plan : plans) {
     out.by_light[plan.light_id] = out.maps.size();
     out.maps.push_back({std::move(plan), gpu::Image()});

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -74,10 +75,12 @@ std::vector<std::string> FitShadowBudget(std::vector<ShadowPlan>& plans, int64_t
 // directional light, casts_shadows off, no caster in range or no receiver it reaches).
 ShadowPlan PlanShadow(const Light& light, const std::vector<ModelExtent>& models);
 
-// Every point/spot light's plan fitted into kShadowTexelBudget (what Render renders); the
-// lights left unshadowed go to `over_budget`.
+// Every point/spot light's plan (those in `only` when given) fitted into kShadowTexelBudget
+// (what Render renders); the lights left unshadowed go to `over_budget`. A light's plan does not
+// depend on `only`: the same light gets the same map in every tile (unless over the budget).
 std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
-                                       std::vector<std::string>* over_budget);
+                                       std::vector<std::string>* over_budget,
+                                       const std::set<std::string>* only = nullptr);
 
 // One draw of caster triangles: the opaque triangles of a model together, or one alpha-tested
 // (MASK) or translucent (BLEND) primitive with its base colour texture.
@@ -149,9 +152,10 @@ class ShadowMapPass {
   // kShadowTexelBudget, every resolution is halved (not below kMinShadowResolution) until the
   // maps fit; lights that still do not fit (the last in scene order) stay unshadowed and are
   // listed in `over_budget`.
+  // With `only`: the maps of those lights (a tile's, server/bake/tiles.h).
   absl::StatusOr<Maps> Render(const gpu::Context& ctx, const Scene& scene,
-                              const CasterGeometry& casters,
-                              const std::vector<ModelExtent>& models) const;
+                              const CasterGeometry& casters, const std::vector<ModelExtent>& models,
+                              const std::set<std::string>* only = nullptr) const;
 
  private:
   gpu::DescriptorSetLayout layout_;  // binding 0: base colour texture (fragment)

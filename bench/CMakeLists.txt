@@ -44,3 +44,19 @@ if(CLOUDGI_BUILD_TESTS)
   add_dependencies(bench_indirect_smoke_test bench_indirect)
 endif()
 
+# Tiled bakes of the procedural city (examples/city) at several world sizes (issue 5).
+add_executable(bench_tiles tiles.cc)
+target_compile_definitions(bench_tiles PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
+target_link_libraries(bench_tiles PRIVATE cloudgi_city cloudgi_bake cloudgi_common
+                      cloudgi_bench_runner cloudgi_warnings absl::strings
+                      nlohmann_json::nlohmann_json)
+
+if(CLOUDGI_BUILD_TESTS)
+  # Smoke run (--quick: a 60 m city, 16 m tiles, 1 bounce, a few seconds on lavapipe): checks
+  # the JSON and the plan (several tiles, estimates), not the timings.
+  cloudgi_test(bench_tiles_smoke_test LABELS integration
+               SOURCES tiles_smoke_test.cc LIBS nlohmann_json::nlohmann_json)
+  target_compile_definitions(bench_tiles_smoke_test PRIVATE
+                             BENCH_BINARY="$<TARGET_FILE:bench_tiles>")
+  add_dependencies(bench_tiles_smoke_test bench_tiles)
+endif()

@@ -1,0 +1,428 @@
+// bench_tiles: bakes the procedural city (examples/city) at several world sizes with the tiled
+// bake (issue 5) and prints one JSON document on stdout (progress goes to stderr).
+//
+// Each case runs in a fresh child process (this binary re-executed with --child), so the peak
+// RSS it reports (getrusage ru_maxrss, the whole process incl. the in-process Vulkan driver) is
+// that case's alone and no case warms caches for the next.
+//
+//   bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N]
+//               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] [--quick]
+// Defaults: 0.5 texels/m, min_size 4, 1 bounce, 2x2 super-sampling, 128 m tiles with a 32 m
+// margin, a 4096 MiB budget: 2.1 M lightmap texels at 1 km^2, ~5 min on 2 lavapipe cores
+// (docs/benchmarks.md says why). --tile-size 0 lets
+// the baker choose (untiled when the bake fits the budget), --margin 0 is the baker's margin,
+// --memory-budget 0 the baker's default.
+// --quick: one 60 m city at 1 texel/m, 16 m tiles, 1 bounce, no super-sampling (flags given
+// explicitly still win): a smoke run of a few seconds.
+//
+// Stage times come from the bake's progress events, timed with steady_clock in the callback.
+// In "stage_s" (as in bench_direct_lights and bench_indirect) a key is the wall time from that
+// stage's events to the next event of any stage; in a tiled bake the "octree", "gather" and
+// "interpolate" events before the first "tile" event are the coarse whole-scene cloud's and are
+// counted as "coarse_octree", "coarse_gather", "coarse_interpolate". The derived phases:
+//   before_setup_s  validation, UV overlap check, plan, Vulkan device (start to "setup")
+//   shadow_maps_s   passes, shadow casters, point/spot maps and sun caches ("plan" to "shadows")
+//   coarse_cloud_s  the coarse cloud's surfels and bounces ("shadows" to the first "tile")
+//   tiles_s         every tile: fine surfels, bounces, gathers and its models' bakes (first
+//                   "tile" to the end), with tile_s_max and tile_s_mean per tile
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "bench/child_runner.h"
+#include "examples/city/city.h"
+#include "server/bake/bake.h"
+
+namespace cloudgi {
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+// Issue 5's aims.
+constexpr double kTargetPerTexelCostRatio = 1.3;  // largest world over smallest, per texel
+
+constexpr double kMiB = 1024.0 * 1024.0;
+
+struct Flags {
+  std::vector<float> sides = {245.0f, 500.0f, 1000.0f};
+  float density = 0.5f;   // texels/m
+  int min_size = 4;       // so the poles and trees do not dominate the texel count
+  int bounces = 1;
+  int supersample = 2;
+  float tile_size = 128.0f;          // m; 0 = the baker's choice
+  // m; 0 = the baker's default (4 coarse spacings: 64 m at 0.5 texels/m, half the tile: the
+  // 245 m world would sit inside one tile's margin and measure nothing of the margin's cost).
+  float margin = 32.0f;
+  int64_t memory_budget_mib = 4096;  // 0 = the baker's default
+  bool quick = false;
+  bool child = false;  // internal: run exactly one case (sides[0]) and print its JSON
+};
+
+// Why the bench's tiles are fixed rather than the baker's choice by default: the automatic plan
+// bakes a world untiled whenever it fits the budget, and under 4 GiB every world here does
+// (1 km^2 at 0.5 texels/m: ~930 MiB estimated), so it would not measure the tiled bake at all.
+// Goes into the JSON's settings.tiling.
+std::string TilingChoice(const Flags& f) {
+  const std::string margin = f.margin > 0
+                                 ? absl::StrCat("tile_margin ", f.margin, " m")
+                                 : std::string(
+                                       "tile_margin 0 = the baker's default (DefaultTileMargin), "
+                                       "resolved per case in the case's tile_margin");
+  if (!(f.tile_size > 0))
+    return "tile_size 0 = the baker's choice (untiled when it fits); " + margin;
+  return absl::StrCat("tile_size ", f.tile_size,
+                      " m forced for every world (not the baker's choice: the automatic plan "
+                      "bakes a world untiled when it fits the budget, so it would not measure "
+                      "the tiled bake or compare like with like); ",
+                      margin);
+}
+
+constexpr char kUsage[] =
+    "usage: bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N] "
+    "[--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] [--quick]";
+
+bool ParseSides(const std::string& text, std::vector<float>* out, std::string* error) {
+  out->clear();
+  for (absl::string_view part : absl::StrSplit(text, ',')) {
+    float side = 0;
+    if (!absl::SimpleAtof(part, &side) || !(side >= CityWorldOptions::kMinSide) ||
+        !(side <= CityWorldOptions::kMaxSide)) {
+      *error = absl::StrCat("--sides wants a comma-separated list of world sides in [",
+                            CityWorldOptions::kMinSide, ", ", CityWorldOptions::kMaxSide,
+                            "] m, got '", text, "'");
+      return false;
+    }
+    out->push_back(side);
+  }
+  return true;
+}
+
+bool ParseFlags(int argc, char** argv, Flags* f, std::string* error) {
+  bool sides_set = false, density_set = false, bounces_set = false, supersample_set = false,
+       tile_set = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const bool has_value = i + 1 < argc;
+    const std::string value = has_value ? argv[i + 1] : "";
+    auto bad = [&](const std::string& wants) {
+      *error = absl::StrCat(arg, " wants ", wants, ", got '", value, "'");
+      return false;
+    };
+    if (arg == "--quick") {
+      f->quick = true;
+    } else if (arg == "--child") {
+      f->child = true;
+    } else if (!has_value) {
+      *error = "unknown or incomplete flag '" + arg + "'; " + kUsage;
+      return false;
+    } else if (arg == "--sides") {
+      ++i;
+      if (!ParseSides(value, &f->sides, error)) return false;
+      sides_set = true;
+    } else if (arg == "--density") {
+      ++i;
+      if (!absl::SimpleAtof(value, &f->density) || !(f->density > 0) || f->density > 1024)
+        return bad("texels per metre in (0, 1024]");
+      density_set = true;
+    } else if (arg == "--min-size") {
+      ++i;
+      if (!absl::SimpleAtoi(value, &f->min_size) || f->min_size < 1 ||
+          f->min_size > BakeSettings::kDefaultMaxSize)
+        return bad(absl::StrCat("a lightmap side in [1, ", BakeSettings::kDefaultMaxSize, "]"));
+    } else if (arg == "--bounces") {
+      ++i;
+      if (!absl::SimpleAtoi(value, &f->bounces) || f->bounces < 0 || f->bounces > 16)
+        return bad("an integer in [0, 16]");
+      bounces_set = true;
+    } else if (arg == "--supersample") {
+      ++i;
+      if (!absl::SimpleAtoi(value, &f->supersample) || f->supersample < 1 || f->supersample > 8)
+        return bad("an integer in [1, 8]");
+      supersample_set = true;
+    } else if (arg == "--tile-size") {
+      ++i;
+      if (!absl::SimpleAtof(value, &f->tile_size) || !(f->tile_size >= 0) || f->tile_size > 1e6)
+        return bad("metres in [0, 1e6] (0 = the baker's choice)");
+      tile_set = true;
+    } else if (arg == "--margin") {
+      ++i;
+      if (!absl::SimpleAtof(value, &f->margin) || !(f->margin >= 0) || f->margin > 1e6)
+        return bad("metres in [0, 1e6] (0 = the baker's default)");
+    } else if (arg == "--memory-budget") {
+      ++i;
+      if (!absl::SimpleAtoi(value, &f->memory_budget_mib) || f->memory_budget_mib < 0 ||
+          f->memory_budget_mib > (int64_t{1} << 30))
+        return bad("MiB, 0 or more (0 = the baker's default)");
+    } else {
+      *error = "unknown or incomplete flag '" + arg + "'; " + kUsage;
+      return false;
+    }
+  }
+  if (f->quick && !sides_set) f->sides = {60.0f};
+  if (f->quick && !density_set) f->density = 1.0f;
+  if (f->quick && !bounces_set) f->bounces = 1;
+  if (f->quick && !supersample_set) f->supersample = 1;
+  if (f->quick && !tile_set) f->tile_size = 16.0f;
+  if (f->sides.empty()) {
+    *error = "--sides is empty";
+    return false;
+  }
+  return true;
+}
+
+// The city of one case with the bench's settings.
+absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
+  CityWorldOptions o;
+  o.side_m = side;
+  o.texel_density = f.density;
+  absl::StatusOr<BakeInput> in = MakeCity(o);
+  if (!in.ok()) return in.status();
+  BakeSettings& s = in->settings;
+  s.texel_density = f.density;
+  s.min_size = f.min_size;
+  s.bounces = f.bounces;
+  s.supersample = f.supersample;
+  s.tile_size = f.tile_size;
+  s.tile_margin = f.margin;
+  s.memory_budget_bytes = f.memory_budget_mib * (int64_t{1} << 20);
+  return in;
+}
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+struct Event {
+  std::string stage;
+  Clock::time_point at;
+};
+
+// Turns the progress events of one bake (from `start` to `end`) into stage times on `j`.
+void AddStageTimes(const std::vector<Event>& events, bool tiled, Clock::time_point start,
+                   Clock::time_point end, json& j) {
+  std::map<std::string, double> stage_s;  // wall seconds between progress reports, per stage
+  stage_s["validate"] = Seconds(start, events.empty() ? end : events[0].at);
+  std::map<std::string, Clock::time_point> first;  // each stage's first event
+  std::vector<double> tile_s;
+  bool in_tiles = false;
+  for (size_t i = 0; i < events.size(); ++i) {
+    const Event& e = events[i];
+    const Clock::time_point next = i + 1 < events.size() ? events[i + 1].at : end;
+    if (e.stage == "tile") in_tiles = true;
+    const bool coarse = tiled && !in_tiles &&
+                        (e.stage == "octree" || e.stage == "gather" || e.stage == "interpolate");
+    stage_s[coarse ? "coarse_" + e.stage : e.stage] += Seconds(e.at, next);
+    first.emplace(e.stage, e.at);
+  }
+  // Per tile: from its "tile" event to the next one (the last to the end).
+  std::vector<Clock::time_point> tile_starts;
+  for (const Event& e : events) {
+    if (e.stage == "tile") tile_starts.push_back(e.at);
+  }
+  for (size_t t = 0; t < tile_starts.size(); ++t) {
+    tile_s.push_back(
+        Seconds(tile_starts[t], t + 1 < tile_starts.size() ? tile_starts[t + 1] : end));
+  }
+  auto span = [&](const std::string& from, const std::string& to) -> json {
+    const auto a = first.find(from), b = first.find(to);
+    if (a == first.end() || b == first.end()) return nullptr;
+    return Seconds(a->second, b->second);
+  };
+  j["stage_s"] = stage_s;
+  j["before_setup_s"] = first.count("setup") ? json(Seconds(start, first["setup"])) : json(nullptr);
+  j["shadow_maps_s"] = span("plan", "shadows");
+  j["coarse_cloud_s"] = span("shadows", "tile");
+  j["tiles_s"] = first.count("tile") ? json(Seconds(first["tile"], end)) : json(nullptr);
+  double sum = 0, max = 0;
+  for (double s : tile_s) sum += s, max = std::max(max, s);
+  j["tile_s_max"] = tile_s.empty() ? json(nullptr) : json(max);
+  j["tile_s_mean"] =
+      tile_s.empty() ? json(nullptr) : json(sum / static_cast<double>(tile_s.size()));
+}
+
+// One case, in this process. Prints one JSON object; returns the exit code.
+int RunCase(const Flags& f) {
+  const float side = f.sides[0];
+  const double area = static_cast<double>(side) * side;
+  json j{{"side_m", side}, {"area_m2", area}};
+  const Clock::time_point t0 = Clock::now();
+  absl::StatusOr<BakeInput> input = MakeCase(f, side);
+  if (!input.ok()) {
+    j["error"] = input.status().ToString();
+    std::printf("%s\n", j.dump().c_str());
+    return 1;
+  }
+  const Clock::time_point t1 = Clock::now();
+  std::vector<Event> events;
+  std::string device;
+  absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
+    events.push_back({p.stage, Clock::now()});
+    const std::string prefix = "Vulkan device: ";
+    if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
+      device = p.message.substr(prefix.size());
+    if (p.stage == "plan" || p.stage == "tile")
+      std::fprintf(stderr, "bench_tiles:   %s: %s\n", p.stage.c_str(), p.message.c_str());
+  });
+  const Clock::time_point t2 = Clock::now();
+  j["models"] = input->scene.models.size();
+  j["lights"] = input->scene.lights.size();
+  j["city_build_s"] = Seconds(t0, t1);
+  j["vulkan_device"] = device;
+  j = bench::WithUsage(std::move(j));
+  if (!out.ok()) {
+    j["error"] = out.status().ToString();
+    std::printf("%s\n", j.dump().c_str());
+    return 1;
+  }
+  const double wall = Seconds(t1, t2);
+  const BakePlanSummary& plan = out->plan;
+  j["texels"] = out->texels;
+  j["tiled"] = plan.tiled;
+  j["tiles"] = plan.tiles;
+  j["tile_size"] = plan.tile_size;
+  j["tile_margin"] = plan.tile_margin;
+  j["sun_on_disk"] = plan.sun_on_disk;
+  j["wall_s"] = wall;
+  j["texels_per_s"] = wall > 0 ? static_cast<double>(out->texels) / wall : 0.0;
+  j["per_texel_us"] = out->texels > 0 ? wall * 1e6 / static_cast<double>(out->texels) : 0.0;
+  j["memory_budget_mib"] = static_cast<double>(plan.memory_budget) / kMiB;
+  j["estimated_peak_mib"] = static_cast<double>(plan.estimated_peak) / kMiB;
+  j["estimate"] = plan.estimate;
+  j["coarse_surfels"] = plan.coarse_surfels;
+  j["coarse_cloud_bytes"] = plan.coarse_cloud_bytes;
+  j["coarse_cloud_mib"] = static_cast<double>(plan.coarse_cloud_bytes) / kMiB;
+  j["coarse_bytes_per_m2"] = static_cast<double>(plan.coarse_cloud_bytes) / area;
+  AddStageTimes(events, plan.tiled, t1, t2, j);
+  j["warnings"] = out->warnings.size();
+  if (!out->warnings.empty())
+    j["first_warning"] = out->warnings[0].entity_id + ": " + out->warnings[0].message;
+  std::printf("%s\n", j.dump().c_str());
+  return 0;
+}
+
+// Re-executes this binary for one case and returns the JSON it printed (or an error object).
+json RunChild(const Flags& f, float side) {
+  return bench::RunChild(
+      {"--child", "--sides", absl::StrCat(side), "--density", absl::StrCat(f.density), "--min-size",
+       std::to_string(f.min_size), "--bounces", std::to_string(f.bounces), "--supersample",
+       std::to_string(f.supersample), "--tile-size", absl::StrCat(f.tile_size), "--margin",
+       absl::StrCat(f.margin), "--memory-budget", std::to_string(f.memory_budget_mib)},
+      {{"side_m", side}, {"area_m2", static_cast<double>(side) * side}});
+}
+
+// The aims over the cases that baked: smallest and largest world by area.
+json Summary(const json& cases) {
+  const json* lo = nullptr;
+  const json* hi = nullptr;
+  bool under_budget = true;
+  int ok = 0;
+  for (const json& c : cases) {
+    if (c.contains("error") || !c.contains("wall_s")) {
+      under_budget = false;  // unknown for a failed case: not shown to be under
+      continue;
+    }
+    ++ok;
+    if (!(c["peak_rss_mib"].get<double>() <= c["memory_budget_mib"].get<double>()))
+      under_budget = false;
+    if (!lo || c["area_m2"].get<double>() < (*lo)["area_m2"].get<double>()) lo = &c;
+    if (!hi || c["area_m2"].get<double>() > (*hi)["area_m2"].get<double>()) hi = &c;
+  }
+  json s{{"cases_used", ok}, {"rss_under_budget", ok > 0 && under_budget}};
+  if (ok >= 2 && lo != hi) {
+    const double lo_cost = (*lo)["per_texel_us"].get<double>();
+    const double rss_growth =
+        (*hi)["peak_rss_mib"].get<double>() - (*lo)["peak_rss_mib"].get<double>();
+    const double coarse_growth =
+        (*hi)["coarse_cloud_mib"].get<double>() - (*lo)["coarse_cloud_mib"].get<double>();
+    s["smallest_side_m"] = (*lo)["side_m"];
+    s["largest_side_m"] = (*hi)["side_m"];
+    s["area_ratio"] = (*hi)["area_m2"].get<double>() / (*lo)["area_m2"].get<double>();
+    s["texel_ratio"] = (*lo)["texels"].get<double>() > 0
+                           ? json((*hi)["texels"].get<double>() / (*lo)["texels"].get<double>())
+                           : json(nullptr);
+    s["per_texel_cost_ratio_largest_over_smallest"] =
+        lo_cost > 0 ? json((*hi)["per_texel_us"].get<double>() / lo_cost) : json(nullptr);
+    s["rss_growth_mib"] = rss_growth;
+    s["coarse_cloud_growth_mib"] = coarse_growth;
+    s["largest_coarse_cloud_mib"] = (*hi)["coarse_cloud_mib"];
+    // Issue 5: the peak RSS may grow with the world by no more than the coarse cloud, the one
+    // whole-world structure of a tiled bake.
+    s["rss_growth_within_coarse_cloud"] = rss_growth <= (*hi)["coarse_cloud_mib"].get<double>();
+    s["per_texel_cost_within_aim"] =
+        lo_cost > 0 && (*hi)["per_texel_us"].get<double>() / lo_cost <= kTargetPerTexelCostRatio;
+  } else {
+    for (const char* key : {"per_texel_cost_ratio_largest_over_smallest", "rss_growth_mib",
+                            "coarse_cloud_growth_mib"})
+      s[key] = nullptr;
+  }
+  // rss_growth_max_mib: the largest world's coarse cloud (null without two worlds).
+  s["aims"] = {{"per_texel_cost_ratio_max", kTargetPerTexelCostRatio},
+               {"rss_under_budget", true},
+               {"rss_growth_max_mib", ok >= 2 && lo != hi ? (*hi)["coarse_cloud_mib"] : json()}};
+  return s;
+}
+
+int Main(int argc, char** argv) {
+  Flags f;
+  std::string error;
+  if (!ParseFlags(argc, argv, &f, &error)) {
+    std::fprintf(stderr, "bench_tiles: %s\n", error.c_str());
+    return 2;
+  }
+  if (f.child) return RunCase(f);
+
+  std::string command = "bench_tiles";
+  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+  json doc{{"benchmark", "tiles"},
+           {"baker_version", CLOUDGI_BAKER_VERSION},
+           {"command", command},
+           {"machine", bench::MachineJson()},
+           {"settings",
+            {{"scene", "examples/city MakeCity, default seed"},
+             {"texel_density", f.density},
+             {"min_size", f.min_size},
+             {"bounces", f.bounces},
+             {"supersample", f.supersample},
+             {"tile_size", f.tile_size},
+             {"tile_margin", f.margin},
+             {"memory_budget_mib", f.memory_budget_mib},
+             {"tiling", TilingChoice(f)},
+             {"quick", f.quick}}}};
+  json cases = json::array();
+  bool ok = true;
+  for (float side : f.sides) {
+    std::fprintf(stderr, "bench_tiles: %g m x %g m city, %g texels/m, %d bounces ...\n", side, side,
+                 f.density, f.bounces);
+    json c = RunChild(f, side);
+    if (c.contains("error")) {
+      ok = false;
+      std::fprintf(stderr, "bench_tiles: %s\n", c["error"].get<std::string>().c_str());
+    } else {
+      std::fprintf(stderr,
+                   "bench_tiles:   %lld texels in %d tiles, %.2f s (%.2f us/texel), peak RSS "
+                   "%.0f MiB (estimated %.0f)\n",
+                   static_cast<long long>(c["texels"].get<int64_t>()), c["tiles"].get<int>(),
+                   c["wall_s"].get<double>(), c["per_texel_us"].get<double>(),
+                   c["peak_rss_mib"].get<double>(), c["estimated_peak_mib"].get<double>());
+    }
+    if (c.contains("vulkan_device")) doc["machine"]["vulkan_device"] = c["vulkan_device"];
+    cases.push_back(std::move(c));
+  }
+  doc["summary"] = Summary(cases);
+  doc["cases"] = std::move(cases);
+  std::printf("%s\n", doc.dump(2).c_str());
+  return ok ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace cloudgi
+
+int main(int argc, char** argv) { return cloudgi::Main(argc, argv); }

@@ -1,0 +1,61 @@
+// Runs bench_tiles --quick and checks the JSON document's shape and the plan it reports (never
+// its timings).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+
+TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
+  const std::string command = std::string(BENCH_BINARY) + " --quick 2>/dev/null";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string text;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
+  const int status = pclose(pipe);
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(doc.is_discarded()) << text;
+  ASSERT_EQ(status, 0) << text;
+  EXPECT_EQ(doc["benchmark"], "tiles");
+  EXPECT_GE(doc["machine"]["nproc"].get<int>(), 1);
+  EXPECT_FALSE(doc["machine"]["vulkan_device"].get<std::string>().empty());
+  EXPECT_TRUE(doc["settings"]["quick"].get<bool>());
+  EXPECT_GT(doc["settings"]["tile_size"].get<double>(), 0.0);
+  ASSERT_EQ(doc["cases"].size(), 1u);
+  const nlohmann::json& c = doc["cases"][0];
+  ASSERT_FALSE(c.contains("error")) << c.dump();
+  EXPECT_GT(c["side_m"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(c["area_m2"].get<double>(),
+                   c["side_m"].get<double>() * c["side_m"].get<double>());
+  EXPECT_GT(c["models"].get<int>(), 0);
+  EXPECT_GE(c["lights"].get<int>(), 1);  // the sun at least
+  EXPECT_GT(c["texels"].get<int64_t>(), 0);
+  EXPECT_TRUE(c["tiled"].get<bool>());
+  EXPECT_GE(c["tiles"].get<int>(), 2);
+  EXPECT_EQ(c["tile_size"].get<double>(), doc["settings"]["tile_size"].get<double>());
+  EXPECT_GT(c["tile_margin"].get<double>(), 0.0);  // the baker's default, resolved
+  EXPECT_GT(c["wall_s"].get<double>(), 0.0);
+  EXPECT_GT(c["texels_per_s"].get<double>(), 0.0);
+  EXPECT_GT(c["per_texel_us"].get<double>(), 0.0);
+  EXPECT_GT(c["peak_rss_mib"].get<double>(), 1.0);
+  EXPECT_GT(c["memory_budget_mib"].get<double>(), 0.0);
+  EXPECT_GT(c["estimated_peak_mib"].get<double>(), 0.0);
+  EXPECT_FALSE(c["estimate"].get<std::string>().empty());
+  EXPECT_GT(c["coarse_surfels"].get<int64_t>(), 0);
+  EXPECT_GT(c["coarse_cloud_bytes"].get<int64_t>(), 0);
+  EXPECT_GT(c["coarse_bytes_per_m2"].get<double>(), 0.0);
+  EXPECT_TRUE(c["warnings"].is_number_integer());
+  EXPECT_TRUE(c["stage_s"].is_object());
+  EXPECT_TRUE(c["coarse_cloud_s"].is_number());
+  EXPECT_TRUE(c["tile_s_max"].is_number());
+  const nlohmann::json& s = doc["summary"];
+  EXPECT_EQ(s["cases_used"].get<int>(), 1);
+  EXPECT_TRUE(s["rss_under_budget"].is_boolean());
+  EXPECT_TRUE(s["per_texel_cost_ratio_largest_over_smallest"].is_null());  // one case only
+  EXPECT_EQ(s["aims"]["per_texel_cost_ratio_max"].get<double>(), 1.3);
+}
+
+}  // namespace

@@ -21,7 +21,8 @@ if(CLOUDGI_BUILD_TESTS)
   # Smoke run of the benchmark binary (--quick, a few seconds on lavapipe): checks the JSON, not
   # the timings.
   cloudgi_test(bench_direct_lights_smoke_test LABELS integration
-               SOURCES direct_lights_smoke_test.cc LIBS nlohmann_json::nlohmann_json)
+               SOURCES direct_lights_smoke_test.cc
+               LIBS cloudgi_bench_runner nlohmann_json::nlohmann_json)
   target_compile_definitions(bench_direct_lights_smoke_test PRIVATE
                              BENCH_BINARY="$<TARGET_FILE:bench_direct_lights>")
   add_dependencies(bench_direct_lights_smoke_test bench_direct_lights)
@@ -38,7 +39,8 @@ if(CLOUDGI_BUILD_TESTS)
   # Smoke run (--quick: 16² and 32² per model, 1 bounce, a few seconds on lavapipe): checks the
   # JSON and that surfels grow with the resolution, not the timings.
   cloudgi_test(bench_indirect_smoke_test LABELS integration
-               SOURCES indirect_smoke_test.cc LIBS nlohmann_json::nlohmann_json)
+               SOURCES indirect_smoke_test.cc
+               LIBS cloudgi_bench_runner nlohmann_json::nlohmann_json)
   target_compile_definitions(bench_indirect_smoke_test PRIVATE
                              BENCH_BINARY="$<TARGET_FILE:bench_indirect>")
   add_dependencies(bench_indirect_smoke_test bench_indirect)
@@ -55,7 +57,8 @@ if(CLOUDGI_BUILD_TESTS)
   # Smoke run (--quick: a 60 m city, 16 m tiles, 1 bounce, a few seconds on lavapipe): checks
   # the JSON and the plan (several tiles, estimates), not the timings.
   cloudgi_test(bench_tiles_smoke_test LABELS integration
-               SOURCES tiles_smoke_test.cc LIBS nlohmann_json::nlohmann_json)
+               SOURCES tiles_smoke_test.cc
+               LIBS cloudgi_bench_runner nlohmann_json::nlohmann_json)
   target_compile_definitions(bench_tiles_smoke_test PRIVATE
                              BENCH_BINARY="$<TARGET_FILE:bench_tiles>")
   add_dependencies(bench_tiles_smoke_test bench_tiles)

@@ -64,4 +64,14 @@ json MachineJson() {
   return {{"nproc", sysconf(_SC_NPROCESSORS_ONLN)}, {"loadavg_1m_at_start", load}};
 }
 
+nlohmann::json DocumentHead(const std::string& benchmark, const std::string& baker_version,
+                            const std::string& benchmark_binary, int argc, char** argv) {
+  std::string command = benchmark_binary;
+  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
+  return {{"benchmark", benchmark},
+          {"baker_version", baker_version},
+          {"command", command},
+          {"machine", MachineJson()}};
+}
+
 }  // namespace cloudgi::bench

@@ -20,6 +20,11 @@ nlohmann::json WithUsage(nlohmann::json j);
 // nproc and the 1-minute load average now (other work on the machine skews wall times).
 nlohmann::json MachineJson();
 
+// The head of a benchmark's document: benchmark, baker_version, command (argv joined, the
+// binary named `benchmark_binary`) and machine.
+nlohmann::json DocumentHead(const std::string& benchmark, const std::string& baker_version,
+                            const std::string& benchmark_binary, int argc, char** argv);
+
 }  // namespace cloudgi::bench
 
 #endif  // CLOUDGI_BENCH_CHILD_RUNNER_H_

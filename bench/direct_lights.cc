@@ -223,19 +223,14 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "bench_direct_lights: %s\n", scene.status().ToString().c_str());
     return 1;
   }
-  json doc{{"benchmark", "direct_lights"},
-           {"baker_version", CLOUDGI_BAKER_VERSION},
-           {"machine", bench::MachineJson()},
-           {"scene",
-            {{"models", scene->scene.models.size()},
-             {"texels", CityTexels(*scene)},
-             {"texel_density", scene->settings.texel_density},
-             {"supersample", scene->settings.supersample},
-             {"repeat", f.repeat},
-             {"quick", f.quick}}}};
-  std::string command = "bench_direct_lights";
-  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
-  doc["command"] = command;
+  json doc = bench::DocumentHead("direct_lights", CLOUDGI_BAKER_VERSION, "bench_direct_lights",
+                                 argc, argv);
+  doc["scene"] = {{"models", scene->scene.models.size()},
+                  {"texels", CityTexels(*scene)},
+                  {"texel_density", scene->settings.texel_density},
+                  {"supersample", scene->settings.supersample},
+                  {"repeat", f.repeat},
+                  {"quick", f.quick}};
   json cases = json::array();
   std::map<int, double> wall;
   bool ok = true;

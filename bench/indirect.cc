@@ -288,18 +288,12 @@ int Main(int argc, char** argv) {
   }
   if (f.child) return RunCase(f);
 
-  std::string command = "bench_indirect";
-  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
-  json doc{{"benchmark", "indirect"},
-           {"baker_version", CLOUDGI_BAKER_VERSION},
-           {"command", command},
-           {"machine", bench::MachineJson()},
-           {"scene",
-            {{"path", f.scene},
-             {"bounces", f.bounces},
-             {"indirect_resolution_scale", f.indirect_scale},
-             {"supersample", f.supersample},
-             {"quick", f.quick}}}};
+  json doc = bench::DocumentHead("indirect", CLOUDGI_BAKER_VERSION, "bench_indirect", argc, argv);
+  doc["scene"] = {{"path", f.scene},
+                  {"bounces", f.bounces},
+                  {"indirect_resolution_scale", f.indirect_scale},
+                  {"supersample", f.supersample},
+                  {"quick", f.quick}};
   json cases = json::array();
   bool ok = true;
   for (int resolution : f.resolutions) {

@@ -2,23 +2,15 @@
 // JSON document's shape and that the surfel count grows with the resolution (never timings).
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
+
+#include "bench/run_json.h"
 
 namespace {
 
 nlohmann::json RunBench(const std::string& flags, int* status) {
-  const std::string command = std::string(BENCH_BINARY) + " " + flags + " 2>/dev/null";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (pipe == nullptr) return nullptr;
-  std::string text;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
-  *status = pclose(pipe);
-  nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded()) return {{"unparsed", text}};
-  return doc;
+  return cloudgi::bench::RunJson(BENCH_BINARY, flags, status);
 }
 
 TEST(BenchIndirect, QuickRunPrintsOneJsonDocument) {

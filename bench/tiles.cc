@@ -53,11 +53,11 @@ constexpr double kMiB = 1024.0 * 1024.0;
 
 struct Flags {
   std::vector<float> sides = {245.0f, 500.0f, 1000.0f};
-  float density = 0.5f;   // texels/m
-  int min_size = 4;       // so the poles and trees do not dominate the texel count
+  float density = 0.5f;  // texels/m
+  int min_size = 4;      // so the poles and trees do not dominate the texel count
   int bounces = 1;
   int supersample = 2;
-  float tile_size = 128.0f;          // m; 0 = the baker's choice
+  float tile_size = 128.0f;  // m; 0 = the baker's choice
   // m; 0 = the baker's default (4 coarse spacings: 64 m at 0.5 texels/m, half the tile: the
   // 245 m world would sit inside one tile's margin and measure nothing of the margin's cost).
   float margin = 32.0f;
@@ -379,23 +379,17 @@ int Main(int argc, char** argv) {
   }
   if (f.child) return RunCase(f);
 
-  std::string command = "bench_tiles";
-  for (int i = 1; i < argc; ++i) command += std::string(" ") + argv[i];
-  json doc{{"benchmark", "tiles"},
-           {"baker_version", CLOUDGI_BAKER_VERSION},
-           {"command", command},
-           {"machine", bench::MachineJson()},
-           {"settings",
-            {{"scene", "examples/city MakeCity, default seed"},
-             {"texel_density", f.density},
-             {"min_size", f.min_size},
-             {"bounces", f.bounces},
-             {"supersample", f.supersample},
-             {"tile_size", f.tile_size},
-             {"tile_margin", f.margin},
-             {"memory_budget_mib", f.memory_budget_mib},
-             {"tiling", TilingChoice(f)},
-             {"quick", f.quick}}}};
+  json doc = bench::DocumentHead("tiles", CLOUDGI_BAKER_VERSION, "bench_tiles", argc, argv);
+  doc["settings"] = {{"scene", "examples/city MakeCity, default seed"},
+                     {"texel_density", f.density},
+                     {"min_size", f.min_size},
+                     {"bounces", f.bounces},
+                     {"supersample", f.supersample},
+                     {"tile_size", f.tile_size},
+                     {"tile_margin", f.margin},
+                     {"memory_budget_mib", f.memory_budget_mib},
+                     {"tiling", TilingChoice(f)},
+                     {"quick", f.quick}};
   json cases = json::array();
   bool ok = true;
   for (float side : f.sides) {

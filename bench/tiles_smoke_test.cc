@@ -2,23 +2,19 @@
 // its timings).
 #include <gtest/gtest.h>
 
-#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
+
+#include "bench/run_json.h"
 
 namespace {
 
 TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
-  const std::string command = std::string(BENCH_BINARY) + " --quick 2>/dev/null";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string text;
-  char buf[4096];
-  for (size_t n; (n = fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
-  const int status = pclose(pipe);
-  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  ASSERT_FALSE(doc.is_discarded()) << text;
-  ASSERT_EQ(status, 0) << text;
+  int status = -1;
+  const nlohmann::json doc = cloudgi::bench::RunJson(BENCH_BINARY, "--quick", &status);
+  ASSERT_TRUE(doc.is_object()) << doc.dump();
+  ASSERT_FALSE(doc.contains("unparsed")) << doc.dump();
+  ASSERT_EQ(status, 0) << doc.dump();
   EXPECT_EQ(doc["benchmark"], "tiles");
   EXPECT_GE(doc["machine"]["nproc"].get<int>(), 1);
   EXPECT_FALSE(doc["machine"]["vulkan_device"].get<std::string>().empty());

@@ -40,8 +40,10 @@ absl::StatusOr<int64_t> ParseBytes(const std::string& flag, const std::string& v
   double v = 0;
   if (!absl::SimpleAtod(number, &v) || !(v * unit >= std::ldexp(64.0, 20)) ||
       !(v * unit <= std::ldexp(16.0, 40))) {
-    return Usage(absl::StrCat(flag, ": expected a size from 64M to 16T (e.g. 512M, 8G; a bare "
-                              "number is MiB), got '", value, "'"));
+    return Usage(absl::StrCat(flag,
+                              ": expected a size from 64M to 16T (e.g. 512M, 8G; a bare "
+                              "number is MiB), got '",
+                              value, "'"));
   }
   return static_cast<int64_t>(v * unit);
 }

@@ -74,7 +74,7 @@ struct BakeSettings {
   static constexpr float kDefaultTexelDensity = 16.0f;  // texels per metre
   static constexpr int kDefaultMinSize = 16;
   static constexpr int kDefaultMaxSize = 1024;
-  static constexpr int kMaxSizeLimit = 8192;     // hard cap a request may ask for
+  static constexpr int kMaxSizeLimit = 8192;  // hard cap a request may ask for
   static constexpr int kDefaultSupersample = 4;
   // Indirect bounces the CLI bakes unless told (issue 4). The struct's own `bounces` stays 0
   // (direct light and sky only) for library callers, tests and benchmarks of direct light, and

@@ -1,8 +1,9 @@
 // Bake(): validation, the UV overlap refusal and the plan with its memory check (CPU), then the
 // shadow maps of every shadowed point/spot light and the tiled, CPU-cached maps of every
-// shadowed sun (once per bake), then [tiled: the coarse cloud, then per tile] per model (in scene order) and per chunk of its super-sampled raster G-buffer -> [sun shadow
-// masks] -> direct light (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on
-// one Vulkan context per call.
+// shadowed sun (once per bake), then [tiled: the coarse cloud, then per tile] per model (in scene
+// order) and per chunk of its super-sampled raster G-buffer -> [sun shadow masks] -> direct light
+// (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on one Vulkan context per
+// call.
 #include "server/bake/bake.h"
 
 #include <algorithm>
@@ -330,10 +331,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   std::vector<std::vector<size_t>> owned_groups;
   for (const Tile& tile : tiles) owned_groups.push_back(tile.owned);
   if (tiled) {
-    ASSIGN_OR_RETURN(
-        coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct, passes.textures,
-                                             input, owned_groups, shadows_for, sizes, progress,
-                                             sun_masks));
+    ASSIGN_OR_RETURN(coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct,
+                                                          passes.textures, input, owned_groups,
+                                                          shadows_for, sizes, progress, sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
   }

@@ -34,11 +34,11 @@ struct BakePlanSummary {
   bool tiled = false;
   float tile_size = 0, tile_margin = 0;  // metres (tiled)
   int tiles = 1;
-  bool sun_on_disk = false;      // sun shadow maps in temporary files (over the budget)
-  int64_t memory_budget = 0;     // bytes
-  int64_t estimated_peak = 0;    // bytes
-  std::string estimate;          // the estimate's breakdown, for logs
-  int64_t coarse_surfels = 0;    // surfels of the coarse whole-scene cloud (tiled)
+  bool sun_on_disk = false;        // sun shadow maps in temporary files (over the budget)
+  int64_t memory_budget = 0;       // bytes
+  int64_t estimated_peak = 0;      // bytes
+  std::string estimate;            // the estimate's breakdown, for logs
+  int64_t coarse_surfels = 0;      // surfels of the coarse whole-scene cloud (tiled)
   int64_t coarse_cloud_bytes = 0;  // what the cloud holds for the whole bake (tiled)
 };
 

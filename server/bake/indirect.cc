@@ -327,8 +327,8 @@ bool NeedsIndirect(const BakeInput& input) {
 }
 
 int IndirectSizeFor(int lightmap_size, const BakeSettings& settings, float scale) {
-  const int full =
-      std::max(4, static_cast<int>(std::lround(lightmap_size * settings.indirect_resolution_scale)));
+  const int full = std::max(
+      4, static_cast<int>(std::lround(lightmap_size * settings.indirect_resolution_scale)));
   return scale == 1.0f ? full
                        : std::max(std::min(full, 4), static_cast<int>(std::lround(full * scale)));
 }
@@ -413,7 +413,6 @@ absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPas
   return set;
 }
 
-
 // The surfels of a tile whose light the tile's own models interpolate: those of its owned
 // models, and those within kFinalReach surfel spacings of an owned model's bounds (the
 // neighbours whose surfels a texel near the border blends in). The rest of the margin is only
@@ -426,9 +425,8 @@ std::vector<bool> FinalReceivers(const SurfelSet& set, const TileScope& tile) {
   for (const Surfel& s : set.surfels) area += s.area;
   const float reach =
       kFinalReach * static_cast<float>(std::sqrt(area / static_cast<double>(set.surfels.size())));
-  std::vector<bool> owned(static_cast<size_t>(
-                              *std::max_element(set.models.begin(), set.models.end()) + 1),
-                          false);
+  std::vector<bool> owned(
+      static_cast<size_t>(*std::max_element(set.models.begin(), set.models.end()) + 1), false);
   for (const size_t m : tile.owned) {
     if (m < owned.size()) owned[m] = true;
   }
@@ -451,10 +449,9 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks, const TileScope* tile) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  ASSIGN_OR_RETURN(SurfelSet set,
-                   MakeSurfelSet(ctx, passes, input, lightmap_sizes,
-                                 tile ? tile->nearby : std::vector<size_t>(), 1.0f,
-                                 tile ? tile->cache : nullptr));
+  ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
+                                                tile ? tile->nearby : std::vector<size_t>(), 1.0f,
+                                                tile ? tile->cache : nullptr));
   if (tile && tile->cache) {  // models no later tile needs
     for (const size_t m : tile->release) tile->cache->models.erase(m);
   }
@@ -490,16 +487,15 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
 
 absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-    TextureCache& textures, const BakeInput& input,
-    const std::vector<std::vector<size_t>>& groups, const ShadowsFn& shadows_for,
-    const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
-    const SunMaskFn& sun_masks) {
+    TextureCache& textures, const BakeInput& input, const std::vector<std::vector<size_t>>& groups,
+    const ShadowsFn& shadows_for, const std::vector<int>& lightmap_sizes,
+    const BakeProgressFn& progress, const SunMaskFn& sun_masks) {
   SurfelSet set;
   for (const std::vector<size_t>& group : groups) {
     ASSIGN_OR_RETURN(const ShadowMapPass::Maps shadows, shadows_for(group));
     const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-    ASSIGN_OR_RETURN(const SurfelSet part, MakeSurfelSet(ctx, passes, input, lightmap_sizes, group,
-                                                         kCoarseCloudScale));
+    ASSIGN_OR_RETURN(const SurfelSet part,
+                     MakeSurfelSet(ctx, passes, input, lightmap_sizes, group, kCoarseCloudScale));
     set.Append(part);
   }
   std::vector<bool> inside;

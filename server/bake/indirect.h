@@ -85,8 +85,8 @@ struct CoarseCloud {
   // The surfels, model indices and radiosity as raw bytes (for digests: bit for bit).
   std::string RawBytes() const;
   int64_t Bytes() const {
-    return static_cast<int64_t>(surfels.size() * (sizeof(Surfel) + sizeof(int32_t) +
-                                                  radiosity.size() * sizeof(glm::vec3)));
+    return static_cast<int64_t>(
+        surfels.size() * (sizeof(Surfel) + sizeof(int32_t) + radiosity.size() * sizeof(glm::vec3)));
   }
 };
 

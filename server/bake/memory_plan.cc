@@ -74,11 +74,11 @@ class Planner {
       c.coarse = CoveredTexels(IndirectSizeFor(size, s, kCoarseCloudScale), it->second);
       const int64_t samples = static_cast<int64_t>(size) * s.supersample;
       const int64_t chunk = std::min<int64_t>(samples, BakeSettings::kChunkSamples);
-      const int64_t surfel_side =
-          static_cast<int64_t>(IndirectSizeFor(size, s)) * SurfelSupersample(IndirectSizeFor(size, s));
-      c.raster = std::max(chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3,
-                          NeedsIndirect(input) ? surfel_side * surfel_side * kBytesPerSurfelSample
-                                               : int64_t{0});
+      const int64_t surfel_side = static_cast<int64_t>(IndirectSizeFor(size, s)) *
+                                  SurfelSupersample(IndirectSizeFor(size, s));
+      c.raster = std::max(
+          chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3,
+          NeedsIndirect(input) ? surfel_side * surfel_side * kBytesPerSurfelSample : int64_t{0});
       costs_.push_back(c);
       coarse_total_ += c.coarse;
       lightmaps_ += int64_t{size} * size * kBytesPerLightmapTexel;
@@ -181,9 +181,8 @@ class Planner {
       int64_t fine = 0;
       for (const size_t m : tiled ? tiles[t].nearby : tiles[t].owned) fine += costs_[m].fine;
       // The far field is at most the coarse cloud (far_field.h merges most of it).
-      e.tile_solve =
-          std::max(e.tile_solve, fine * kBytesPerReceiver + cached +
-                                     (tiled ? coarse_total_ * kBytesPerSource : 0));
+      e.tile_solve = std::max(e.tile_solve, fine * kBytesPerReceiver + cached +
+                                                (tiled ? coarse_total_ * kBytesPerSource : 0));
     }
     return e;
   }
@@ -243,7 +242,8 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
   const BakeSettings& s = input.settings;
   const Planner planner(input, sizes, bounds, extents);
   BakePlan plan;
-  plan.memory_budget = s.memory_budget_bytes > 0 ? s.memory_budget_bytes : DefaultBakeMemoryBudget();
+  plan.memory_budget =
+      s.memory_budget_bytes > 0 ? s.memory_budget_bytes : DefaultBakeMemoryBudget();
   const int64_t sun_wanted = planner.SunBytes(s.sun_shadow_cache_bytes);
   const bool indirect = NeedsIndirect(input);
   const float margin =
@@ -302,9 +302,9 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
       if (p.memory.Peak() <= p.memory_budget) return p;
     }
   }
-  BakePlan& p = *std::min_element(plans.begin(), plans.end(), [](const BakePlan& a, const BakePlan& b) {
-    return a.memory.Peak() < b.memory.Peak();
-  });
+  BakePlan& p = *std::min_element(
+      plans.begin(), plans.end(),
+      [](const BakePlan& a, const BakePlan& b) { return a.memory.Peak() < b.memory.Peak(); });
   p.memory.sun_cache = sun_wanted;
   std::string what = "the bake";
   if (p.tiled) {

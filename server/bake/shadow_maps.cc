@@ -278,9 +278,11 @@ std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<Mod
   return plans;
 }
 
-absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
-    const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
-    const std::vector<ModelExtent>& models, const std::set<std::string>* only) const {
+absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ctx,
+                                                          const Scene& scene,
+                                                          const CasterGeometry& casters,
+                                                          const std::vector<ModelExtent>& models,
+                                                          const std::set<std::string>* only) const {
   Maps out;
   std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget, only);
   for (ShadowPlan& plan : plans) {

@@ -197,7 +197,9 @@ absl::StatusOr<DepthStore> DepthStore::Create(int width, int height, bool on_dis
 }
 
 DepthStore::DepthStore(DepthStore&& other) noexcept
-    : width_(other.width_), height_(other.height_), memory_(std::move(other.memory_)),
+    : width_(other.width_),
+      height_(other.height_),
+      memory_(std::move(other.memory_)),
       fd_(std::exchange(other.fd_, -1)) {}
 
 DepthStore& DepthStore::operator=(DepthStore&& other) noexcept {
@@ -226,9 +228,9 @@ absl::Status DepthStore::Write(int x, int y, int w, int h, const float* data) {
     const size_t bytes = static_cast<size_t>(w) * sizeof(float);
     if (pwrite(fd_, row, bytes, static_cast<off_t>(at * sizeof(float))) !=
         static_cast<ssize_t>(bytes)) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "sun shadow cache: writing the temporary file failed (disk full?): ",
-          std::strerror(errno)));
+      return absl::ResourceExhaustedError(
+          absl::StrCat("sun shadow cache: writing the temporary file failed (disk full?): ",
+                       std::strerror(errno)));
     }
   }
   return absl::OkStatus();
@@ -246,8 +248,8 @@ absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
     const size_t bytes = static_cast<size_t>(w) * sizeof(float);
     if (pread(fd_, row, bytes, static_cast<off_t>(at * sizeof(float))) !=
         static_cast<ssize_t>(bytes)) {
-      return absl::InternalError(
-          absl::StrCat("sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
+      return absl::InternalError(absl::StrCat(
+          "sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
     }
   }
   return absl::OkStatus();
@@ -256,8 +258,7 @@ absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
 absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
                                                    const ShadowMapPass& shadow,
                                                    const CasterGeometry& casters,
-                                                   const SunShadowPlan& plan,
-                                                   bool on_disk) const {
+                                                   const SunShadowPlan& plan, bool on_disk) const {
   SunShadowMap map;
   map.plan = plan;
   ASSIGN_OR_RETURN(map.depth, DepthStore::Create(plan.width, plan.height, on_disk));
@@ -290,8 +291,8 @@ absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
       RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
                                          VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
                                          texels.size() * sizeof(float)));
-      RETURN_IF_ERROR(map.depth.Write(x0, y0, static_cast<int>(w), static_cast<int>(h),
-                                      texels.data()));
+      RETURN_IF_ERROR(
+          map.depth.Write(x0, y0, static_cast<int>(w), static_cast<int>(h), texels.data()));
     }
   }
   return map;

@@ -66,7 +66,8 @@ class Canon {
 
 bool Reaches(const Light& light, const Bounds& b) {
   if (light.type == LightType::kDirectional || light.range <= 0) return true;
-  const glm::vec3 d = glm::max(glm::max(b.lo - light.position, light.position - b.hi), glm::vec3(0));
+  const glm::vec3 d =
+      glm::max(glm::max(b.lo - light.position, light.position - b.hi), glm::vec3(0));
   return glm::length(d) < light.range;
 }
 

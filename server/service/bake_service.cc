@@ -5,12 +5,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "cloudgi_baker_hash.h"  // CLOUDGI_BAKER_SOURCE_HASH (generated)
 #include "common/status_macros.h"
 #include "server/service/blob_service.h"
 #include "server/service/convert.h"
 #include "server/service/grpc_status.h"
-
-#include "cloudgi_baker_hash.h"  // CLOUDGI_BAKER_SOURCE_HASH (generated)
 
 #ifndef CLOUDGI_BAKER_VERSION
 #error "CLOUDGI_BAKER_VERSION must be defined by the build"

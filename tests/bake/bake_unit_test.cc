@@ -323,8 +323,8 @@ TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
 // no others (issue 5; the minpatch re-bake builds on this).
 TEST(TileDigestTest, EditsChangeOnlyTheTilesTheyReach) {
   BakeInput in;
-  AddModel(in, "a", Quad(2.0f), glm::translate(glm::mat4(1.0f), {1, 0, 1}));     // tile (0, 0)
-  AddModel(in, "b", Quad(2.0f), glm::translate(glm::mat4(1.0f), {41, 0, 1}));    // tile (4, 0)
+  AddModel(in, "a", Quad(2.0f), glm::translate(glm::mat4(1.0f), {1, 0, 1}));   // tile (0, 0)
+  AddModel(in, "b", Quad(2.0f), glm::translate(glm::mat4(1.0f), {41, 0, 1}));  // tile (4, 0)
   Light& lamp = AddLight(in, "lamp", LightType::kPoint);
   lamp.position = {1, 2, 1};
   lamp.range = 5.0f;

@@ -42,8 +42,9 @@ absl::StatusOr<BakePlan> Plan(const BakeInput& in) {
     const MeshData& mesh = in.meshes.at(model.mesh.hash);
     sizes.push_back(LightmapSizeFor(model, mesh, in.settings));
     bounds.push_back(WorldBounds(mesh.positions, model.world));
-    extents.push_back({&model, bounds.back(),
-                       2.0 * LightmapDensity(model, mesh, sizes.back(), in.settings.texel_density)});
+    extents.push_back(
+        {&model, bounds.back(),
+         2.0 * LightmapDensity(model, mesh, sizes.back(), in.settings.texel_density)});
   }
   return PlanBake(in, sizes, bounds, extents);
 }
@@ -136,7 +137,7 @@ TEST(MemoryPlanTest, TheSunCacheGoesToDiskThenShrinksToWhatTheBudgetLeaves) {
   EXPECT_FALSE(disk->tiled);
   EXPECT_TRUE(disk->sun_on_disk);
   EXPECT_EQ(disk->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);  // full resolution
-  EXPECT_LT(disk->memory.sun_cache, full->memory.sun_cache / 2);  // only the tile rendering
+  EXPECT_LT(disk->memory.sun_cache, full->memory.sun_cache / 2);         // only the tile rendering
   EXPECT_LE(disk->memory.Peak(), in.settings.memory_budget_bytes) << disk->memory.Describe();
 
   in.settings.memory_budget_bytes = without_sun + disk->memory.sun_cache / 2;
@@ -156,13 +157,14 @@ TEST(DepthStoreTest, DiskAndMemoryStoresAgree) {
   EXPECT_TRUE(disk->on_disk());
   std::vector<float> block(70 * 40);
   for (size_t i = 0; i < block.size(); ++i) block[i] = static_cast<float>(i) * 0.25f;
-  for (DepthStore* d : {&*memory, &*disk}) ASSERT_TRUE(d->Write(230, 160, 70, 40, block.data()).ok());
+  for (DepthStore* d : {&*memory, &*disk})
+    ASSERT_TRUE(d->Write(230, 160, 70, 40, block.data()).ok());
   std::vector<float> a(100 * 60), b(100 * 60);
   ASSERT_TRUE(memory->Read(200, 140, 100, 60, a.data()).ok());
   ASSERT_TRUE(disk->Read(200, 140, 100, 60, b.data()).ok());
   EXPECT_EQ(a, b);
-  EXPECT_EQ(a[0], 1e30f);                   // untouched: "no caster"
-  EXPECT_EQ(a[20 * 100 + 30], 0.0f);         // the block's first texel
+  EXPECT_EQ(a[0], 1e30f);                     // untouched: "no caster"
+  EXPECT_EQ(a[20 * 100 + 30], 0.0f);          // the block's first texel
   EXPECT_EQ(a[59 * 100 + 99], block.back());  // and its last
 }
 

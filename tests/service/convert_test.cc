@@ -258,7 +258,8 @@ TEST(ConvertTest, MemoryBudgetRoundTripsInMibAndIsChecked) {
   for (const int64_t bad_value : {int64_t{-1}, int64_t{63}, int64_t{1} << 25}) {
     v1::BakeSettings bad;
     bad.set_memory_budget_mb(bad_value);
-    EXPECT_THAT(std::string(FromProto(bad).status().message()), HasSubstr("field memory_budget_mb"));
+    EXPECT_THAT(std::string(FromProto(bad).status().message()),
+                HasSubstr("field memory_budget_mb"));
   }
 }
 

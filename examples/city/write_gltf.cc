@@ -12,6 +12,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
+#include "examples/gltf_buffer.h"
 
 namespace cloudgi {
 namespace {
@@ -82,9 +83,9 @@ class Writer {
     doc_["nodes"] = nodes_;
     if (!meshes_.empty()) {
       doc_["meshes"] = meshes_;
-      doc_["accessors"] = accessors_;
-      doc_["bufferViews"] = views_;
-      doc_["buffers"] = {{{"byteLength", buffer_.size()}, {"uri", bin_uri}}};
+      doc_["accessors"] = buffer_.accessors();
+      doc_["bufferViews"] = buffer_.views();
+      doc_["buffers"] = {{{"byteLength", buffer_.bytes().size()}, {"uri", bin_uri}}};
     }
     std::vector<std::string> used;
     if (!lights.empty()) {
@@ -97,7 +98,7 @@ class Writer {
   }
 
   const json& doc() const { return doc_; }
-  const std::string& buffer() const { return buffer_; }
+  const std::string& buffer() const { return buffer_.bytes(); }
   int meshes() const { return static_cast<int>(meshes_.size()); }
   int nodes() const { return static_cast<int>(nodes_.size()); }
 
@@ -179,23 +180,6 @@ class Writer {
     if (!materials.empty()) doc_["materials"] = std::move(materials);
   }
 
-  // Appends `count` elements of `elem_size` bytes to the buffer (4-byte aligned: every
-  // component here is 4 bytes) and returns the new accessor's index.
-  int AddAccessor(const void* data, size_t count, size_t elem_size, const char* type,
-                  int component_type, int target) {
-    while (buffer_.size() % 4 != 0) buffer_.push_back('\0');
-    views_.push_back({{"buffer", 0},
-                      {"byteOffset", buffer_.size()},
-                      {"byteLength", count * elem_size},
-                      {"target", target}});
-    buffer_.append(static_cast<const char*>(data), count * elem_size);
-    accessors_.push_back({{"bufferView", views_.size() - 1},
-                          {"componentType", component_type},
-                          {"count", count},
-                          {"type", type}});
-    return static_cast<int>(accessors_.size()) - 1;
-  }
-
   // One glTF primitive per range, over the vertices [lo, hi] its indices use: for meshes whose
   // primitives own consecutive vertex ranges (MakeMesh's), the importer's concatenation
   // rebuilds the same MeshData.
@@ -205,29 +189,32 @@ class Writer {
     const uint32_t hi = *std::max_element(idx, idx + range.index_count);
     const size_t n = hi - lo + 1;
     json attributes;
-    const int pos = AddAccessor(&mesh.positions[lo], n, 12, "VEC3", kFloat, kArrayBuffer);
+    const int pos = buffer_.AddAccessor(&mesh.positions[lo], n, 12, "VEC3", kFloat, kArrayBuffer);
     glm::vec3 pmin = mesh.positions[lo], pmax = mesh.positions[lo];
     for (size_t v = lo; v <= hi; ++v) {
       pmin = glm::min(pmin, mesh.positions[v]);
       pmax = glm::max(pmax, mesh.positions[v]);
     }
-    accessors_[pos]["min"] = Array(&pmin[0], 3);
-    accessors_[pos]["max"] = Array(&pmax[0], 3);
+    buffer_.accessor(pos)["min"] = Array(&pmin[0], 3);
+    buffer_.accessor(pos)["max"] = Array(&pmax[0], 3);
     attributes["POSITION"] = pos;
     if (!mesh.normals.empty()) {
-      attributes["NORMAL"] = AddAccessor(&mesh.normals[lo], n, 12, "VEC3", kFloat, kArrayBuffer);
+      attributes["NORMAL"] =
+          buffer_.AddAccessor(&mesh.normals[lo], n, 12, "VEC3", kFloat, kArrayBuffer);
     }
     if (!mesh.uv0.empty()) {
-      attributes["TEXCOORD_0"] = AddAccessor(&mesh.uv0[lo], n, 8, "VEC2", kFloat, kArrayBuffer);
+      attributes["TEXCOORD_0"] =
+          buffer_.AddAccessor(&mesh.uv0[lo], n, 8, "VEC2", kFloat, kArrayBuffer);
     }
     if (!mesh.uv1.empty()) {
-      attributes["TEXCOORD_1"] = AddAccessor(&mesh.uv1[lo], n, 8, "VEC2", kFloat, kArrayBuffer);
+      attributes["TEXCOORD_1"] =
+          buffer_.AddAccessor(&mesh.uv1[lo], n, 8, "VEC2", kFloat, kArrayBuffer);
     }
     std::vector<uint32_t> local(idx, idx + range.index_count);
     for (uint32_t& i : local) i -= lo;
     json p = {{"attributes", attributes},
-              {"indices", AddAccessor(local.data(), local.size(), 4, "SCALAR", kUnsignedInt,
-                                      kElementArrayBuffer)},
+              {"indices", buffer_.AddAccessor(local.data(), local.size(), 4, "SCALAR", kUnsignedInt,
+                                              kElementArrayBuffer)},
               {"mode", 4}};
     if (!mat.empty()) p["material"] = material_index_.at(mat);
     return p;
@@ -293,8 +280,7 @@ class Writer {
   const BakeInput& in_;
   json doc_;
   json nodes_ = json::array(), meshes_ = json::array();
-  json accessors_ = json::array(), views_ = json::array();
-  std::string buffer_;
+  GltfBuffer buffer_;
   std::map<std::string, int> material_index_;
   std::map<std::tuple<std::string, std::string, std::vector<std::string>>, int> mesh_index_;
   bool uses_emissive_strength_ = false;

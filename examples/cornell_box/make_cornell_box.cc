@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/strings/escaping.h"
+#include "examples/gltf_buffer.h"
 
 namespace {
 
@@ -76,17 +77,20 @@ class GltfWriter {
  public:
   // Adds a mesh (POSITION, NORMAL, TEXCOORD_1, uint16 indices) with one primitive.
   int AddMesh(const std::string& name, const MeshBuilder& m, int material) {
-    const int pos = AddAccessor(m.positions.data(), m.positions.size(), 12, "VEC3", 5126, 34962);
+    const int pos =
+        buffer_.AddAccessor(m.positions.data(), m.positions.size(), 12, "VEC3", 5126, 34962);
     glm::vec3 lo(1e30f), hi(-1e30f);
     for (const glm::vec3& p : m.positions) {
       lo = glm::min(lo, p);
       hi = glm::max(hi, p);
     }
-    accessors_[pos]["min"] = {lo.x, lo.y, lo.z};
-    accessors_[pos]["max"] = {hi.x, hi.y, hi.z};
-    const int nrm = AddAccessor(m.normals.data(), m.normals.size(), 12, "VEC3", 5126, 34962);
-    const int uv = AddAccessor(m.uv1.data(), m.uv1.size(), 8, "VEC2", 5126, 34962);
-    const int idx = AddAccessor(m.indices.data(), m.indices.size(), 2, "SCALAR", 5123, 34963);
+    buffer_.accessor(pos)["min"] = {lo.x, lo.y, lo.z};
+    buffer_.accessor(pos)["max"] = {hi.x, hi.y, hi.z};
+    const int nrm =
+        buffer_.AddAccessor(m.normals.data(), m.normals.size(), 12, "VEC3", 5126, 34962);
+    const int uv = buffer_.AddAccessor(m.uv1.data(), m.uv1.size(), 8, "VEC2", 5126, 34962);
+    const int idx =
+        buffer_.AddAccessor(m.indices.data(), m.indices.size(), 2, "SCALAR", 5123, 34963);
     meshes_.push_back({{"name", name},
                        {"primitives",
                         {{{"attributes", {{"POSITION", pos}, {"NORMAL", nrm}, {"TEXCOORD_1", uv}}},
@@ -96,33 +100,18 @@ class GltfWriter {
   }
 
   json Finish(json doc) {
-    doc["accessors"] = accessors_;
-    doc["bufferViews"] = views_;
+    doc["accessors"] = buffer_.accessors();
+    doc["bufferViews"] = buffer_.views();
     doc["meshes"] = meshes_;
     doc["buffers"] = {
-        {{"byteLength", buffer_.size()},
-         {"uri", "data:application/octet-stream;base64," + absl::Base64Escape(buffer_)}}};
+        {{"byteLength", buffer_.bytes().size()},
+         {"uri", "data:application/octet-stream;base64," + absl::Base64Escape(buffer_.bytes())}}};
     return doc;
   }
 
  private:
-  int AddAccessor(const void* data, size_t count, size_t elem_size, const char* type,
-                  int component_type, int target) {
-    while (buffer_.size() % 4 != 0) buffer_.push_back('\0');
-    views_.push_back({{"buffer", 0},
-                      {"byteOffset", buffer_.size()},
-                      {"byteLength", count * elem_size},
-                      {"target", target}});
-    buffer_.append(static_cast<const char*>(data), count * elem_size);
-    accessors_.push_back({{"bufferView", views_.size() - 1},
-                          {"componentType", component_type},
-                          {"count", count},
-                          {"type", type}});
-    return static_cast<int>(accessors_.size()) - 1;
-  }
-
-  std::string buffer_;
-  json accessors_ = json::array(), views_ = json::array(), meshes_ = json::array();
+  cloudgi::GltfBuffer buffer_;
+  json meshes_ = json::array();
 };
 
 json Material(const std::string& name, double r, double g, double b) {

@@ -265,6 +265,21 @@ TEST(CliErrorsTest, MissingLightmapUvNamesTheMesh) {
   fs::remove_all(dir);
 }
 
+// A bake that cannot fit its memory budget is refused before it starts, naming the flag, and
+// writes nothing.
+TEST(CliErrorsTest, MemoryBudgetTooSmallIsRefusedNamingTheFlag) {
+  const fs::path dir = FreshDir("budget");
+  const RunResult r = RunCloudgi({"bake", CornellBox().string(), "-o", (dir / "out").string(),
+                                  "--store", (dir / "store").string(), "--memory-budget", "64M"},
+                                 dir);
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  EXPECT_NE(r.err.find("--memory-budget"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("over the memory budget of 64 MiB"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out" / "lightmaps.json"));
+  fs::remove_all(dir);
+}
+
 TEST(CliErrorsTest, UsageAndHelp) {
   const fs::path dir = FreshDir("usage");
   RunResult r = RunCloudgi({"bake"}, dir);

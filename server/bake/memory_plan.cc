@@ -60,7 +60,7 @@ class Planner {
  public:
   Planner(const BakeInput& input, const std::vector<int>& sizes, const std::vector<Bounds>& bounds,
           const std::vector<ModelExtent>& extents)
-      : input_(input), sizes_(sizes), bounds_(bounds), extents_(extents) {
+      : input_(input), bounds_(bounds), extents_(extents) {
     const BakeSettings& s = input.settings;
     std::map<std::string, double> utilisation;  // by mesh hash
     size_t i = 0;
@@ -187,13 +187,8 @@ class Planner {
     return e;
   }
 
-  const BakeInput& input() const { return input_; }
-  const std::vector<Bounds>& bounds() const { return bounds_; }
-  const std::vector<int>& sizes() const { return sizes_; }
-
  private:
   const BakeInput& input_;
-  const std::vector<int>& sizes_;
   const std::vector<Bounds>& bounds_;
   const std::vector<ModelExtent>& extents_;
   std::vector<ModelCost> costs_;

@@ -165,7 +165,7 @@ absl::StatusOr<BakeResult> BakeReceiver::Finish(const std::string& scene_id,
 }
 
 ProgressUpdate ToUpdate(const v1::Progress& p) {
-  return {p.fraction(), p.stage(), p.message(), p.eta_seconds()};
+  return {p.fraction(), p.stage(), p.message(), p.eta_seconds(), p.tiles_done(), p.tiles_total()};
 }
 
 }  // namespace

@@ -31,6 +31,7 @@ std::string FormatProgressBar(const ProgressUpdate& p, int columns) {
   std::string line =
       absl::StrCat("[", std::string(filled, '#'), std::string(kBarWidth - filled, '-'),
                    absl::StrFormat("] %3d%% ", pct), StageText(p));
+  if (p.tiles_total > 0) absl::StrAppend(&line, "  tiles ", p.tiles_done, "/", p.tiles_total);
   if (p.eta_seconds >= 0) {
     absl::StrAppend(&line, absl::StrFormat("  ETA %.0fs", p.eta_seconds));
   }

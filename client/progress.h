@@ -9,16 +9,17 @@
 namespace cloudgi {
 
 struct ProgressUpdate {
-  double fraction = 0;      // 0..1 of the whole bake (clamped)
-  std::string stage;        // "queued", "gbuffer", "direct", ...
-  std::string message;      // e.g. the model being baked; may be empty
-  double eta_seconds = -1;  // < 0 = unknown
+  double fraction = 0;                  // 0..1 of the whole bake (clamped)
+  std::string stage;                    // "queued", "gbuffer", "direct", ...
+  std::string message;                  // e.g. the model being baked; may be empty
+  double eta_seconds = -1;              // < 0 = unknown
+  int tiles_done = 0, tiles_total = 0;  // a tiled bake's tiles (0 / 0 untiled)
 };
 
 // "[ 42%] direct: Floor" (no message: "[ 42%] direct"). Percent rounds down so 100% means done.
 std::string FormatProgressLine(const ProgressUpdate& p);
 // A fixed-width bar line for terminals, without the leading '\r':
-// "[##########----------]  50% direct: Floor  ETA 12s", cut to `columns` characters.
+// "[##########----------]  50% direct: Floor  tiles 3/16  ETA 12s", cut to `columns` characters.
 std::string FormatProgressBar(const ProgressUpdate& p, int columns);
 
 class ProgressPrinter {

@@ -226,7 +226,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
 
 }  // namespace
 
-absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress) {
+absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& report_progress) {
   RETURN_IF_ERROR(ValidateBakeInput(input));
   RETURN_IF_ERROR(RefuseOverlappingUvs(input));  // all models, before any GPU work
   // The plan and its memory estimate, also before any GPU work (memory_plan.h).
@@ -246,6 +246,18 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
   }
   ASSIGN_OR_RETURN(const BakePlan plan, PlanBake(input, sizes, bounds, extents));
   const std::vector<Tile>& tiles = plan.tiles;
+  // Every event carries the tiles finished so far (a tiled bake's progress per tile).
+  int tiles_done = 0;
+  const int tiles_total = plan.tiled ? static_cast<int>(tiles.size()) : 0;
+  BakeProgressFn progress;
+  if (report_progress) {
+    progress = [&](const BakeProgress& p) {
+      BakeProgress stamped = p;
+      stamped.tiles_done = tiles_done;
+      stamped.tiles_total = tiles_total;
+      report_progress(stamped);
+    };
+  }
   ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
   if (progress) {
     progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
@@ -389,6 +401,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& pr
           BakeModel(ctx, passes, input, shadows, suns, model, static_cast<int32_t>(index),
                     sizes[index], report, &out.warnings, light ? &*light : nullptr));
     }
+    if (plan.tiled) ++tiles_done;
   }
   for (const std::string& id : unshadowed) {
     out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of its ",

@@ -62,6 +62,8 @@ struct BakeProgress {
   std::string stage;    // "gbuffer", "direct", "gutter", ...
   double fraction = 0;  // 0..1 of the whole bake
   std::string message;  // e.g. the model being baked
+  // A tiled bake's tiles finished and planned, on every event (0 / 0 untiled).
+  int tiles_done = 0, tiles_total = 0;
 };
 using BakeProgressFn = std::function<void(const BakeProgress&)>;
 

@@ -23,6 +23,8 @@ v1::Progress ToProgress(const WorkerProgressLine& line, double elapsed) {
   p.set_stage(line.stage);
   p.set_fraction(line.fraction);
   p.set_message(line.message);
+  p.set_tiles_done(line.tiles_done);
+  p.set_tiles_total(line.tiles_total);
   // A linear extrapolation; too noisy to show before 5% of the bake.
   p.set_eta_seconds(line.fraction > 0.05 ? elapsed * (1 - line.fraction) / line.fraction : -1);
   return p;

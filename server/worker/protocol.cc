@@ -1,5 +1,6 @@
 #include "server/worker/protocol.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -29,8 +30,8 @@ absl::string_view Token(absl::string_view* rest) {
 
 }  // namespace
 
-std::string FormatProgressLine(double fraction, absl::string_view stage,
-                               absl::string_view message) {
+std::string FormatProgressLine(double fraction, absl::string_view stage, absl::string_view message,
+                               int tiles_done, int tiles_total) {
   if (!(fraction >= 0)) fraction = 0;  // also catches NaN
   if (fraction > 1) fraction = 1;
   std::string tok = OneLine(stage);
@@ -38,7 +39,8 @@ std::string FormatProgressLine(double fraction, absl::string_view stage,
     if (c == ' ') c = '_';
   }
   if (tok.empty()) tok = "bake";
-  return absl::StrFormat("progress %.4f %s %s\n", fraction, tok, OneLine(message));
+  return absl::StrFormat("progress %.4f %s %d/%d %s\n", fraction, tok, std::max(0, tiles_done),
+                         std::max(0, tiles_total), OneLine(message));
 }
 
 std::optional<WorkerProgressLine> ParseProgressLine(absl::string_view line) {
@@ -50,6 +52,14 @@ std::optional<WorkerProgressLine> ParseProgressLine(absl::string_view line) {
   }
   out.stage = std::string(Token(&line));
   if (out.stage.empty()) return std::nullopt;
+  const absl::string_view tiles = Token(&line);
+  const size_t slash = tiles.find('/');
+  if (slash == absl::string_view::npos ||
+      !absl::SimpleAtoi(tiles.substr(0, slash), &out.tiles_done) ||
+      !absl::SimpleAtoi(tiles.substr(slash + 1), &out.tiles_total) || out.tiles_done < 0 ||
+      out.tiles_total < out.tiles_done) {
+    return std::nullopt;
+  }
   out.message = std::string(line);
   return out;
 }

@@ -1,9 +1,10 @@
 // The line protocol between the daemon's job runner and a cloudgi-worker child.
 //
 // stdout, one line per progress report:
-//   progress <fraction> <stage> <message...>\n
+//   progress <fraction> <stage> <tiles_done>/<tiles_total> <message...>\n
 //     fraction: decimal in [0, 1] of the whole bake; stage: one token without whitespace
-//     ("gbuffer", "direct", ...); message: the rest of the line (may be empty).
+//     ("gbuffer", "direct", ...); tiles: of a tiled bake (0/0 untiled); message: the rest of
+//     the line (may be empty).
 // stderr, on failure, the last line:
 //   error <CODE> <message...>\n
 //     CODE: the absl status code name (INVALID_ARGUMENT, UNAVAILABLE, ...), so a bake error
@@ -24,9 +25,11 @@ struct WorkerProgressLine {
   double fraction = 0;
   std::string stage;
   std::string message;
+  int tiles_done = 0, tiles_total = 0;
 };
 
-std::string FormatProgressLine(double fraction, absl::string_view stage, absl::string_view message);
+std::string FormatProgressLine(double fraction, absl::string_view stage, absl::string_view message,
+                               int tiles_done = 0, int tiles_total = 0);
 std::optional<WorkerProgressLine> ParseProgressLine(absl::string_view line);
 
 std::string FormatErrorLine(const absl::Status& status);

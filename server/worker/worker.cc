@@ -86,15 +86,16 @@ absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
   if (!job.ParseFromString(job_bytes)) {
     return absl::InvalidArgumentError(absl::StrCat("job file '", args.job_file, "' is corrupt"));
   }
-  auto report = [progress_out](double fraction, absl::string_view stage,
-                               absl::string_view message) {
-    std::fputs(FormatProgressLine(fraction, stage, message).c_str(), progress_out);
+  auto report = [progress_out](double fraction, absl::string_view stage, absl::string_view message,
+                               int tiles_done = 0, int tiles_total = 0) {
+    std::fputs(FormatProgressLine(fraction, stage, message, tiles_done, tiles_total).c_str(),
+               progress_out);
     std::fflush(progress_out);
   };
   report(0.0, "load", "reading meshes and textures");
   ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(*cas, job));
   ASSIGN_OR_RETURN(BakeOutput output, Bake(input, [&](const BakeProgress& p) {
-                     report(p.fraction, p.stage, p.message);
+                     report(p.fraction, p.stage, p.message, p.tiles_done, p.tiles_total);
                    }));
   report(1.0, "store", "writing lightmaps");
   v1::WorkerResult result;

@@ -33,8 +33,8 @@ BakeInput Level() {
   return *in;
 }
 
-std::vector<Lightmap> BakeLevel(const BakeInput& in) {
-  absl::StatusOr<BakeOutput> out = Bake(in, nullptr);
+std::vector<Lightmap> BakeLevel(const BakeInput& in, const BakeProgressFn& progress = nullptr) {
+  absl::StatusOr<BakeOutput> out = Bake(in, progress);
   EXPECT_TRUE(out.ok()) << out.status();
   return out.ok() ? out->lightmaps : std::vector<Lightmap>();
 }
@@ -131,7 +131,20 @@ TEST(TiledBakeTest, FarFieldClustersKeepTheTiledBakeWithinTolerance) {
     tiled.settings.tile_size = kTile;
     tiled.settings.tile_margin = kMargin;
     tiled.settings.far_cluster_ratio = ratio;
-    const std::vector<Lightmap> got = BakeLevel(tiled);
+    // Every event carries the tiles done so far: never decreasing, all done at the end.
+    int tile_events = 0, last_done = 0, total = -1;
+    const std::vector<Lightmap> got = BakeLevel(tiled, [&](const BakeProgress& p) {
+      EXPECT_GE(p.tiles_done, last_done) << p.stage;
+      last_done = p.tiles_done;
+      if (total < 0) total = p.tiles_total;  // planned before the first event
+      EXPECT_EQ(p.tiles_total, total) << p.stage;
+      if (p.stage == "tile") {
+        EXPECT_EQ(p.tiles_done, tile_events++);
+      }
+    });
+    EXPECT_GE(total, 2);
+    EXPECT_EQ(tile_events, total);
+    EXPECT_EQ(last_done, total);
     ASSERT_EQ(got.size(), reference.size());
     const Difference d = Compare(got, reference, whole, kTile, glm::vec2(0.0f));
     std::printf(

@@ -24,6 +24,8 @@ TEST(ProgressFormatTest, PercentRoundsDownAndClamps) {
 TEST(ProgressFormatTest, BarFitsTheTerminal) {
   const std::string bar = FormatProgressBar({0.5, "direct", "Floor", 12}, 80);
   EXPECT_EQ(bar, "[##########----------]  50% direct: Floor  ETA 12s");
+  EXPECT_EQ(FormatProgressBar({0.5, "direct", "Floor", 12, 3, 16}, 80),
+            "[##########----------]  50% direct: Floor  tiles 3/16  ETA 12s");
   const std::string cut = FormatProgressBar({0.5, "direct", std::string(200, 'x')}, 40);
   EXPECT_EQ(cut.size(), 39u);
 }

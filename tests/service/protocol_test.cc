@@ -6,13 +6,18 @@ namespace cloudgi {
 namespace {
 
 TEST(WorkerProtocolTest, ProgressRoundTrip) {
-  const std::string line = FormatProgressLine(0.25, "direct light", "model 'Floor'\nnext");
-  EXPECT_EQ(line, "progress 0.2500 direct_light model 'Floor' next\n");
+  const std::string line = FormatProgressLine(0.25, "direct light", "model 'Floor'\nnext", 3, 16);
+  EXPECT_EQ(line, "progress 0.2500 direct_light 3/16 model 'Floor' next\n");
   auto p = ParseProgressLine(line);
   ASSERT_TRUE(p.has_value());
   EXPECT_DOUBLE_EQ(p->fraction, 0.25);
   EXPECT_EQ(p->stage, "direct_light");
   EXPECT_EQ(p->message, "model 'Floor' next");
+  EXPECT_EQ(p->tiles_done, 3);
+  EXPECT_EQ(p->tiles_total, 16);
+  EXPECT_EQ(ParseProgressLine(FormatProgressLine(0.5, "direct", "m"))->tiles_total, 0);
+  EXPECT_FALSE(ParseProgressLine("progress 0.5 direct 5/3 m").has_value());
+  EXPECT_FALSE(ParseProgressLine("progress 0.5 direct m").has_value());
   EXPECT_EQ(ParseProgressLine(FormatProgressLine(7, "x", ""))->fraction, 1.0);
   EXPECT_FALSE(ParseProgressLine("progress nan x").has_value());
   EXPECT_FALSE(ParseProgressLine("progress 1.5 x").has_value());

@@ -138,7 +138,7 @@ TEST_F(BakeServiceTest, CrashingWorkerFailsTheJobAndTheServerKeepsServing) {
 // while the daemon's health service and other RPCs keep answering.
 TEST_F(BakeServiceTest, KilledWorkerFailsTheJobWhileHealthAnswersServing) {
   const std::filesystem::path pid_file = dir_ / "worker.pid";
-  UseScriptWorker("echo $$ > " + pid_file.string() + "\necho 'progress 0.1000 gbuffer Quad'\n" +
+  UseScriptWorker("echo $$ > " + pid_file.string() + "\necho 'progress 0.1000 gbuffer 0/0 Quad'\n" +
                   "sleep 60");
   const std::string rev = StartWithQuad();
   std::thread killer([&] {
@@ -163,7 +163,7 @@ TEST_F(BakeServiceTest, KilledWorkerFailsTheJobWhileHealthAnswersServing) {
 
 TEST_F(BakeServiceTest, WorkerStatusCodeSurvivesWithoutRetry) {
   UseScriptWorker(
-      "echo 'progress 0.5000 direct model Quad'\n"
+      "echo 'progress 0.5000 direct 0/0 model Quad'\n"
       "echo \"error INVALID_ARGUMENT model 'Quad': mesh has no TEXCOORD_1\" >&2\nexit 2");
   BakeRun run = Bake(Request(StartWithQuad()));
   EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
@@ -192,7 +192,7 @@ TEST_F(BakeServiceTest, UnknownSceneRevisionOrJobIsNotFound) {
 }
 
 TEST_F(BakeServiceTest, CancelKillsTheWorkerAndEndsTheStreamCancelled) {
-  UseScriptWorker("echo 'progress 0.1000 direct slow'\nexec sleep 60");
+  UseScriptWorker("echo 'progress 0.1000 direct 0/0 slow'\nexec sleep 60");
   const std::string rev = StartWithQuad();
   const auto start = std::chrono::steady_clock::now();
   grpc::ClientContext ctx;

@@ -97,7 +97,11 @@ struct BakeSettings {
   int supersample = kDefaultSupersample;  // samples per texel per axis
   int bounces = 0;
   float indirect_resolution_scale = kDefaultIndirectResolutionScale;  // in (0, 1]
+  // No incremental reuse (docs/minpatch.md): every lightmap is baked for this revision.
   bool exact = false;
+  // Incremental bakes: the largest bound on a reused model's relative irradiance change.
+  static constexpr float kDefaultReuseThreshold = 0.005f;
+  float reuse_threshold = kDefaultReuseThreshold;
   int64_t sun_shadow_cache_bytes = kDefaultSunShadowCacheBytes;  // >= 1 MiB
   // Tiled indirect light (issue 5, server/bake/tiles.h, memory_plan.h): a world grid over x
   // and z of this side (m). Each tile gathers fine surfels of the models within `tile_margin`

@@ -395,6 +395,7 @@ v1::BakeSettings ToProto(const BakeSettings& s) {
   p.set_tile_size(s.tile_size);
   p.set_tile_margin(s.tile_margin);
   p.set_memory_budget_mb(s.memory_budget_bytes >> 20);
+  p.set_reuse_threshold(s.reuse_threshold);
   return p;
 }
 
@@ -463,6 +464,13 @@ absl::StatusOr<BakeSettings> FromProto(const v1::BakeSettings& p) {
                                                       "] MiB, got ", p.memory_budget_mb()));
     }
     s.memory_budget_bytes = p.memory_budget_mb() << 20;
+  }
+  if (p.reuse_threshold() != 0.0f) {
+    if (!(p.reuse_threshold() >= 0.0f && p.reuse_threshold() <= 1.0f)) {
+      return f.Error("reuse_threshold",
+                     absl::StrCat("must be in [0, 1], got ", p.reuse_threshold()));
+    }
+    s.reuse_threshold = p.reuse_threshold();
   }
   return s;
 }

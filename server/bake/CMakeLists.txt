@@ -1,6 +1,7 @@
 # The baker (design §4): plain structs in, lightmaps out; passes record commands on cloudgi_gpu.
 add_library(cloudgi_bake STATIC
   bake.cc
+  bake_record.cc
   chunks.cc
   shadow_maps.cc
   sun_shadow.cc
@@ -8,6 +9,7 @@ add_library(cloudgi_bake STATIC
   far_field.cc
   gbuffer_pass.cc
   gutter_pass.cc
+  incremental.cc
   indirect.cc
   indirect_interpolate.cc
   lights.cc

@@ -19,6 +19,7 @@
 #include "server/bake/direct_light_pass.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/gutter_pass.h"
+#include "server/bake/incremental.h"
 #include "server/bake/indirect.h"
 #include "server/bake/lights.h"
 #include "server/bake/memory_plan.h"
@@ -245,10 +246,19 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
              LightmapDensity(model, mesh, sizes.back(), input.settings.texel_density)});
   }
   ASSIGN_OR_RETURN(const BakePlan plan, PlanBake(input, sizes, bounds, extents));
-  const std::vector<Tile>& tiles = plan.tiles;
+  const size_t count = input.scene.models.size();
+  // Incremental (server/bake/incremental.h): round 1 re-bakes what the edits reach directly.
+  const BakeBase* base = input.settings.exact ? nullptr : input.base;
+  std::optional<ReusePlan> reuse;
+  std::string full_reason;
+  if (base) {
+    reuse = PlanDirectReach(input.scene, bounds, *base, plan.margin);
+    if (!reuse->full.empty()) full_reason = reuse->full, reuse.reset();
+  }
+  std::vector<Tile> tiles = reuse ? TilesToRebake(plan, bounds, reuse->rebake) : plan.tiles;
   // Every event carries the tiles finished so far (a tiled bake's progress per tile).
   int tiles_done = 0;
-  const int tiles_total = plan.tiled ? static_cast<int>(tiles.size()) : 0;
+  int tiles_total = plan.tiled || reuse ? static_cast<int>(tiles.size()) : 0;
   BakeProgressFn progress;
   if (report_progress) {
     progress = [&](const BakeProgress& p) {
@@ -263,12 +273,19 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
     progress({"plan", 0.0,
               absl::StrCat(plan.tiled ? absl::StrFormat("%d tiles of %g m, margin %g m",
-                                                        static_cast<int>(tiles.size()),
+                                                        static_cast<int>(plan.tiles.size()),
                                                         plan.tile_size, plan.tile_margin)
                                       : std::string("untiled"),
                            plan.sun_on_disk ? "; sun shadow maps in temporary files" : "",
                            "; estimated peak memory ", plan.memory.Describe(), " of a budget of ",
                            plan.memory_budget >> 20, " MiB")});
+    if (base) {
+      progress({"plan", 0.0,
+                reuse ? absl::StrCat("incremental from revision ", base->revision.substr(0, 12),
+                                     ": ", reuse->Count(), " of ", count,
+                                     " models within the edits' direct reach")
+                      : absl::StrCat("full bake: ", full_reason)});
+    }
   }
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
 
@@ -276,7 +293,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   out.plan.tiled = plan.tiled;
   out.plan.tile_size = plan.tile_size;
   out.plan.tile_margin = plan.tile_margin;
-  out.plan.tiles = static_cast<int>(tiles.size());
+  out.plan.tiles = static_cast<int>(plan.tiles.size());
   out.plan.sun_on_disk = plan.sun_on_disk;
   out.plan.memory_budget = plan.memory_budget;
   out.plan.estimated_peak = plan.memory.Peak();
@@ -299,8 +316,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     const std::set<std::string> only = LightsReaching(input.scene, bounds, models_of);
     return render_shadows(&only);
   };
+  const bool scoped = plan.tiled || reuse;  // tiles with a far field, not one whole-scene cloud
   std::optional<ShadowMapPass::Maps> whole;
-  if (!plan.tiled) {
+  if (!scoped) {
     ASSIGN_OR_RETURN(whole, render_shadows(nullptr));
   }
   ASSIGN_OR_RETURN(const std::vector<SunShadowMap> suns,
@@ -325,6 +343,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   // direct samples before the down-sample and the gutter. Untiled: one cloud for the whole
   // scene. Tiled (as planned, server/bake/memory_plan.h, tiles.h): a coarse whole-scene cloud once,
   // then per tile the fine surfels of the models within its margin, and that tile's models.
+  // Incremental: the tiles of the re-baked models, the earlier bake's surfels as the far field.
   const SunMaskFn sun_masks = [&](const Model& m, const GBuffer& g, std::vector<gpu::Image>* images,
                                   std::map<std::string, const gpu::Image*>* masks) {
     const Bounds b = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
@@ -336,84 +355,171 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     }
     return absl::OkStatus();
   };
-  const size_t count = input.scene.models.size();
   const bool indirect = NeedsIndirect(input);
-  const bool tiled = plan.tiled;
   std::optional<CoarseCloud> coarse;
-  std::vector<std::vector<size_t>> owned_groups;
-  for (const Tile& tile : tiles) owned_groups.push_back(tile.owned);
-  if (tiled) {
+  if (plan.tiled && !reuse) {
+    std::vector<std::vector<size_t>> owned_groups;
+    for (const Tile& tile : tiles) owned_groups.push_back(tile.owned);
     ASSIGN_OR_RETURN(coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct,
                                                           passes.textures, input, owned_groups,
                                                           shadows_for, sizes, progress, sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
   }
-  const std::string far_digest = FarFieldDigest(input, coarse ? coarse->RawBytes() : "");
-  // The last tile that needs each model's fine surfels: they leave the cache after it.
-  std::vector<std::vector<size_t>> release(tiles.size());
-  {
-    std::vector<size_t> last(count, tiles.size());
-    for (size_t t = 0; t < tiles.size(); ++t) {
-      for (const size_t m : tiles[t].nearby) last[m] = t;
-    }
-    for (size_t m = 0; m < count; ++m) {
-      if (last[m] < tiles.size()) release[last[m]].push_back(m);
-    }
-  }
-  SurfelCache cache;
   std::vector<std::optional<Lightmap>> lightmaps(count);
+  std::map<size_t, RecordedModel> recorded;  // surfels of the models baked, by scene index
+  BakeRecord now;                            // the record entries of the models baked so far
   size_t baked = 0;
-  for (size_t t = 0; t < tiles.size(); ++t) {
-    const Tile& tile = tiles[t];
-    const TileDigests digests = DigestTile(input, bounds, tile, plan.tile_size, plan.tile_margin,
-                                           plan.sun_cache_bytes, far_digest);
-    BakeTileRecord record{tile.cell, {}, digests.near, digests.inputs};
-    for (const size_t m : tile.owned) record.owned.push_back(models[m]->id);
-    out.tiles.push_back(std::move(record));
-    if (progress && tiled) {
-      progress({"tile", static_cast<double>(t) / static_cast<double>(tiles.size()),
-                absl::StrCat("tile ", t + 1, " of ", tiles.size(), " (cell ", tile.cell.x, ",",
-                             tile.cell.y, "): ", tile.owned.size(), " models, ", tile.nearby.size(),
-                             " within its margin; inputs ", digests.inputs.substr(0, 12))});
+  size_t to_bake = 0;
+  for (const Tile& tile : tiles) to_bake += tile.owned.size();
+  // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with
+  // `far` (or the coarse cloud) standing for the world beyond each tile's margin.
+  const auto bake_tiles = [&](const std::vector<Tile>& round,
+                              const CoarseCloud* far) -> absl::Status {
+    const std::string far_digest = FarFieldDigest(input, far ? far->RawBytes() : "");
+    // The last tile that needs each model's fine surfels: they leave the cache after it.
+    std::vector<std::vector<size_t>> release(round.size());
+    {
+      std::vector<size_t> last(count, round.size());
+      for (size_t t = 0; t < round.size(); ++t) {
+        for (const size_t m : round[t].nearby) last[m] = t;
+      }
+      for (size_t m = 0; m < count; ++m) {
+        if (last[m] < round.size()) release[last[m]].push_back(m);
+      }
     }
-    std::optional<ShadowMapPass::Maps> tile_maps;
-    if (!whole) {
-      ASSIGN_OR_RETURN(tile_maps, shadows_for(tile.nearby));
+    SurfelCache cache;
+    for (size_t t = 0; t < round.size(); ++t) {
+      const Tile& tile = round[t];
+      const TileDigests digests = DigestTile(input, bounds, tile, plan.tile_size, plan.margin,
+                                             plan.sun_cache_bytes, far_digest);
+      BakeTileRecord record{tile.cell, {}, digests.near, digests.inputs};
+      for (const size_t m : tile.owned) record.owned.push_back(models[m]->id);
+      out.tiles.push_back(std::move(record));
+      if (progress && scoped) {
+        progress(
+            {"tile", static_cast<double>(baked) / static_cast<double>(to_bake),
+             absl::StrCat("tile ", tiles_done + 1, " of ", tiles_total, " (cell ", tile.cell.x, ",",
+                          tile.cell.y, "): ", tile.owned.size(), " models, ", tile.nearby.size(),
+                          " within its margin; inputs ", digests.inputs.substr(0, 12))});
+      }
+      std::optional<ShadowMapPass::Maps> tile_maps;
+      if (!whole) {
+        ASSIGN_OR_RETURN(tile_maps, shadows_for(tile.nearby));
+      }
+      const ShadowMapPass::Maps& shadows = whole ? *whole : *tile_maps;
+      std::optional<IndirectLight> light;
+      if (indirect) {
+        TileScope scope{tile.nearby, far, &cache, release[t], tile.owned, {}};
+        for (const size_t m : tile.owned) scope.owned_bounds.push_back(bounds[m]);
+        ASSIGN_OR_RETURN(light,
+                         IndirectLight::Compute(ctx, passes.gbuffer, passes.direct, passes.textures,
+                                                input, shadows, sizes, progress, sun_masks,
+                                                scoped ? &scope : nullptr, &recorded));
+      }
+      for (const size_t index : tile.owned) {
+        const Model& model = *models[index];
+        const MeshData& mesh = input.meshes.at(model.mesh.hash);
+        for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
+        // Progress counts models in the order they are baked (tile by tile).
+        const Reporter report{progress, baked++, std::max<size_t>(to_bake, 1), model.id};
+        ASSIGN_OR_RETURN(
+            lightmaps[index],
+            BakeModel(ctx, passes, input, shadows, suns, model, static_cast<int32_t>(index),
+                      sizes[index], report, &out.warnings, light ? &*light : nullptr));
+        RecordedModel& entry = now.models[model.id];
+        if (auto it = recorded.find(index); it != recorded.end()) {  // its surfels
+          entry = std::move(it->second);
+          recorded.erase(it);
+        }
+        entry.bounds = bounds[index];
+        entry.mean_irradiance = MeanIrradiance(*lightmaps[index]);
+      }
+      if (scoped) ++tiles_done;
     }
-    const ShadowMapPass::Maps& shadows = whole ? *whole : *tile_maps;
-    std::optional<IndirectLight> light;
-    if (indirect) {
-      TileScope scope{tile.nearby, coarse ? &*coarse : nullptr, &cache, release[t], tile.owned, {}};
-      for (const size_t m : tile.owned) scope.owned_bounds.push_back(bounds[m]);
-      ASSIGN_OR_RETURN(light, IndirectLight::Compute(
-                                  ctx, passes.gbuffer, passes.direct, passes.textures, input,
-                                  shadows, sizes, progress, sun_masks, tiled ? &scope : nullptr));
+    recorded.clear();  // the surfels of nearby models no tile here owned
+    return absl::OkStatus();
+  };
+  std::vector<double> bound(count, 0.0);
+  if (reuse) {
+    // Round 1 sees the world through the earlier surfels of the models no edit touched.
+    std::vector<bool> fresh(count, false);
+    CoarseCloud far =
+        FarFieldFromRecord(input.scene, base->record, now, fresh, base->changes.models);
+    RETURN_IF_ERROR(bake_tiles(tiles, &far));
+    // Round 2: the models whose indirect-change bound exceeds the threshold.
+    bound = IndirectChangeBound(input.scene, bounds, *base, *reuse, now);
+    std::vector<bool> round2(count, false);
+    for (size_t i = 0; i < count; ++i) {
+      round2[i] = !reuse->rebake[i] && bound[i] > input.settings.reuse_threshold;
     }
-    for (const size_t index : tile.owned) {
-      const Model& model = *models[index];
-      const MeshData& mesh = input.meshes.at(model.mesh.hash);
-      for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
-      // Progress counts models in the order they are baked (tile by tile).
-      const Reporter report{progress, baked++, count, model.id};
-      ASSIGN_OR_RETURN(
-          lightmaps[index],
-          BakeModel(ctx, passes, input, shadows, suns, model, static_cast<int32_t>(index),
-                    sizes[index], report, &out.warnings, light ? &*light : nullptr));
+    if (std::count(round2.begin(), round2.end(), true) > 0) {
+      const std::vector<Tile> more = TilesToRebake(plan, bounds, round2);
+      tiles_total += static_cast<int>(more.size());
+      for (const Tile& tile : more) to_bake += tile.owned.size();
+      if (progress) {
+        progress({"plan", static_cast<double>(baked) / static_cast<double>(to_bake),
+                  absl::StrCat(std::count(round2.begin(), round2.end(), true),
+                               " more models over the indirect-change threshold of ",
+                               input.settings.reuse_threshold)});
+      }
+      for (size_t i = 0; i < count; ++i) fresh[i] = reuse->rebake[i];
+      far = FarFieldFromRecord(input.scene, base->record, now, fresh, {});
+      RETURN_IF_ERROR(bake_tiles(more, &far));
+      for (size_t i = 0; i < count; ++i) reuse->rebake[i] = reuse->rebake[i] || round2[i];
     }
-    if (plan.tiled) ++tiles_done;
+  } else {
+    RETURN_IF_ERROR(bake_tiles(tiles, coarse ? &*coarse : nullptr));
   }
   for (const std::string& id : unshadowed) {
     out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of its ",
-                                             plan.tiled ? "tile" : "bake", " exceed the budget of ",
+                                             scoped ? "tile" : "bake", " exceed the budget of ",
                                              kShadowTexelBudget, " texels")});
   }
-  for (std::optional<Lightmap>& lm : lightmaps) {
-    out.texels += static_cast<int64_t>(lm->width) * lm->height;
-    out.lightmaps.push_back(std::move(*lm));
+  // Seams (server/bake/seams.h) on the final lightmaps of all models; an incremental bake keeps
+  // its reused lightmaps as they are and moves only the re-baked side of a seam.
+  std::vector<Lightmap> all(count);
+  std::vector<bool> fixed(count, false);
+  for (size_t i = 0; i < count; ++i) {
+    if (lightmaps[i]) all[i] = std::move(*lightmaps[i]);
+    fixed[i] = !lightmaps[i].has_value();
   }
-  StitchBakedSeams(input, out);  // server/bake/seams.h, on the final lightmaps of all models
-  if (progress) progress({"done", 1.0, absl::StrCat(count, " lightmaps")});
+  if (input.settings.stitch_seams) {
+    std::vector<SeamEdge> seams;
+    for (SeamEdge& e : FindSeams(input)) {
+      if (!fixed[e.a.model] || !fixed[e.b.model]) seams.push_back(e);
+    }
+    for (const SeamEdge& e : seams) {
+      for (const size_t m : {e.a.model, e.b.model}) {
+        if (!fixed[m] || all[m].width > 0) continue;
+        ASSIGN_OR_RETURN(all[m], base->lightmap(models[m]->id));
+      }
+    }
+    StitchSeams(seams, all, reuse ? &fixed : nullptr);
+  }
+  for (size_t i = 0; i < count; ++i) {
+    const std::string& id = models[i]->id;
+    if (fixed[i]) {  // reused: the earlier record entry, its bound accumulated
+      RecordedModel entry = base->record.models.at(id);
+      if (entry.baked_in.empty()) entry.baked_in = base->revision;
+      entry.reuse_bound = bound[i];
+      out.reused.push_back({id, entry.baked_in, entry.reuse_bound});
+      out.record.models.emplace(id, std::move(entry));
+      continue;
+    }
+    RecordedModel& entry = now.models.at(id);
+    entry.mean_irradiance = MeanIrradiance(all[i]);  // after stitching
+    out.record.models.emplace(id, std::move(entry));
+    out.texels += static_cast<int64_t>(all[i].width) * all[i].height;
+    out.lightmaps.push_back(std::move(all[i]));
+  }
+  if (reuse) out.base_revision = base->revision;
+  if (progress) {
+    progress(
+        {"done", 1.0,
+         absl::StrCat(out.lightmaps.size(), " lightmaps",
+                      out.reused.empty() ? "" : absl::StrCat(", ", out.reused.size(), " reused"))});
+  }
   return out;
 }
 

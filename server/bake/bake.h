@@ -14,6 +14,7 @@
 #include "common/lightmap.h"
 #include "common/mesh_blob.h"
 #include "common/scene.h"
+#include "server/bake/bake_record.h"
 
 namespace cloudgi {
 
@@ -22,6 +23,9 @@ struct BakeInput {
   std::map<std::string, MeshData> meshes;  // by mesh digest hash
   std::map<std::string, Image8> textures;  // decoded, by texture digest hash
   BakeSettings settings;
+  // An earlier bake of the same scene and settings (server/bake/incremental.h): the bake
+  // re-bakes only what the changes since it reach, unless settings.exact. Not owned.
+  const BakeBase* base = nullptr;
 };
 
 struct BakeWarning {
@@ -50,8 +54,20 @@ struct BakeTileRecord {
   std::string inputs_digest;       // near + the far field: equal digests, equal lightmaps
 };
 
+// A model whose earlier lightmap an incremental bake keeps.
+struct ReusedLightmap {
+  std::string model_id;
+  std::string baked_in;  // the revision whose bake made it
+  double bound = 0;      // relative irradiance change bound accumulated since then
+};
+
 struct BakeOutput {
-  std::vector<Lightmap> lightmaps;  // one per model, in scene.models order
+  // One per model baked, in scene.models order: every model, except the reused ones of an
+  // incremental bake.
+  std::vector<Lightmap> lightmaps;
+  std::vector<ReusedLightmap> reused;  // scene order
+  std::string base_revision;           // incremental: the revision it started from
+  BakeRecord record;                   // what the next incremental bake needs (every model)
   std::vector<BakeWarning> warnings;
   int64_t texels = 0;
   BakePlanSummary plan;

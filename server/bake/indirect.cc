@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -447,7 +448,7 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
     TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
-    const SunMaskFn& sun_masks, const TileScope* tile) {
+    const SunMaskFn& sun_masks, const TileScope* tile, std::map<size_t, RecordedModel>* recorded) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
   ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
                                                 tile ? tile->nearby : std::vector<size_t>(), 1.0f,
@@ -466,9 +467,23 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
                         input.settings.far_cluster_ratio);
   }
   std::vector<bool> inside;
+  PerBounce seen;
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
                    SolveBounces(ctx, set, input, progress, &inside, tile ? &far.surfels : nullptr,
-                                tile ? &far.radiosity : nullptr));
+                                tile ? &far.radiosity : nullptr, recorded ? &seen : nullptr));
+  if (recorded) {
+    std::set<size_t> owned;
+    if (tile) owned.insert(tile->owned.begin(), tile->owned.end());
+    for (size_t i = 0; i < set.surfels.size(); ++i) {
+      const size_t m = static_cast<size_t>(set.models[i]);
+      if (tile && !owned.count(m)) continue;
+      RecordedModel& rec = (*recorded)[m];
+      rec.surfels.push_back(set.surfels[i]);
+      rec.hidden.push_back(inside[i] ? 1 : 0);
+      rec.radiosity.resize(seen.size());
+      for (size_t k = 0; k < seen.size(); ++k) rec.radiosity[k].push_back(seen[k][i]);
+    }
+  }
   if (!set.final.empty()) {  // only the final receivers have the last bounce's light
     size_t n = 0;
     for (size_t i = 0; i < set.surfels.size(); ++i) {

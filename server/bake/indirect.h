@@ -20,6 +20,7 @@
 #include "server/bake/bake.h"
 #include "server/bake/direct_light_pass.h"
 #include "server/bake/gbuffer_pass.h"
+#include "server/bake/bake_record.h"
 #include "server/bake/octree/surfel.h"
 #include "server/bake/shadow_maps.h"
 #include "server/gpu/context.h"
@@ -125,12 +126,15 @@ class IndirectLight {
   // Surfels of every model (scene order), then `settings.bounces` gathers (at least one when
   // the sky is not black). `lightmap_sizes[i]` is the i-th model's lightmap side. With `tile`:
   // surfels of tile->nearby only, lit in every bounce also by the coarse cloud's surfels of the
-  // other models (fixed radiosity, not gathered at).
+  // other models (fixed radiosity, not gathered at). `recorded` (may be null) receives, by
+  // scene-order index, the surfels and per-bounce radiosity of the models it bakes (the tile's
+  // owned ones, else all) for the bake record (server/bake/incremental.h).
   static absl::StatusOr<IndirectLight> Compute(
       const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
       TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
-      const SunMaskFn& sun_masks = nullptr, const TileScope* tile = nullptr);
+      const SunMaskFn& sun_masks = nullptr, const TileScope* tile = nullptr,
+      std::map<size_t, RecordedModel>* recorded = nullptr);
 
   // The coarse whole-scene cloud of a tiled bake: surfels of every model, made group by group
   // (a tile's models, lit with the shadow maps `shadows_for` renders for the lights that reach

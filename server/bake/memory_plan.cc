@@ -260,6 +260,7 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
   std::vector<BakePlan> plans;
   for (const float size : candidates) {
     BakePlan p = plan;
+    p.margin = margin;
     p.tiled = size > 0;
     if (p.tiled) {
       p.tile_size = size;

@@ -343,17 +343,26 @@ double Dot(const std::vector<double>& a, const std::vector<double>& b) {
 
 // The smallest change d (regularised by mu) with C (x0 + d) = 0: conjugate gradients on
 // (C^T C + mu I) d = -C^T C x0, in a fixed order (deterministic).
-std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vector<double>& x0) {
+// Unknowns with `held[i]` keep d[i] = 0: the operator is projected onto the others.
+std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vector<double>& x0,
+                                const std::vector<bool>& held) {
   const size_t n = x0.size();
   std::vector<double> d(n, 0.0), r(n), p(n), ap(n);
+  const auto project = [&](std::vector<double>& v) {
+    for (size_t i = 0; i < n; ++i) {
+      if (held[i]) v[i] = 0;
+    }
+  };
   ApplyNormal(sys, 0.0, x0, r);
   for (double& v : r) v = -v;
+  project(r);
   p = r;
   double rr = Dot(r, r);
   const double stop = 1e-14 * rr;  // residual 1e-7 of the start: far below half precision
   constexpr int kMaxIterations = 2000;
   for (int it = 0; it < kMaxIterations && rr > stop && rr > 0; ++it) {
     ApplyNormal(sys, mu, p, ap);
+    project(ap);
     const double pap = Dot(p, ap);
     if (!(pap > 0)) break;
     const double alpha = rr / pap;
@@ -371,10 +380,15 @@ std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vec
 
 }  // namespace
 
-void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps) {
+void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
+                 const std::vector<bool>* fixed) {
   const SeamSystem sys = BuildSystem(seams, lightmaps);
   const size_t n = sys.vars.size();
   if (n == 0) return;
+  std::vector<bool> held(n, false);
+  for (size_t i = 0; fixed && i < n; ++i) {
+    held[i] = sys.vars[i].first < fixed->size() && (*fixed)[sys.vars[i].first];
+  }
   // mu relative to the mean diagonal of C^T C: small enough that the seams close to well under
   // 1%, large enough to keep the system well conditioned and texels near their baked values.
   std::vector<double> diag(n, 0.0);
@@ -390,10 +404,11 @@ void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& ligh
       const int t = sys.vars[i].second;
       x0[i] = lm.At(t % lm.width, t / lm.width)[c];
     }
-    const std::vector<double> d = SolveChange(sys, mu, x0);
+    const std::vector<double> d = SolveChange(sys, mu, x0, held);
     for (size_t i = 0; i < n; ++i) result[i][c] = static_cast<float>(std::max(0.0, x0[i] + d[i]));
   }
   for (size_t i = 0; i < n; ++i) {
+    if (held[i]) continue;  // exact bits, not a half-float round trip
     Lightmap& lm = lightmaps[sys.vars[i].first];
     const int t = sys.vars[i].second;
     lm.Set(t % lm.width, t / lm.width, result[i]);

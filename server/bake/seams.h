@@ -64,8 +64,11 @@ SeamMismatch MeasureSeams(const std::vector<SeamEdge>& seams,
 // outside each edge) as little as possible, in the least-squares sense, so that both sides'
 // samples agree at every step along each seam. All seams and models are solved together, so
 // texels shared by several seams (corners) stay consistent. Deterministic. Texels not touched
-// by a seam keep their exact bits.
-void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps);
+// by a seam keep their exact bits. `fixed` (may be null; indexed like `lightmaps`): models whose
+// texels stay as they are, the others' side of each seam moving to meet them (an incremental
+// bake's reused lightmaps keep their bytes).
+void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
+                 const std::vector<bool>* fixed = nullptr);
 
 // Bake()'s single call after all models are baked: FindSeams + StitchSeams over the output
 // (a no-op when settings.stitch_seams is false).

@@ -36,6 +36,8 @@ target_compile_definitions(indirect_reference_test PRIVATE
 if(CLOUDGI_BUILD_BENCH)  # the level comes from bench/city_scene
   cloudgi_test(tiles_gpu_test LABELS gpu SOURCES tiles_gpu_test.cc
                LIBS cloudgi_bake cloudgi_bench_scene)
+  cloudgi_test(incremental_gpu_test LABELS gpu SOURCES incremental_gpu_test.cc
+               LIBS cloudgi_bake cloudgi_bench_scene)
 endif()
 
 # The plan and its memory budget (CPU), on the procedural city of examples/city.

@@ -37,7 +37,8 @@ class EventWriter {
     return absl::OkStatus();
   }
 
-  absl::Status SendLightmap(const v1::WorkerLightmap& lm, bool unchanged) {
+  absl::Status SendLightmap(const v1::WorkerLightmap& lm, const std::string& known_digest) {
+    const bool unchanged = !known_digest.empty() && known_digest == lm.digest().hash();
     v1::BakeEvent ev;
     v1::LightmapReady* ready = ev.mutable_lightmap();
     ready->set_model_id(lm.model_id());
@@ -46,6 +47,10 @@ class EventWriter {
     ready->set_height(lm.height());
     ready->set_encoding(v1::LIGHTMAP_ENCODING_RGB_HALF);
     ready->set_unchanged(unchanged);
+    ready->set_known_digest(known_digest);
+    ready->set_reused(lm.reused());
+    ready->set_reused_from(lm.reused_from());
+    ready->set_reuse_bound(lm.reuse_bound());
     RETURN_IF_ERROR(Send(std::move(ev)));
     if (unchanged) {
       ++unchanged_;
@@ -79,6 +84,9 @@ class EventWriter {
     stats->set_wall_seconds(v.wall_seconds);
     stats->set_bytes_sent(bytes_);
     stats->set_cached(v.cached);
+    stats->set_models_rebaked(v.result->models_rebaked());
+    stats->set_models_reused(v.result->models_reused());
+    stats->set_base_revision(v.result->base_revision());
     for (const v1::WorkerWarning& w : v.result->warnings()) {
       v1::Warning* out = ev.mutable_done()->add_warnings();
       out->set_entity_id(w.entity_id());
@@ -117,6 +125,61 @@ std::optional<v1::WorkerResult> BakeCore::CachedResult(const std::string& action
   return result;
 }
 
+absl::StatusOr<BakeSettings> BakeCore::Resolve(const v1::BakeSettings& wire) {
+  ASSIGN_OR_RETURN(BakeSettings settings, FromProto(wire));
+  // Resolved here, not in the child: the plan (tiles) depends on it, so the action key must.
+  if (settings.memory_budget_bytes == 0) {
+    settings.memory_budget_bytes = runner_->DefaultMemoryBudget() >> 20 << 20;
+  }
+  return settings;
+}
+
+std::optional<v1::WorkerResult> BakeCore::ResultOf(const std::string& revision,
+                                                   BakeSettings settings) {
+  if (!settings.exact) {
+    if (auto r = CachedResult(ActionKey(revision, settings))) return r;
+  }
+  settings.exact = true;
+  return CachedResult(ActionKey(revision, settings));
+}
+
+std::optional<v1::WorkerBase> BakeCore::FindBase(const std::string& scene_id,
+                                                 const std::string& revision,
+                                                 const BakeSettings& settings) {
+  std::string at = revision;
+  for (int depth = 0; depth < kMaxBaseDepth; ++depth) {
+    absl::StatusOr<std::optional<RevisionRecord>> rec = store_->db().GetRevision(scene_id, at);
+    if (!rec.ok() || !rec->has_value() || (*rec)->parent.empty()) return std::nullopt;
+    at = (*rec)->parent;
+    std::optional<v1::WorkerResult> result = ResultOf(at, settings);
+    if (!result || !result->has_record()) continue;
+    absl::StatusOr<std::vector<v1::Entity>> entities = scenes_->LoadEntities(scene_id, at);
+    if (!entities.ok()) return std::nullopt;
+    v1::WorkerBase base;
+    base.set_revision(at);
+    for (v1::Entity& e : *entities) *base.add_entities() = std::move(e);
+    *base.mutable_result() = *std::move(result);
+    return base;
+  }
+  return std::nullopt;
+}
+
+absl::StatusOr<std::map<std::string, std::string>> BakeCore::Known(const v1::BakeRequest& req) {
+  std::map<std::string, std::string> known(req.known().begin(), req.known().end());
+  if (req.known_revision().empty()) return known;
+  ASSIGN_OR_RETURN(const BakeSettings settings, Resolve(req.settings()));
+  std::optional<v1::WorkerResult> result = ResultOf(req.known_revision(), settings);
+  if (!result) {
+    return absl::NotFoundError(absl::StrCat("known_revision '", req.known_revision(),
+                                            "' of scene '", req.scene_id(),
+                                            "' has no finished bake with these settings"));
+  }
+  for (const v1::WorkerLightmap& lm : result->lightmaps()) {
+    known.emplace(lm.model_id(), lm.digest().hash());  // the request's own entries win
+  }
+  return known;
+}
+
 void BakeCore::Register(const std::shared_ptr<Job>& job, JobState state) {
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -136,17 +199,16 @@ absl::StatusOr<std::shared_ptr<Job>> BakeCore::Start(const v1::BakeRequest& req)
     if (!head) return absl::NotFoundError(absl::StrCat("scene '", req.scene_id(), "' not found"));
     revision = *head;
   }
-  ASSIGN_OR_RETURN(BakeSettings settings, FromProto(req.settings()));
-  // Resolved here, not in the child: the plan (tiles) depends on it, so the action key must.
-  if (settings.memory_budget_bytes == 0) {
-    settings.memory_budget_bytes = runner_->DefaultMemoryBudget() >> 20 << 20;
-  }
+  ASSIGN_OR_RETURN(const BakeSettings settings, Resolve(req.settings()));
   ASSIGN_OR_RETURN(std::vector<v1::Entity> entities,
                    scenes_->LoadEntities(req.scene_id(), revision));
   RETURN_IF_ERROR(EntitiesToScene(entities).status());
-  const std::string key = ActionKey(revision, settings);
-  auto job = std::make_shared<Job>(NewJobId(), req.scene_id(), revision, key);
-  if (std::optional<v1::WorkerResult> cached = CachedResult(key)) {
+  BakeSettings exact = settings;
+  exact.exact = true;
+  const std::string exact_key = ActionKey(revision, exact);
+  auto job = std::make_shared<Job>(NewJobId(), req.scene_id(), revision,
+                                   ActionKey(revision, settings), exact_key);
+  if (std::optional<v1::WorkerResult> cached = ResultOf(revision, settings)) {
     job->Finish(absl::OkStatus(), std::move(cached), /*cached=*/true);
     Register(job, JobState::kDone);
     return job;
@@ -156,6 +218,11 @@ absl::StatusOr<std::shared_ptr<Job>> BakeCore::Start(const v1::BakeRequest& req)
   work.set_job_id(job->id());
   for (v1::Entity& e : entities) *work.add_entities() = std::move(e);
   *work.mutable_settings() = ToProto(settings);
+  if (!settings.exact) {
+    if (std::optional<v1::WorkerBase> base = FindBase(req.scene_id(), revision, settings)) {
+      *work.mutable_base() = *std::move(base);
+    }
+  }
   runner_->Submit(job, std::move(work));
   return job;
 }
@@ -205,8 +272,7 @@ absl::StatusOr<bool> BakeCore::Cancel(const std::string& job_id) {
   return job->RequestCancel();
 }
 
-absl::Status BakeCore::Stream(const Job& job,
-                              const google::protobuf::Map<std::string, std::string>& known,
+absl::Status BakeCore::Stream(const Job& job, const std::map<std::string, std::string>& known,
                               const BakeEventSink& sink) {
   EventWriter out(store_->cas(), job.id(), sink);
   uint64_t seen = 0;
@@ -225,7 +291,7 @@ absl::Status BakeCore::Stream(const Job& job,
     if (!v.status.ok()) return v.status;
     for (const v1::WorkerLightmap& lm : v.result->lightmaps()) {
       auto it = known.find(lm.model_id());
-      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.end() && it->second == lm.digest().hash()));
+      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.end() ? it->second : std::string()));
     }
     return out.SendDone(v);
   }
@@ -242,16 +308,19 @@ BakeEventSink SinkFor(grpc::ServerContext* ctx, grpc::ServerWriter<v1::BakeEvent
 
 grpc::Status BakeServiceImpl::StartBake(grpc::ServerContext* ctx, const v1::BakeRequest* req,
                                         grpc::ServerWriter<v1::BakeEvent>* writer) {
+  absl::StatusOr<std::map<std::string, std::string>> known = core_->Known(*req);
+  if (!known.ok()) return ToGrpcStatus(known.status());
   absl::StatusOr<std::shared_ptr<Job>> job = core_->Start(*req);
   if (!job.ok()) return ToGrpcStatus(job.status());
-  return ToGrpcStatus(core_->Stream(**job, req->known(), SinkFor(ctx, writer)));
+  return ToGrpcStatus(core_->Stream(**job, *known, SinkFor(ctx, writer)));
 }
 
 grpc::Status BakeServiceImpl::WatchBake(grpc::ServerContext* ctx, const v1::WatchBakeRequest* req,
                                         grpc::ServerWriter<v1::BakeEvent>* writer) {
   absl::StatusOr<std::shared_ptr<Job>> job = core_->Find(req->job_id());
   if (!job.ok()) return ToGrpcStatus(job.status());
-  return ToGrpcStatus(core_->Stream(**job, req->known(), SinkFor(ctx, writer)));
+  const std::map<std::string, std::string> known(req->known().begin(), req->known().end());
+  return ToGrpcStatus(core_->Stream(**job, known, SinkFor(ctx, writer)));
 }
 
 grpc::Status BakeServiceImpl::CancelBake(grpc::ServerContext*, const v1::CancelBakeRequest* req,

@@ -26,8 +26,13 @@ struct BakeEventSink {
 };
 
 // Action key: SHA-256 over the revision, the deterministic bytes of the normalised settings
-// and the baker version, so any of the three changing misses the cache.
+// and the baker version, so any of the three changing misses the cache. settings.exact is part
+// of them: a revision has an exact key (exact = true) and an incremental one (exact = false,
+// docs/minpatch.md). A result that reused no lightmap is stored under both.
 std::string ActionKey(const std::string& revision, const BakeSettings& settings);
+
+// How far back through a revision's parents a bake looks for an earlier bake to start from.
+inline constexpr int kMaxBaseDepth = 64;
 
 class BakeCore {
  public:
@@ -42,15 +47,28 @@ class BakeCore {
   // True when the job was running and is now being cancelled.
   absl::StatusOr<bool> Cancel(const std::string& job_id);
 
+  // The request's `known` with the lightmaps of `known_revision`'s bake added (NOT_FOUND when
+  // that revision has no finished bake with the request's settings).
+  absl::StatusOr<std::map<std::string, std::string>> Known(const v1::BakeRequest& req);
+
   // Sends the latest progress, then (once finished OK) per model LightmapReady and its bytes
   // as LightmapChunks unless `known` already holds its digest, then Done. Returns the job's
   // final status (CANCELLED after CancelBake), or CANCELLED when the client goes away: the job
   // itself keeps running either way.
-  absl::Status Stream(const Job& job, const google::protobuf::Map<std::string, std::string>& known,
+  absl::Status Stream(const Job& job, const std::map<std::string, std::string>& known,
                       const BakeEventSink& sink);
 
  private:
   std::optional<v1::WorkerResult> CachedResult(const std::string& action_key);
+  // The request's settings with the server's defaults filled in (the memory budget).
+  absl::StatusOr<BakeSettings> Resolve(const v1::BakeSettings& wire);
+  // The finished bake of `revision` with `settings`: its incremental result, else its exact one
+  // (only the exact one with settings.exact).
+  std::optional<v1::WorkerResult> ResultOf(const std::string& revision, BakeSettings settings);
+  // The nearest ancestor of `revision` (its parent first, at most kMaxBaseDepth back) with a
+  // finished bake that left a bake record, for an incremental bake.
+  std::optional<v1::WorkerBase> FindBase(const std::string& scene_id, const std::string& revision,
+                                         const BakeSettings& settings);
   absl::StatusOr<std::shared_ptr<Job>> JobFromRecord(const JobRecord& rec);
   void Register(const std::shared_ptr<Job>& job, JobState state);
 

@@ -2,11 +2,13 @@
 
 namespace cloudgi {
 
-Job::Job(std::string id, std::string scene_id, std::string revision, std::string action_key)
+Job::Job(std::string id, std::string scene_id, std::string revision, std::string action_key,
+         std::string exact_key)
     : id_(std::move(id)),
       scene_id_(std::move(scene_id)),
       revision_(std::move(revision)),
-      action_key_(std::move(action_key)) {
+      action_key_(std::move(action_key)),
+      exact_key_(std::move(exact_key)) {
   state_.progress.set_stage("queued");
   state_.progress.set_eta_seconds(-1);
   state_.version = 1;

@@ -29,12 +29,16 @@ class Job {
     double wall_seconds = 0;
   };
 
-  Job(std::string id, std::string scene_id, std::string revision, std::string action_key);
+  // `action_key` is where the result goes in the action cache; an exact result (one that
+  // reused nothing) also goes under `exact_key` when that differs (bake_service.h).
+  Job(std::string id, std::string scene_id, std::string revision, std::string action_key,
+      std::string exact_key = "");
 
   const std::string& id() const { return id_; }
   const std::string& scene_id() const { return scene_id_; }
   const std::string& revision() const { return revision_; }
   const std::string& action_key() const { return action_key_; }
+  const std::string& exact_key() const { return exact_key_; }
 
   void SetProgress(const v1::Progress& p);
   // Final; later calls are ignored.
@@ -50,7 +54,7 @@ class Job {
   double Elapsed() const;
 
  private:
-  const std::string id_, scene_id_, revision_, action_key_;
+  const std::string id_, scene_id_, revision_, action_key_, exact_key_;
   const std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;

@@ -135,6 +135,11 @@ void JobRunner::Run(const std::shared_ptr<Job>& job, const v1::WorkerJob& work) 
     st = put.status();
     if (put.ok()) result_blob = *put;
     if (st.ok()) st = store_->db().PutAction(job->action_key(), result_blob);
+    // A result that reused nothing is exact: an --exact bake of the revision may have it too.
+    if (st.ok() && result->models_reused() == 0 && !job->exact_key().empty() &&
+        job->exact_key() != job->action_key()) {
+      st = store_->db().PutAction(job->exact_key(), result_blob);
+    }
   }
   absl::Status rec = Record(*job, st, result_blob);
   if (!rec.ok())

@@ -1,6 +1,7 @@
 #include "server/worker/worker.h"
 
 #include <chrono>
+#include <map>
 
 #include "absl/strings/str_cat.h"
 #include "common/image_io.h"
@@ -78,6 +79,86 @@ absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job
   return input;
 }
 
+SceneChanges DiffRevisions(const std::vector<v1::Entity>& before, const Scene& before_scene,
+                           const std::vector<v1::Entity>& after, const Scene& after_scene) {
+  std::map<std::string, std::pair<std::string, std::string>> bytes;  // key -> (before, after)
+  for (const v1::Entity& e : before) bytes[EntityKey(RefOf(e))].first = DeterministicBytes(e);
+  for (const v1::Entity& e : after) bytes[EntityKey(RefOf(e))].second = DeterministicBytes(e);
+  SceneChanges changes;
+  for (const auto& [key, pair] : bytes) {
+    if (pair.first == pair.second) continue;
+    const v1::EntityRef ref = [&] {
+      for (const auto* list : {&after, &before}) {
+        for (const v1::Entity& e : *list) {
+          if (EntityKey(RefOf(e)) == key) return RefOf(e);
+        }
+      }
+      return v1::EntityRef();
+    }();
+    switch (ref.kind()) {
+      case v1::EntityRef::KIND_MODEL:
+        changes.models.insert(ref.id());
+        break;
+      case v1::EntityRef::KIND_LIGHT:
+        changes.lights.insert(ref.id());
+        break;
+      case v1::EntityRef::KIND_MATERIAL:
+        for (const Scene* s : {&before_scene, &after_scene}) {
+          for (const auto& [id, model] : s->models) {
+            for (const std::string& m : model.material_ids) {
+              if (m == ref.id()) changes.models.insert(id);
+            }
+          }
+        }
+        break;
+      default:
+        changes.environment = true;
+        break;
+    }
+  }
+  return changes;
+}
+
+std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, const Scene& scene,
+                                     std::string* why) {
+  if (!job.has_base()) return std::nullopt;
+  const v1::WorkerBase& b = job.base();
+  const std::vector<v1::Entity> before(b.entities().begin(), b.entities().end());
+  absl::StatusOr<Scene> before_scene = EntitiesToScene(before);
+  if (!before_scene.ok()) {
+    *why = absl::StrCat("base revision ", b.revision(), ": ", before_scene.status().message());
+    return std::nullopt;
+  }
+  absl::StatusOr<std::string> bytes = cas.ReadAll(b.result().record().hash(), kMaxJobFileBytes);
+  absl::StatusOr<BakeRecord> record =
+      bytes.ok() ? DecodeBakeRecord(*bytes) : absl::StatusOr<BakeRecord>(bytes.status());
+  if (!record.ok()) {
+    *why = absl::StrCat("bake record of revision ", b.revision(), ": ", record.status().message());
+    return std::nullopt;
+  }
+  BakeBase base;
+  base.revision = b.revision();
+  base.changes =
+      DiffRevisions(before, *before_scene,
+                    std::vector<v1::Entity>(job.entities().begin(), job.entities().end()), scene);
+  base.scene = *std::move(before_scene);
+  base.record = *std::move(record);
+  std::map<std::string, Digest> digests;
+  for (const v1::WorkerLightmap& lm : b.result().lightmaps()) {
+    digests[lm.model_id()] = FromProto(lm.digest());
+  }
+  base.lightmap = [&cas, digests](const std::string& id) -> absl::StatusOr<Lightmap> {
+    auto it = digests.find(id);
+    if (it == digests.end()) {
+      return absl::NotFoundError(absl::StrCat("model '", id, "': no lightmap in the base bake"));
+    }
+    const std::string what = absl::StrCat("model '", id, "' base lightmap");
+    ASSIGN_OR_RETURN(std::string blob, ReadBlobFor(cas, it->second, kMaxMeshBlobBytes, what));
+    return DecodeLightmap(blob, id);
+  };
+  return base;
+}
+
 absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
   const auto start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(std::unique_ptr<Cas> cas, Cas::Open(args.store_dir));
@@ -94,19 +175,41 @@ absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
   };
   report(0.0, "load", "reading meshes and textures");
   ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(*cas, job));
+  std::string why;
+  const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why);
+  if (!why.empty()) report(0.0, "load", absl::StrCat("full bake: ", why));
+  input.base = base ? &*base : nullptr;
   ASSIGN_OR_RETURN(BakeOutput output, Bake(input, [&](const BakeProgress& p) {
                      report(p.fraction, p.stage, p.message, p.tiles_done, p.tiles_total);
                    }));
   report(1.0, "store", "writing lightmaps");
-  v1::WorkerResult result;
+  // Every model in scene (id) order: the baked ones, and the base's entries of the reused ones.
+  std::map<std::string, v1::WorkerLightmap> lightmaps;
   for (const Lightmap& lm : output.lightmaps) {
     ASSIGN_OR_RETURN(Digest d, cas->Put(EncodeLightmap(lm)));
-    v1::WorkerLightmap* out = result.add_lightmaps();
-    out->set_model_id(lm.model_id);
-    *out->mutable_digest() = ToProto(d);
-    out->set_width(lm.width);
-    out->set_height(lm.height);
+    v1::WorkerLightmap& out = lightmaps[lm.model_id];
+    out.set_model_id(lm.model_id);
+    *out.mutable_digest() = ToProto(d);
+    out.set_width(lm.width);
+    out.set_height(lm.height);
   }
+  for (const ReusedLightmap& r : output.reused) {
+    for (const v1::WorkerLightmap& lm : job.base().result().lightmaps()) {
+      if (lm.model_id() != r.model_id) continue;
+      v1::WorkerLightmap& out = lightmaps[r.model_id];
+      out = lm;
+      out.set_reused(true);
+      out.set_reused_from(r.baked_in);
+      out.set_reuse_bound(r.bound);
+    }
+  }
+  v1::WorkerResult result;
+  for (auto& [id, lm] : lightmaps) *result.add_lightmaps() = std::move(lm);
+  ASSIGN_OR_RETURN(const Digest record, cas->Put(EncodeBakeRecord(output.record)));
+  *result.mutable_record() = ToProto(record);
+  result.set_base_revision(output.base_revision);
+  result.set_models_rebaked(static_cast<int32_t>(output.lightmaps.size()));
+  result.set_models_reused(static_cast<int32_t>(output.reused.size()));
   for (const BakeWarning& w : output.warnings) {
     v1::WorkerWarning* out = result.add_warnings();
     out->set_entity_id(w.entity_id);

@@ -6,7 +6,9 @@
 #define CLOUDGI_SERVER_WORKER_WORKER_H_
 
 #include <cstdio>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -27,6 +29,16 @@ absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv);
 
 // Loads every mesh and texture the scene references (errors name the model/material).
 absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job);
+
+// The entities that differ between two revisions, for an incremental bake: a material's edit
+// counts as an edit of every model that uses it in either revision.
+SceneChanges DiffRevisions(const std::vector<v1::Entity>& before, const Scene& before_scene,
+                           const std::vector<v1::Entity>& after, const Scene& after_scene);
+
+// The job's base as the baker needs it; nullopt (a full bake, with the reason in `*why`) when
+// its revision or record cannot be read.
+std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, const Scene& scene,
+                                     std::string* why);
 
 // Runs the whole job; the result file exists only when this returns OK.
 absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out);

@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 
 #include <chrono>
+#include <glm/gtc/matrix_transform.hpp>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -291,6 +292,84 @@ TEST_F(BakeServiceTest, RealBakeIsVerifiedCachedAndSkipsKnownLightmaps) {
   BakeRun after = Collect(rreader.get());
   ASSERT_TRUE(after.status.ok()) << after.status.error_message();
   EXPECT_EQ(after.bytes["Quad"], bytes);
+}
+
+// Two quads 20 m apart, each under its own lamp of 3 m range: moving one lamp re-bakes its quad
+// and reuses the other's lightmap (issue 6), with both action keys and known_revision at work.
+TEST_F(BakeServiceTest, AnEditRebakesIncrementallyFromTheParentRevisionsBake) {
+  server_ = testing::TestServer::Start(options_);
+  blobs_ = v1::BlobService::NewStub(server_->channel());
+  bake_ = v1::BakeService::NewStub(server_->channel());
+  auto scenes = v1::SceneService::NewStub(server_->channel());
+  const std::string mesh = EncodeMesh(testing::QuadMesh());
+  ASSERT_TRUE(testing::UploadBlob(*blobs_, mesh).ok());
+  Scene scene = testing::QuadScene(DigestOf(mesh), glm::vec3(0, 1, 0), kI);
+  scene.lights["Bulb"].range = 3;
+  Model far = scene.models["Quad"];
+  far.id = "Far";
+  far.world = glm::translate(glm::mat4(1.0f), glm::vec3(20, 0, 0));
+  scene.models[far.id] = far;
+  Light far_bulb = scene.lights["Bulb"];
+  far_bulb.id = "FarBulb";
+  far_bulb.position = glm::vec3(20, 1, 0);
+  scene.lights[far_bulb.id] = far_bulb;
+  const auto apply = [&](const v1::ScenePatch& patch) {
+    grpc::ClientContext ctx;
+    v1::ApplyPatchResponse resp;
+    const grpc::Status st = scenes->ApplyPatch(&ctx, patch, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.revision();
+  };
+  const std::string r0 = apply(testing::FullPatch("room", "", scene));
+  BakeRun first = Bake(Request(r0));
+  ASSERT_TRUE(first.status.ok()) << first.status.error_message();
+  ASSERT_EQ(first.ready.size(), 2u);
+  EXPECT_EQ(first.done->stats().models_reused(), 0);
+
+  scene.lights["FarBulb"].position = glm::vec3(20.5f, 1, 0);
+  v1::ScenePatch patch = testing::FullPatch("room", r0, scene);
+  patch.clear_upserts();
+  for (v1::Entity& e : SceneToEntities(scene)) {
+    if (e.has_light() && e.light().id() == "FarBulb") *patch.add_upserts() = e;
+  }
+  const std::string r1 = apply(patch);
+  BakeRun second = Bake(Request(r1));
+  ASSERT_TRUE(second.status.ok()) << second.status.error_message();
+  EXPECT_EQ(second.done->stats().base_revision(), r0);
+  EXPECT_EQ(second.done->stats().models_rebaked(), 1);
+  EXPECT_EQ(second.done->stats().models_reused(), 1);
+  EXPECT_TRUE(second.ready["Quad"].reused());
+  EXPECT_EQ(second.ready["Quad"].reused_from(), r0);
+  EXPECT_EQ(second.bytes["Quad"], first.bytes["Quad"]) << "a reused lightmap keeps its bytes";
+  EXPECT_FALSE(second.ready["Far"].reused());
+  EXPECT_NE(second.bytes["Far"], first.bytes["Far"]);
+
+  BakeRun again = Bake(Request(r1));
+  EXPECT_TRUE(again.done->stats().cached()) << "the incremental result is cached for r1";
+
+  // --exact has its own key: a full bake, whose lightmaps here equal the incremental ones (the
+  // lamps' ranges keep them apart and there is no indirect light).
+  v1::BakeRequest exact = Request(r1);
+  exact.mutable_settings()->set_exact(true);
+  BakeRun full = Bake(exact);
+  ASSERT_TRUE(full.status.ok()) << full.status.error_message();
+  EXPECT_FALSE(full.done->stats().cached());
+  EXPECT_EQ(full.done->stats().models_reused(), 0);
+  EXPECT_EQ(full.bytes["Quad"], first.bytes["Quad"]);
+  EXPECT_EQ(full.bytes["Far"], second.bytes["Far"]);
+
+  // known_revision: the lightmaps of r0's bake count as held.
+  v1::BakeRequest known = Request(r1);
+  known.set_known_revision(r0);
+  BakeRun delta = Bake(known);
+  ASSERT_TRUE(delta.status.ok()) << delta.status.error_message();
+  EXPECT_TRUE(delta.ready["Quad"].unchanged());
+  EXPECT_EQ(delta.ready["Quad"].known_digest(), first.ready["Quad"].digest().hash());
+  EXPECT_FALSE(delta.ready["Far"].unchanged());
+  EXPECT_EQ(delta.ready["Far"].known_digest(), first.ready["Far"].digest().hash());
+  EXPECT_EQ(delta.done->stats().lightmaps_sent(), 1);
+  known.set_known_revision(std::string(64, 'a'));
+  EXPECT_EQ(Bake(known).status.error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
 }  // namespace

@@ -189,12 +189,10 @@ absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, cons
 
 // The tiled, CPU-cached shadow map of every sun that casts shadows (design §4.3). The cache
 // budget is shared equally by the bake's suns; a sun whose map had to be coarsened says so.
-absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, const Passes& passes,
-                                                     const BakeInput& input,
-                                                     const CasterGeometry& casters,
-                                                     const std::vector<ModelExtent>& extents,
-                                                     int64_t cache_bytes, bool on_disk,
-                                                     std::vector<BakeWarning>* warnings) {
+absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(
+    const gpu::Context& ctx, const Passes& passes, const BakeInput& input,
+    const CasterGeometry& casters, const std::vector<ModelExtent>& extents, int64_t cache_bytes,
+    bool on_disk, const std::vector<Bounds>* only, std::vector<BakeWarning>* warnings) {
   std::vector<SunShadowPlan> plans;
   int64_t suns = 0;
   for (const auto& [id, light] : input.scene.lights) {
@@ -219,7 +217,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(const gpu::Context& ctx, co
   if (plans.empty()) return maps;
   for (const SunShadowPlan& plan : plans) {
     ASSIGN_OR_RETURN(SunShadowMap map,
-                     passes.sun.Render(ctx, passes.shadow, casters, plan, on_disk));
+                     passes.sun.Render(ctx, passes.shadow, casters, plan, on_disk, only));
     maps.push_back(std::move(map));
   }
   return maps;
@@ -255,7 +253,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     reuse = PlanDirectReach(input.scene, bounds, *base, plan.margin);
     if (!reuse->full.empty()) full_reason = reuse->full, reuse.reset();
   }
-  std::vector<Tile> tiles = reuse ? TilesToRebake(plan, bounds, reuse->rebake) : plan.tiles;
+  std::vector<Tile> tiles = reuse ? TilesToRebake(plan, reuse->rebake) : plan.tiles;
   // Every event carries the tiles finished so far (a tiled bake's progress per tile).
   int tiles_done = 0;
   int tiles_total = plan.tiled || reuse ? static_cast<int>(tiles.size()) : 0;
@@ -321,9 +319,19 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   if (!scoped) {
     ASSIGN_OR_RETURN(whole, render_shadows(nullptr));
   }
-  ASSIGN_OR_RETURN(const std::vector<SunShadowMap> suns,
+  // An incremental bake renders only the parts of the sun maps its re-baked models read.
+  const auto bounds_of = [&](const std::vector<bool>& which) {
+    std::vector<Bounds> of;
+    for (size_t i = 0; i < which.size(); ++i) {
+      if (which[i]) of.push_back(bounds[i]);
+    }
+    return of;
+  };
+  const std::vector<Bounds> first_receivers =
+      reuse ? bounds_of(reuse->rebake) : std::vector<Bounds>();
+  ASSIGN_OR_RETURN(std::vector<SunShadowMap> suns,
                    RenderSuns(ctx, passes, input, casters, extents, plan.sun_cache_bytes,
-                              plan.sun_on_disk, &out.warnings));
+                              plan.sun_on_disk, reuse ? &first_receivers : nullptr, &out.warnings));
   if (progress) {
     std::string lights;
     for (size_t i = 0; whole && i < whole->maps.size(); ++i) {
@@ -454,7 +462,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       round2[i] = !reuse->rebake[i] && bound[i] > input.settings.reuse_threshold;
     }
     if (std::count(round2.begin(), round2.end(), true) > 0) {
-      const std::vector<Tile> more = TilesToRebake(plan, bounds, round2);
+      const std::vector<Tile> more = TilesToRebake(plan, round2);
       tiles_total += static_cast<int>(more.size());
       for (const Tile& tile : more) to_bake += tile.owned.size();
       if (progress) {
@@ -462,6 +470,10 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                   absl::StrCat(std::count(round2.begin(), round2.end(), true),
                                " more models over the indirect-change threshold of ",
                                input.settings.reuse_threshold)});
+      }
+      for (SunShadowMap& sun : suns) {
+        RETURN_IF_ERROR(
+            passes.sun.RenderRegions(ctx, passes.shadow, casters, sun, bounds_of(round2)));
       }
       for (size_t i = 0; i < count; ++i) fresh[i] = reuse->rebake[i];
       far = FarFieldFromRecord(input.scene, base->record, now, fresh, {});

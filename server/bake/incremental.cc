@@ -149,57 +149,69 @@ ReusePlan PlanDirectReach(const Scene& scene, const std::vector<Bounds>& bounds,
 std::vector<double> IndirectChangeBound(const Scene& scene, const std::vector<Bounds>& bounds,
                                         const BakeBase& base, const ReusePlan& plan,
                                         const BakeRecord& now) {
-  // Every changed surfel, as its earlier and its new self: a moved surfel's light reaches a
-  // receiver at distance d changed by at most (|ΔΦ| + Φ·min(2, 4δ/d + |Δn|)) / (π·d²), where
-  // Φ = A·B (lm, the largest channel of the B the last gather saw), δ the distance it moved and
-  // |Δn| its normal's turn: 1/d² changes by at most 2δ/d of itself, each of the two cosines by
-  // δ/d, and the source cosine by |Δn|; the cap of 2 is the old plus the new contribution, the
-  // bound for surfels that do not pair up (a new mesh). Visibility changes are not bounded here:
-  // the shadow volumes of round 1 hold the direct ones; bounced ones are second order.
+  // Every changed surfel, as its earlier and its new self (positions p, normals n, powers
+  // Φ = A·B in lm, the largest channel). Its light at a receiver box at distance d changes by
+  // at most (c·|ΔΦ| + max Φ · min(2c, 4δ/d + |Δn|)) / (π·d²): c bounds the source cosine
+  // towards the box (0 for a box wholly behind the surfel), 1/d² changes by at most 2δ/d of
+  // itself for a move δ, each cosine by δ/d, and the source cosine by the normal's turn |Δn|;
+  // 2c is the old plus the new contribution, the bound for surfels that do not pair up (a new
+  // mesh). The receiver's cosine and visibility are taken as 1.
+  // The edited models count with the B of the last bounce (all their light); the models re-baked
+  // in place with the change of B₀ = emission + ρ·E_direct only (a moved shadow): their later
+  // bounces differ from the earlier bake's also by the far field's approximation, which is not
+  // a change of the scene. The light a change starts bounces on: the sum is scaled by
+  // 1 / (1 − ρ̄), ρ̄ the scene's mean albedo (area-weighted, largest channel).
   struct Source {
-    glm::vec3 before, after;  // positions
-    float phi_before, phi_after, turn;
+    glm::vec3 p0, p1, n0, n1;
+    float phi0, phi1;
   };
   std::vector<Source> sources;
-  const auto power = [](const RecordedModel& m, size_t s) {
-    return m.hidden[s] ? 0.0f : m.surfels[s].area * MaxChannel(m.radiosity.back()[s]);
+  const auto power = [](const RecordedModel& m, size_t s, bool first) {
+    const std::vector<glm::vec3>& b = first ? m.radiosity.front() : m.radiosity.back();
+    return m.hidden[s] ? 0.0f : m.surfels[s].area * MaxChannel(b[s]);
   };
-  const auto add_all = [&](const RecordedModel& m) {  // unpaired: Φ on one side only
-    for (size_t s = 0; !m.radiosity.empty() && s < m.surfels.size(); ++s) {
-      sources.push_back({m.surfels[s].position, m.surfels[s].position, power(m, s), 0.0f, 0.0f});
-    }
-  };
-  const auto add_change = [&](const RecordedModel* before, const RecordedModel* after) {
-    if (before && after && before->surfels.size() == after->surfels.size() &&
-        before->radiosity.size() == after->radiosity.size() && !after->radiosity.empty()) {
+  const auto add_change = [&](const RecordedModel* before, const RecordedModel* after, bool first) {
+    if (before && before->radiosity.empty()) before = nullptr;
+    if (after && after->radiosity.empty()) after = nullptr;
+    if (before && after && before->surfels.size() == after->surfels.size()) {
       for (size_t s = 0; s < after->surfels.size(); ++s) {
         const Surfel &a = before->surfels[s], &b = after->surfels[s];
-        const Source src{a.position, b.position, power(*before, s), power(*after, s),
-                         glm::length(b.normal - a.normal)};
-        if (src.phi_before != src.phi_after || src.before != src.after || src.turn > 0) {
-          sources.push_back(src);
-        }
+        const Source src{a.position,
+                         b.position,
+                         a.normal,
+                         b.normal,
+                         power(*before, s, first),
+                         power(*after, s, first)};
+        if (src.phi0 != src.phi1 || src.p0 != src.p1 || src.n0 != src.n1) sources.push_back(src);
       }
       return;
     }
-    if (before) add_all(*before);
-    if (after) add_all(*after);
+    for (const RecordedModel* m : {before, after}) {  // unpaired: Φ on one side only
+      for (size_t s = 0; m && s < m->surfels.size(); ++s) {
+        const Surfel& x = m->surfels[s];
+        sources.push_back({x.position, x.position, x.normal, x.normal, power(*m, s, first), 0.0f});
+      }
+    }
   };
   const auto find = [](const BakeRecord& r, const std::string& id) -> const RecordedModel* {
     auto it = r.models.find(id);
     return it == r.models.end() ? nullptr : &it->second;
   };
   for (const std::string& id : base.changes.models) {
-    add_change(find(base.record, id), find(now, id));
+    add_change(find(base.record, id), find(now, id), /*first=*/false);
   }
-  for (const auto& [id, m] : now.models) {  // re-baked in place: the change of each surfel
-    if (!base.changes.models.count(id)) add_change(find(base.record, id), &m);
+  for (const auto& [id, m] : now.models) {
+    if (!base.changes.models.count(id)) add_change(find(base.record, id), &m, /*first=*/true);
   }
-  // A model darker than 1% of the scene's mean is held to that floor, so an unlit corner is not
-  // re-baked for every change anywhere.
-  double mean = 0;
-  for (const auto& [id, m] : base.record.models) mean += m.mean_irradiance;
+  // The mean albedo, and the floor of a model's mean irradiance: a model darker than 1% of the
+  // scene's mean is held to that, so an unlit corner is not re-baked for every change anywhere.
+  double albedo = 0, area = 0, mean = 0;
+  for (const auto& [id, m] : base.record.models) {
+    mean += m.mean_irradiance;
+    for (const Surfel& x : m.surfels) albedo += x.area * MaxChannel(x.albedo), area += x.area;
+  }
   if (!base.record.models.empty()) mean /= static_cast<double>(base.record.models.size());
+  const double bounce = 1.0 / (1.0 - std::min(0.9, area > 0 ? albedo / area : 0.0));
   const double floor = std::max(1e-6, 0.01 * mean);
   std::vector<double> out(scene.models.size(), 0.0);
   size_t i = 0;
@@ -207,19 +219,32 @@ std::vector<double> IndirectChangeBound(const Scene& scene, const std::vector<Bo
     const size_t k = i++;
     if (plan.rebake[k]) continue;
     const RecordedModel& rec = base.record.models.at(id);  // PlanDirectReach re-bakes the rest
+    const Bounds& box = bounds[k];
+    glm::vec3 corners[8];
+    for (int c = 0; c < 8; ++c) {
+      corners[c] = glm::vec3(c & 1 ? box.hi.x : box.lo.x, c & 2 ? box.hi.y : box.lo.y,
+                             c & 4 ? box.hi.z : box.lo.z);
+    }
+    // Largest n·(q − p) over the box (a linear function: at a corner) over the nearest distance.
+    const auto cosine = [&](const glm::vec3& p, const glm::vec3& n, float d) {
+      float reach = 0;
+      for (const glm::vec3& q : corners) reach = std::max(reach, glm::dot(n, q - p));
+      return std::min(1.0f, reach / d);
+    };
     double e = 0;
     for (const Source& s : sources) {
-      const float d =
-          std::min(DistanceToBox(s.before, bounds[k]), DistanceToBox(s.after, bounds[k]));
+      const float d = std::min(DistanceToBox(s.p0, box), DistanceToBox(s.p1, box));
       if (!(d > 1e-3f)) {
         e = INFINITY;
         break;
       }
-      const float moved = std::min(2.0f, 4.0f * glm::length(s.after - s.before) / d + s.turn);
-      e += (std::abs(s.phi_after - s.phi_before) + std::max(s.phi_before, s.phi_after) * moved) /
+      const float c = std::max(cosine(s.p0, s.n0, d), cosine(s.p1, s.n1, d));
+      if (!(c > 0)) continue;
+      const float moved = 4.0f * glm::length(s.p1 - s.p0) / d + glm::length(s.n1 - s.n0);
+      e += (c * std::abs(s.phi1 - s.phi0) + std::max(s.phi0, s.phi1) * std::min(2 * c, moved)) /
            (kPi * d * d);
     }
-    out[k] = rec.reuse_bound + e / std::max(rec.mean_irradiance, floor);
+    out[k] = rec.reuse_bound + bounce * e / std::max(rec.mean_irradiance, floor);
   }
   return out;
 }
@@ -233,34 +258,20 @@ double MeanIrradiance(const Lightmap& lm) {
   return kPi * sum / (static_cast<double>(lm.width) * lm.height);
 }
 
-std::vector<Tile> TilesToRebake(const BakePlan& plan, const std::vector<Bounds>& bounds,
-                                const std::vector<bool>& rebake) {
+std::vector<Tile> TilesToRebake(const BakePlan& plan, const std::vector<bool>& rebake) {
   std::vector<Tile> out;
-  if (plan.tiled) {
-    for (const Tile& tile : plan.tiles) {
-      Tile t = tile;
-      t.owned.clear();
-      for (const size_t m : tile.owned) {
-        if (rebake[m]) t.owned.push_back(m);
-      }
-      if (!t.owned.empty()) out.push_back(std::move(t));
+  const std::vector<Tile> whole = {Tile{}};  // untiled: one tile of every re-baked model
+  for (const Tile& tile : plan.tiled ? plan.tiles : whole) {
+    Tile t = tile;
+    t.owned.clear();
+    for (size_t m = 0; m < rebake.size(); ++m) {
+      const bool in_tile =
+          !plan.tiled || std::find(tile.owned.begin(), tile.owned.end(), m) != tile.owned.end();
+      if (in_tile && rebake[m]) t.owned.push_back(m);
     }
-    return out;
+    t.nearby = t.owned;
+    if (!t.owned.empty()) out.push_back(std::move(t));
   }
-  Tile t;
-  for (size_t m = 0; m < rebake.size(); ++m) {
-    if (rebake[m]) t.owned.push_back(m);
-  }
-  if (t.owned.empty()) return out;
-  for (size_t m = 0; m < bounds.size(); ++m) {
-    for (const size_t o : t.owned) {
-      if (Overlap(bounds[m], Expand(bounds[o], plan.margin))) {
-        t.nearby.push_back(m);
-        break;
-      }
-    }
-  }
-  out.push_back(std::move(t));
   return out;
 }
 

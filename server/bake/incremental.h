@@ -58,10 +58,11 @@ std::vector<double> IndirectChangeBound(const Scene& scene, const std::vector<Bo
 double MeanIrradiance(const Lightmap& lm);
 
 // The tiles that bake the models with `rebake` set: tiled plans keep their grid (each tile's
-// owned models narrowed to those), untiled ones get one tile of them with the models within
-// plan.margin of any of them as its nearby fine geometry.
-std::vector<Tile> TilesToRebake(const BakePlan& plan, const std::vector<Bounds>& bounds,
-                                const std::vector<bool>& rebake);
+// owned models narrowed to those), untiled ones get one tile of them. A tile's fine surfels are
+// those of its re-baked models only: every other model's recorded surfels, at full resolution
+// near the tile and merged into clusters further off (far_field.h), stand for the rest of the
+// world with the radiosity each bounce saw in the earlier bake.
+std::vector<Tile> TilesToRebake(const BakePlan& plan, const std::vector<bool>& rebake);
 
 // The far field of an incremental round, in the scene's model order: the entries of `now` for
 // the models with `fresh` set, else the earlier bake's, leaving out models in `stale` (edited:

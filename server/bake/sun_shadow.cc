@@ -255,47 +255,85 @@ absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
   return absl::OkStatus();
 }
 
-absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
-                                                   const ShadowMapPass& shadow,
-                                                   const CasterGeometry& casters,
-                                                   const SunShadowPlan& plan, bool on_disk) const {
-  SunShadowMap map;
-  map.plan = plan;
-  ASSIGN_OR_RETURN(map.depth, DepthStore::Create(plan.width, plan.height, on_disk));
-  const int tile = SunTileSize();
+absl::Status SunShadowPass::RenderRect(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                                       const CasterGeometry& casters, SunShadowMap& map, int x0,
+                                       int y0, int w, int h) const {
+  const SunShadowPlan& plan = map.plan;
   ShadowMetric metric;
   metric.origin = glm::vec3(glm::dvec3(plan.forward) * plan.depth_origin);
   metric.far_distance = static_cast<float>(plan.depth_range);
   metric.planar = true;
   metric.sun_direction = plan.forward;
-  std::vector<float> texels;
+  const uint32_t uw = static_cast<uint32_t>(w), uh = static_cast<uint32_t>(h);
+  ASSIGN_OR_RETURN(
+      const gpu::Image distance,
+      gpu::Image::Create(ctx, uw, uh, VK_FORMAT_R32_SFLOAT,
+                         VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
+  ASSIGN_OR_RETURN(const gpu::Image depth,
+                   gpu::Image::Create(ctx, uw, uh, VK_FORMAT_D32_SFLOAT,
+                                      VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
+  const std::vector<ShadowFace> faces = {{TileViewProj(plan, x0, y0, w, h), 0, 0, uw, uh}};
+  const std::string what =
+      absl::StrCat("sun shadow tile ", x0, ",", y0, " of light '", plan.light_id, "'");
+  RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {
+    shadow.RecordFaces(cmd, faces, metric, casters, plan.casters, distance, depth);
+  }));
+  std::vector<float> texels(static_cast<size_t>(w) * h);
+  RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
+                                     VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
+                                     texels.size() * sizeof(float)));
+  return map.depth.Write(x0, y0, w, h, texels.data());
+}
+
+absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
+                                                   const ShadowMapPass& shadow,
+                                                   const CasterGeometry& casters,
+                                                   const SunShadowPlan& plan, bool on_disk,
+                                                   const std::vector<Bounds>* only) const {
+  SunShadowMap map;
+  map.plan = plan;
+  ASSIGN_OR_RETURN(map.depth, DepthStore::Create(plan.width, plan.height, on_disk));
+  if (only) {
+    const int b = kSunRegionBlock;
+    map.rendered.assign(static_cast<size_t>((plan.width + b - 1) / b) * ((plan.height + b - 1) / b),
+                        false);
+    RETURN_IF_ERROR(RenderRegions(ctx, shadow, casters, map, *only));
+    return map;
+  }
+  const int tile = SunTileSize();
   for (int y0 = 0; y0 < plan.height; y0 += tile) {
     for (int x0 = 0; x0 < plan.width; x0 += tile) {
-      const uint32_t w = static_cast<uint32_t>(std::min(tile, plan.width - x0));
-      const uint32_t h = static_cast<uint32_t>(std::min(tile, plan.height - y0));
-      ASSIGN_OR_RETURN(const gpu::Image distance,
-                       gpu::Image::Create(
-                           ctx, w, h, VK_FORMAT_R32_SFLOAT,
-                           VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
-      ASSIGN_OR_RETURN(const gpu::Image depth,
-                       gpu::Image::Create(ctx, w, h, VK_FORMAT_D32_SFLOAT,
-                                          VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
-      const std::vector<ShadowFace> faces = {
-          {TileViewProj(plan, x0, y0, static_cast<int>(w), static_cast<int>(h)), 0, 0, w, h}};
-      const std::string what =
-          absl::StrCat("sun shadow tile ", x0, ",", y0, " of light '", plan.light_id, "'");
-      RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {
-        shadow.RecordFaces(cmd, faces, metric, casters, plan.casters, distance, depth);
-      }));
-      texels.resize(static_cast<size_t>(w) * h);
-      RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
-                                         VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
-                                         texels.size() * sizeof(float)));
-      RETURN_IF_ERROR(
-          map.depth.Write(x0, y0, static_cast<int>(w), static_cast<int>(h), texels.data()));
+      RETURN_IF_ERROR(RenderRect(ctx, shadow, casters, map, x0, y0, std::min(tile, plan.width - x0),
+                                 std::min(tile, plan.height - y0)));
     }
   }
   return map;
+}
+
+absl::Status SunShadowPass::RenderRegions(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                                          const CasterGeometry& casters, SunShadowMap& map,
+                                          const std::vector<Bounds>& receivers) const {
+  const SunShadowPlan& p = map.plan;
+  if (map.rendered.empty() || p.width <= 0) return absl::OkStatus();  // a whole map
+  const int b = kSunRegionBlock, bw = (p.width + b - 1) / b;
+  std::vector<bool> wanted(map.rendered.size(), false);
+  for (const Bounds& bounds : receivers) {
+    for (const Chunk& c : ChunksFor(p, bounds)) {  // the texels a mask uploads
+      for (int by = c.region.y / b; by <= (c.region.y + c.region.w - 1) / b; ++by) {
+        for (int bx = c.region.x / b; bx <= (c.region.x + c.region.z - 1) / b; ++bx) {
+          wanted[static_cast<size_t>(by) * bw + bx] = true;
+        }
+      }
+    }
+  }
+  for (size_t i = 0; i < wanted.size(); ++i) {
+    if (!wanted[i] || map.rendered[i]) continue;
+    const int x0 = static_cast<int>(i % bw) * b, y0 = static_cast<int>(i / bw) * b;
+    RETURN_IF_ERROR(RenderRect(ctx, shadow, casters, map, x0, y0, std::min(b, p.width - x0),
+                               std::min(b, p.height - y0)));
+    map.rendered[i] = true;
+  }
+  return absl::OkStatus();
 }
 
 absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::string_view what,

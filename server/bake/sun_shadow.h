@@ -92,9 +92,15 @@ class DepthStore {
   int fd_ = -1;
 };
 
+// Side (texels) of the blocks a partial map is rendered in (an incremental bake renders only
+// what its re-baked models' masks read).
+inline constexpr int kSunRegionBlock = 512;
+
 struct SunShadowMap {
   SunShadowPlan plan;
   DepthStore depth;
+  // Partial maps: per kSunRegionBlock² block (row-major), whether it is rendered; empty = all.
+  std::vector<bool> rendered;
 };
 
 // Renders planned sun maps tile by tile into CPU caches, and computes shadow masks from them.
@@ -104,9 +110,16 @@ class SunShadowPass {
 
   // Tiles of SunTileSize()^2 rendered with `shadow`'s pipeline from `casters`, into a
   // DepthStore in memory or (`on_disk`) in a temporary file.
+  // With `only`: just the blocks that the masks of receivers with these world bounds read
+  // (RenderRegions adds more later); the rest stays "no caster" and must not be read.
   absl::StatusOr<SunShadowMap> Render(const gpu::Context& ctx, const ShadowMapPass& shadow,
                                       const CasterGeometry& casters, const SunShadowPlan& plan,
-                                      bool on_disk = false) const;
+                                      bool on_disk = false,
+                                      const std::vector<Bounds>* only = nullptr) const;
+  // Renders the blocks of a partial `map` that the masks of `receivers` read and it lacks.
+  absl::Status RenderRegions(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                             const CasterGeometry& casters, SunShadowMap& map,
+                             const std::vector<Bounds>& receivers) const;
 
   // The visibility of the sun for every G-buffer sample of one model: R32F, gbuffer size,
   // GENERAL after (1 where the sample is uncovered or outside the map). `bounds` = the model's
@@ -117,6 +130,11 @@ class SunShadowPass {
 
  private:
   gpu::DescriptorSetLayout layout_;
+  // Renders texels [x0, x0 + w) x [y0, y0 + h) of `map` (at most one SunTileSize() tile).
+  absl::Status RenderRect(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                          const CasterGeometry& casters, SunShadowMap& map, int x0, int y0, int w,
+                          int h) const;
+
   gpu::ShaderModule shader_;
   gpu::ComputePipeline pipeline_;
   gpu::Sampler sampler_;

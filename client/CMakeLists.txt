@@ -4,6 +4,7 @@ add_library(cloudgi_client STATIC
   client_bake.cc
   client_sync.cc
   file_names.cc
+  minpatch.cc
   output_files.cc
   preview.cc
   progress.cc

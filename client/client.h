@@ -10,6 +10,8 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
+#include <set>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -43,9 +45,62 @@ struct BakeResult {
   int files_written = 0;                      // EXRs (re)written
   int files_kept = 0;                         // EXRs left untouched (same digest)
   v1::BakeStats stats;                        // as the server reports them
+  std::string job_id;
+  int reattaches = 0;  // WatchBake re-attaches after the stream broke
 };
 
 using ProgressFn = std::function<void(const ProgressUpdate&)>;
+
+// One bake's lightmaps as its event stream delivers them: each LightmapReady and its chunks,
+// verified against the announced digest, kept across re-attaches (Client::StreamBake).
+class LightmapCollector {
+ public:
+  struct Received {
+    v1::LightmapReady ready;
+    std::optional<Lightmap> lightmap;  // empty when `ready.unchanged()`: the known copy holds
+  };
+
+  // `models`: the ids the bake must return. `known`: model id -> digest hash of the lightmap
+  // the caller holds, which the server then does not send. `known_revision`: the request names
+  // one, so the caller also holds what the server reports as `known_digest`.
+  LightmapCollector(std::set<std::string> models, std::map<std::string, std::string> known,
+                    bool known_revision = false);
+
+  // What the client holds now, to send as `known`: the caller's lightmaps overlaid by those
+  // received so far.
+  std::map<std::string, std::string> Known() const;
+  absl::Status OnEvent(const v1::BakeEvent& ev, const ProgressFn& progress);
+  // The stream broke: a lightmap whose chunks were cut is dropped, to be received again.
+  void Interrupted() { pending_.reset(); }
+  // Every model arrived, the last chunk included, and the stream ended with Done.
+  absl::Status CheckComplete() const;
+
+  std::map<std::string, Received> TakeReceived() { return std::move(received_); }
+  const v1::Done& done() const { return *done_; }
+  const std::set<std::pair<std::string, std::string>>& warnings() const { return warnings_; }
+  int64_t bytes_received() const { return bytes_received_; }  // chunk bytes, all streams
+
+ private:
+  absl::Status OnReady(const v1::LightmapReady& ready);
+  absl::Status OnChunk(const v1::LightmapChunk& chunk);
+
+  std::set<std::string> models_;
+  std::map<std::string, std::string> known_;
+  bool known_revision_;
+  std::map<std::string, Received> received_;
+  std::optional<v1::LightmapReady> pending_;  // the lightmap whose chunks are arriving
+  std::string bytes_;
+  std::optional<v1::Done> done_;
+  std::set<std::pair<std::string, std::string>> warnings_;  // (entity, message)
+  int64_t bytes_received_ = 0;
+};
+
+// A scene revision as the server holds it.
+struct SceneRevision {
+  std::string revision;
+  EntityDigests entities;  // by EntityKey ("model/<id>", ...)
+  std::set<std::string> ModelIds() const;
+};
 
 class Client {
  public:
@@ -59,15 +114,26 @@ class Client {
                                   const std::string& out_dir);
 
   // Bakes `revision` and writes <out_dir>/lightmaps/*.exr and <out_dir>/lightmaps.json.
+  // Lightmaps the output folder already holds are `known`, and their files are kept.
   absl::StatusOr<BakeResult> Bake(const std::string& scene_id, const std::string& revision,
                                   const BakeSettings& settings, const ImportedScene& scene,
                                   const std::string& out_dir, const ProgressFn& progress);
 
+  // Runs `request` (its `known` is replaced by `collector.Known()`) into `collector`. When the
+  // stream breaks with UNAVAILABLE or INTERNAL after the first event named the job, re-attaches
+  // with WatchBake(job, known = what the collector holds now) a few times with a short backoff:
+  // a job is never started twice. A watch that gets only progress and then the same status
+  // has replayed the job's own end, which is returned. Sets `job_id`; returns the number of
+  // re-attaches.
+  absl::StatusOr<int> StreamBake(const v1::BakeRequest& request, LightmapCollector& collector,
+                                 const ProgressFn& progress, std::string& job_id);
+
+  // GetScene: the scene's revision `revision` (empty = its head). NOT_FOUND names both.
+  absl::StatusOr<SceneRevision> GetScene(const std::string& scene_id, const std::string& revision);
+
  private:
-  struct Base {
-    std::string revision;
-    EntityDigests entities;
-  };
+  using Base = SceneRevision;
+  // The head, or an empty Base for a scene the server does not have yet.
   absl::StatusOr<Base> FetchHead(const std::string& scene_id);
   // Uploads every blob of `scene` the server lacks; returns (count, bytes).
   absl::StatusOr<std::pair<int, int64_t>> UploadMissing(const ImportedScene& scene,

@@ -1,8 +1,10 @@
-// Client::Bake: one StartBake stream -> verified lightmaps -> EXR files + lightmaps.json.
+// Client::Bake: a StartBake stream (re-attached with WatchBake when it breaks) -> verified
+// lightmaps -> EXR files + lightmaps.json.
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
-#include <optional>
-#include <set>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
@@ -14,12 +16,59 @@ namespace cloudgi {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr char kLightmapDir[] = "lightmaps";
+constexpr int kMaxReattaches = 3;
+constexpr auto kReattachBackoff = std::chrono::milliseconds(200);  // doubles per try
 
-// Collects one model's bake results from the event stream and writes its files.
-class BakeReceiver {
+// What a broken connection ends a stream with. A job's own UNAVAILABLE or INTERNAL end (no
+// Vulkan device, a dead worker) looks the same at first; a re-attach then shows it: WatchBake
+// replays a failed job as its last progress and the same status.
+bool MayBeTransport(grpc::StatusCode code) {
+  return code == grpc::StatusCode::UNAVAILABLE || code == grpc::StatusCode::INTERNAL;
+}
+
+bool SameStatus(const grpc::Status& a, const grpc::Status& b) {
+  return a.error_code() == b.error_code() && a.error_message() == b.error_message();
+}
+
+ProgressUpdate ToUpdate(const v1::Progress& p) {
+  return {p.fraction(), p.stage(), p.message(), p.eta_seconds(), p.tiles_done(), p.tiles_total()};
+}
+
+// How one stream ended: `local` = an event the client rejected (the stream is then cancelled),
+// `remote` = the status the stream finished with.
+struct StreamEnd {
+  absl::Status local;
+  grpc::Status remote;
+  int events = 0;
+  bool results = false;  // a lightmap, chunk or Done came
+};
+
+StreamEnd ReadStream(grpc::ClientContext& ctx, grpc::ClientReader<v1::BakeEvent>& reader,
+                     LightmapCollector& collector, const ProgressFn& progress,
+                     std::string& job_id) {
+  StreamEnd end;
+  v1::BakeEvent event;
+  while (end.local.ok() && reader.Read(&event)) {
+    ++end.events;
+    end.results = end.results || (!event.has_progress() && !event.has_warning());
+    if (job_id.empty()) job_id = event.job_id();
+    if (event.job_id() != job_id) {
+      end.local = absl::DataLossError(absl::StrCat("bake stream: an event of job '", event.job_id(),
+                                                   "' in job '", job_id, "'"));
+    } else {
+      end.local = collector.OnEvent(event, progress);
+    }
+  }
+  if (!end.local.ok()) ctx.TryCancel();  // Finish() then reports CANCELLED, which we ignore
+  end.remote = reader.Finish();
+  return end;
+}
+
+// The output folder of one bake: what it holds before (verified against its manifest, so it
+// can be `known`), and the files and manifest written after.
+class OutputFolder {
  public:
-  BakeReceiver(const ImportedScene& scene, const std::string& out_dir)
+  OutputFolder(const ImportedScene& scene, const std::string& out_dir)
       : out_dir_(out_dir), old_(ReadManifest(out_dir)) {
     if (old_.ok()) existing_ = VerifiedLightmaps(out_dir, *old_);
     std::vector<std::string> ids;
@@ -27,49 +76,143 @@ class BakeReceiver {
     stems_ = AssignFileStems(ids);
   }
 
+  std::set<std::string> Models() const {
+    std::set<std::string> ids;
+    for (const auto& [id, stem] : stems_) ids.insert(id);
+    return ids;
+  }
   std::map<std::string, std::string> Known() const {
     std::map<std::string, std::string> known;
     for (const auto& [id, e] : existing_) known[id] = e.digest.hash;
     return known;
   }
 
-  absl::Status OnReady(const v1::LightmapReady& ready);
-  absl::Status OnChunk(const v1::LightmapChunk& chunk);
-  void OnWarning(const v1::Warning& w) { warnings_.insert({w.entity_id(), w.message()}); }
-  // Checks every model arrived, writes the manifest and removes files of models now gone.
-  absl::StatusOr<BakeResult> Finish(const std::string& scene_id, const std::string& revision,
-                                    const v1::BakeStats& stats);
+  // Writes the lightmaps that changed, the manifest, and removes files of models now gone.
+  absl::Status Write(const std::string& scene_id, const std::string& revision,
+                     LightmapCollector& collector, BakeResult& result);
 
  private:
-  absl::Status Store(const std::string& model_id, Lightmap lm, const Digest& digest);
+  absl::Status Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result);
 
   std::string out_dir_;
   absl::StatusOr<Manifest> old_;
   std::map<std::string, ExistingLightmap> existing_;
   std::map<std::string, std::string> stems_;
-  std::optional<v1::LightmapReady> pending_;  // the lightmap whose chunks are arriving
-  std::string bytes_;
-  std::set<std::pair<std::string, std::string>> warnings_;
-  BakeResult result_;
 };
 
-absl::Status BakeReceiver::OnReady(const v1::LightmapReady& ready) {
+absl::Status OutputFolder::Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result) {
+  const std::string& id = ready.model_id();
+  const std::string file = LightmapFile(stems_.at(id));
+  auto it = existing_.find(id);
+  const bool same = it != existing_.end() && it->second.file == file &&
+                    it->second.digest.hash == ready.digest().hash() &&
+                    fs::exists(fs::path(out_dir_) / file);
+  if (same) {
+    result.files_kept += 1;
+  } else {
+    RETURN_IF_ERROR(WriteLightmapExrAtomically(lm, (fs::path(out_dir_) / file).string()));
+    result.files_written += 1;
+  }
+  ManifestEntry& entry = result.manifest.models.emplace_back(
+      ManifestEntry{id, file, lm.width, lm.height, ready.digest().hash()});
+  if (ready.reused()) {
+    entry.reused_from = ready.reused_from();
+    entry.reuse_bound = ready.reuse_bound();
+  }
+  lm.model_id = id;
+  result.lightmaps[id] = std::move(lm);
+  return absl::OkStatus();
+}
+
+absl::Status OutputFolder::Write(const std::string& scene_id, const std::string& revision,
+                                 LightmapCollector& collector, BakeResult& result) {
+  for (auto& [id, got] : collector.TakeReceived()) {  // by model id: the manifest's order
+    // An unchanged lightmap is the verified file `known` came from.
+    Lightmap lm = got.lightmap ? *std::move(got.lightmap) : existing_.at(id).lightmap;
+    RETURN_IF_ERROR(Store(got.ready, std::move(lm), result));
+  }
+  Manifest& m = result.manifest;
+  m.scene_id = scene_id;
+  m.revision = revision;
+  for (const auto& [entity, message] : collector.warnings())
+    m.warnings.push_back({entity, message});
+  result.stats = collector.done().stats();
+  m.base_revision = result.stats.base_revision();
+  m.models_rebaked = result.stats.models_rebaked();
+  m.models_reused = result.stats.models_reused();
+  RETURN_IF_ERROR(WriteManifest(out_dir_, m));
+  // Remove lightmaps of models that left the scene (only files our own manifest listed).
+  std::set<std::string> current;
+  for (const ManifestEntry& e : m.models) current.insert(e.file);
+  if (old_.ok()) {
+    for (const ManifestEntry& e : old_->models) {
+      const bool ours = e.file.rfind(absl::StrCat(kLightmapDir, "/"), 0) == 0 &&
+                        e.file.find("..") == std::string::npos;
+      std::error_code ec;
+      if (ours && current.count(e.file) == 0) fs::remove(fs::path(out_dir_) / e.file, ec);
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+LightmapCollector::LightmapCollector(std::set<std::string> models,
+                                     std::map<std::string, std::string> known, bool known_revision)
+    : models_(std::move(models)), known_(std::move(known)), known_revision_(known_revision) {}
+
+std::map<std::string, std::string> LightmapCollector::Known() const {
+  std::map<std::string, std::string> known = known_;
+  for (const auto& [id, got] : received_) known[id] = got.ready.digest().hash();
+  return known;
+}
+
+absl::Status LightmapCollector::OnEvent(const v1::BakeEvent& ev, const ProgressFn& progress) {
+  switch (ev.event_case()) {
+    case v1::BakeEvent::kProgress:
+      if (progress) progress(ToUpdate(ev.progress()));
+      return absl::OkStatus();
+    case v1::BakeEvent::kLightmap:
+      return OnReady(ev.lightmap());
+    case v1::BakeEvent::kChunk:
+      return OnChunk(ev.chunk());
+    case v1::BakeEvent::kWarning:
+      warnings_.insert({ev.warning().entity_id(), ev.warning().message()});
+      return absl::OkStatus();
+    case v1::BakeEvent::kDone:
+      done_ = ev.done();
+      for (const v1::Warning& w : done_->warnings()) warnings_.insert({w.entity_id(), w.message()});
+      return absl::OkStatus();
+    case v1::BakeEvent::EVENT_NOT_SET:
+      break;
+  }
+  return absl::OkStatus();
+}
+
+absl::Status LightmapCollector::OnReady(const v1::LightmapReady& ready) {
   const std::string& id = ready.model_id();
   if (pending_) {
     return absl::DataLossError(absl::StrCat("lightmap for model '", pending_->model_id(),
                                             "' ended before its last chunk"));
   }
-  if (stems_.count(id) == 0) {
+  if (models_.count(id) == 0) {
     return absl::DataLossError(absl::StrCat("server sent a lightmap for unknown model '", id, "'"));
   }
-  const Digest digest = FromProto(ready.digest());
+  const std::string& hash = ready.digest().hash();
   if (ready.unchanged()) {
-    auto it = existing_.find(id);
-    if (it == existing_.end() || it->second.digest != digest) {
+    auto got = received_.find(id);
+    if (got != received_.end() && got->second.ready.digest().hash() == hash) {
+      return absl::OkStatus();  // received before a re-attach
+    }
+    auto it = known_.find(id);
+    const bool held =
+        it != known_.end() ? it->second == hash : known_revision_ && ready.known_digest() == hash;
+    if (!held) {
       return absl::DataLossError(
           absl::StrCat("server reported model '", id, "' unchanged, but its digest is not ours"));
     }
-    return Store(id, it->second.lightmap, digest);
+    received_[id] = Received{ready, std::nullopt};
+    return absl::OkStatus();
   }
   if (ready.encoding() != v1::LIGHTMAP_ENCODING_RGB_HALF) {
     return absl::DataLossError(absl::StrCat("lightmap for model '", id, "': unknown encoding ",
@@ -80,7 +223,7 @@ absl::Status BakeReceiver::OnReady(const v1::LightmapReady& ready) {
   return absl::OkStatus();
 }
 
-absl::Status BakeReceiver::OnChunk(const v1::LightmapChunk& chunk) {
+absl::Status LightmapCollector::OnChunk(const v1::LightmapChunk& chunk) {
   if (!pending_ || chunk.model_id() != pending_->model_id() ||
       chunk.offset() != static_cast<int64_t>(bytes_.size())) {
     return absl::DataLossError(absl::StrCat("unexpected lightmap chunk for model '",
@@ -92,6 +235,7 @@ absl::Status BakeReceiver::OnChunk(const v1::LightmapChunk& chunk) {
         absl::StrCat("lightmap for model '", chunk.model_id(), "' exceeds its declared size"));
   }
   bytes_ += chunk.data();
+  bytes_received_ += static_cast<int64_t>(chunk.data().size());
   if (!chunk.last()) return absl::OkStatus();
   const v1::LightmapReady ready = *std::move(pending_);
   pending_.reset();
@@ -108,114 +252,74 @@ absl::Status BakeReceiver::OnChunk(const v1::LightmapChunk& chunk) {
                                             lm.height, ", announced as ", ready.width(), "x",
                                             ready.height()));
   }
-  return Store(id, std::move(lm), digest);
-}
-
-absl::Status BakeReceiver::Store(const std::string& model_id, Lightmap lm, const Digest& digest) {
-  const std::string file = absl::StrCat(kLightmapDir, "/", stems_.at(model_id), ".exr");
-  auto it = existing_.find(model_id);
-  const bool same = it != existing_.end() && it->second.file == file &&
-                    it->second.digest == digest && fs::exists(fs::path(out_dir_) / file);
-  if (same) {
-    result_.files_kept += 1;
-  } else {
-    RETURN_IF_ERROR(WriteLightmapExrAtomically(lm, (fs::path(out_dir_) / file).string()));
-    result_.files_written += 1;
-  }
-  result_.manifest.models.push_back({model_id, file, lm.width, lm.height, digest.hash});
-  lm.model_id = model_id;
-  result_.lightmaps[model_id] = std::move(lm);
+  received_[id] = Received{ready, std::move(lm)};
   return absl::OkStatus();
 }
 
-absl::StatusOr<BakeResult> BakeReceiver::Finish(const std::string& scene_id,
-                                                const std::string& revision,
-                                                const v1::BakeStats& stats) {
+absl::Status LightmapCollector::CheckComplete() const {
   if (pending_) {
     return absl::DataLossError(absl::StrCat("lightmap for model '", pending_->model_id(),
                                             "' ended before its last chunk"));
   }
-  for (const auto& [id, stem] : stems_) {
-    if (result_.lightmaps.count(id) == 0) {
+  if (!done_) return absl::DataLossError("the bake stream ended without a Done event");
+  for (const std::string& id : models_) {
+    if (received_.count(id) == 0) {
       return absl::DataLossError(
           absl::StrCat("the bake returned no lightmap for model '", id, "'"));
     }
   }
-  std::sort(result_.manifest.models.begin(), result_.manifest.models.end(),
-            [](const ManifestEntry& a, const ManifestEntry& b) { return a.model_id < b.model_id; });
-  result_.manifest.scene_id = scene_id;
-  result_.manifest.revision = revision;
-  for (const auto& [entity, message] : warnings_) {
-    result_.manifest.warnings.push_back({entity, message});
-  }
-  RETURN_IF_ERROR(WriteManifest(out_dir_, result_.manifest));
-  // Remove lightmaps of models that left the scene (only files our own manifest listed).
-  std::set<std::string> current;
-  for (const ManifestEntry& e : result_.manifest.models) current.insert(e.file);
-  if (old_.ok()) {
-    for (const ManifestEntry& e : old_->models) {
-      const bool ours = e.file.rfind(absl::StrCat(kLightmapDir, "/"), 0) == 0 &&
-                        e.file.find("..") == std::string::npos;
-      std::error_code ec;
-      if (ours && current.count(e.file) == 0) fs::remove(fs::path(out_dir_) / e.file, ec);
-    }
-  }
-  result_.stats = stats;
-  return std::move(result_);
+  return absl::OkStatus();
 }
 
-ProgressUpdate ToUpdate(const v1::Progress& p) {
-  return {p.fraction(), p.stage(), p.message(), p.eta_seconds(), p.tiles_done(), p.tiles_total()};
+absl::StatusOr<int> Client::StreamBake(const v1::BakeRequest& request, LightmapCollector& collector,
+                                       const ProgressFn& progress, std::string& job_id) {
+  v1::BakeRequest req = request;
+  req.clear_known();
+  for (const auto& [id, hash] : collector.Known()) (*req.mutable_known())[id] = hash;
+  job_id.clear();
+  StreamEnd end;
+  {
+    grpc::ClientContext ctx;  // no deadline: a bake takes as long as it takes
+    std::unique_ptr<grpc::ClientReader<v1::BakeEvent>> reader = bakes_->StartBake(&ctx, req);
+    end = ReadStream(ctx, *reader, collector, progress, job_id);
+  }
+  int reattaches = 0;
+  bool job_end = false;  // a watch replayed the job's progress and the same status
+  while (end.local.ok() && !job_id.empty() && MayBeTransport(end.remote.error_code()) && !job_end &&
+         reattaches < kMaxReattaches) {
+    std::fprintf(stderr, "cloudgi: warning: the bake stream ended (%s); re-attaching to job %s\n",
+                 end.remote.error_message().c_str(), job_id.c_str());
+    std::this_thread::sleep_for(kReattachBackoff * (1 << reattaches));
+    ++reattaches;
+    collector.Interrupted();
+    v1::WatchBakeRequest watch;
+    watch.set_job_id(job_id);
+    for (const auto& [id, hash] : collector.Known()) (*watch.mutable_known())[id] = hash;
+    grpc::ClientContext ctx;
+    std::unique_ptr<grpc::ClientReader<v1::BakeEvent>> reader = bakes_->WatchBake(&ctx, watch);
+    const grpc::Status before = end.remote;
+    end = ReadStream(ctx, *reader, collector, progress, job_id);
+    job_end = end.events > 0 && !end.results && SameStatus(end.remote, before);
+  }
+  RETURN_IF_ERROR(end.local);
+  RETURN_IF_ERROR(FromGrpc(end.remote, absl::StrCat("bake of scene '", request.scene_id(), "'")));
+  RETURN_IF_ERROR(collector.CheckComplete());
+  return reattaches;
 }
-
-}  // namespace
 
 absl::StatusOr<BakeResult> Client::Bake(const std::string& scene_id, const std::string& revision,
                                         const BakeSettings& settings, const ImportedScene& scene,
                                         const std::string& out_dir, const ProgressFn& progress) {
-  BakeReceiver receiver(scene, out_dir);
+  OutputFolder out(scene, out_dir);
+  LightmapCollector collector(out.Models(), out.Known());
   v1::BakeRequest req;
   req.set_scene_id(scene_id);
   req.set_revision(revision);
   *req.mutable_settings() = ToProto(settings);
-  for (const auto& [id, hash] : receiver.Known()) (*req.mutable_known())[id] = hash;
-
-  grpc::ClientContext ctx;  // no deadline: a bake takes as long as it takes
-  std::unique_ptr<grpc::ClientReader<v1::BakeEvent>> reader = bakes_->StartBake(&ctx, req);
-  v1::BakeEvent event;
-  std::optional<v1::Done> done;
-  absl::Status failed;
-  while (failed.ok() && reader->Read(&event)) {
-    switch (event.event_case()) {
-      case v1::BakeEvent::kProgress:
-        if (progress) progress(ToUpdate(event.progress()));
-        break;
-      case v1::BakeEvent::kLightmap:
-        failed = receiver.OnReady(event.lightmap());
-        break;
-      case v1::BakeEvent::kChunk:
-        failed = receiver.OnChunk(event.chunk());
-        break;
-      case v1::BakeEvent::kWarning:
-        receiver.OnWarning(event.warning());
-        break;
-      case v1::BakeEvent::kDone:
-        done = event.done();
-        for (const v1::Warning& w : done->warnings()) receiver.OnWarning(w);
-        break;
-      case v1::BakeEvent::EVENT_NOT_SET:
-        break;
-    }
-  }
-  if (!failed.ok()) {
-    ctx.TryCancel();  // stop the stream; Finish() then reports CANCELLED, which we ignore
-    const grpc::Status cancelled = reader->Finish();
-    (void)cancelled;
-    return failed;
-  }
-  RETURN_IF_ERROR(FromGrpc(reader->Finish(), absl::StrCat("bake of scene '", scene_id, "'")));
-  if (!done) return absl::DataLossError("the bake stream ended without a Done event");
-  return receiver.Finish(scene_id, revision, done->stats());
+  BakeResult result;
+  ASSIGN_OR_RETURN(result.reattaches, StreamBake(req, collector, progress, result.job_id));
+  RETURN_IF_ERROR(out.Write(scene_id, revision, collector, result));
+  return result;
 }
 
 }  // namespace cloudgi

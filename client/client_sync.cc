@@ -72,21 +72,38 @@ Client::Client(std::shared_ptr<grpc::Channel> channel, std::string server_identi
       scenes_(v1::SceneService::NewStub(channel)),
       bakes_(v1::BakeService::NewStub(channel)) {}
 
-absl::StatusOr<Client::Base> Client::FetchHead(const std::string& scene_id) {
+std::set<std::string> SceneRevision::ModelIds() const {
+  std::set<std::string> ids;
+  for (const auto& [key, e] : entities) {
+    if (e.kind == v1::EntityRef::KIND_MODEL) ids.insert(e.id);
+  }
+  return ids;
+}
+
+absl::StatusOr<SceneRevision> Client::GetScene(const std::string& scene_id,
+                                               const std::string& revision) {
   grpc::ClientContext ctx;
   SetDeadline(ctx, kUnaryDeadline);
   v1::GetSceneRequest req;
   req.set_scene_id(scene_id);
+  req.set_revision(revision);
   v1::GetSceneResponse resp;
-  const grpc::Status st = scenes_->GetScene(&ctx, req, &resp);
-  if (st.error_code() == grpc::StatusCode::NOT_FOUND) return Base{};  // a new scene
-  RETURN_IF_ERROR(FromGrpc(st, absl::StrCat("GetScene '", scene_id, "'")));
-  Base base{resp.revision(), {}};
+  RETURN_IF_ERROR(FromGrpc(scenes_->GetScene(&ctx, req, &resp),
+                           revision.empty()
+                               ? absl::StrCat("GetScene '", scene_id, "'")
+                               : absl::StrCat("GetScene '", scene_id, "' revision ", revision)));
+  SceneRevision scene{resp.revision(), {}};
   for (const v1::EntityDigest& e : resp.entities()) {
-    base.entities[EntityKey(e.ref())] =
+    scene.entities[EntityKey(e.ref())] =
         SyncedEntity{static_cast<int>(e.ref().kind()), e.ref().id(), e.digest()};
   }
-  return base;
+  return scene;
+}
+
+absl::StatusOr<Client::Base> Client::FetchHead(const std::string& scene_id) {
+  absl::StatusOr<SceneRevision> head = GetScene(scene_id, "");
+  if (absl::IsNotFound(head.status())) return Base{};  // a new scene
+  return head;
 }
 
 absl::Status Client::WriteBlob(const Digest& digest, const std::string& bytes) {

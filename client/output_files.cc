@@ -50,6 +50,9 @@ bool IsString(const nlohmann::json& j, const char* key) {
 bool IsInt(const nlohmann::json& j, const char* key) {
   return j.contains(key) && j[key].is_number_integer();
 }
+bool IsNumber(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number();
+}
 
 absl::StatusOr<Manifest> ParseManifest(const nlohmann::json& j, const std::string& path) {
   if (!j.is_object() || !IsString(j, "scene_id") || !IsString(j, "revision") ||
@@ -64,10 +67,22 @@ absl::StatusOr<Manifest> ParseManifest(const nlohmann::json& j, const std::strin
         !IsInt(e, "height") || !IsString(e, "digest")) {
       return absl::DataLossError(absl::StrCat(path, ": malformed model entry"));
     }
-    m.models.push_back({e["id"].get<std::string>(), e["file"].get<std::string>(),
-                        e["width"].get<int>(), e["height"].get<int>(),
-                        e["digest"].get<std::string>()});
+    ManifestEntry& entry = m.models.emplace_back(ManifestEntry{
+        e["id"].get<std::string>(), e["file"].get<std::string>(), e["width"].get<int>(),
+        e["height"].get<int>(), e["digest"].get<std::string>()});
+    if (e.contains("reused_from")) {
+      if (!IsString(e, "reused_from") || !IsNumber(e, "reuse_bound")) {
+        return absl::DataLossError(
+            absl::StrCat(path, ": model '", entry.model_id, "': malformed reuse keys"));
+      }
+      entry.reused_from = e["reused_from"].get<std::string>();
+      entry.reuse_bound = e["reuse_bound"].get<double>();
+    }
   }
+  // Optional: manifests from before incremental bakes lack them.
+  if (IsString(j, "base_revision")) m.base_revision = j["base_revision"].get<std::string>();
+  if (IsInt(j, "models_rebaked")) m.models_rebaked = j["models_rebaked"].get<int>();
+  if (IsInt(j, "models_reused")) m.models_reused = j["models_reused"].get<int>();
   if (j.contains("warnings") && j["warnings"].is_array()) {
     for (const auto& w : j["warnings"]) {
       if (IsString(w, "entity") && IsString(w, "message")) {
@@ -111,13 +126,17 @@ absl::Status WriteLightmapExrAtomically(const Lightmap& lm, const std::string& p
 absl::Status WriteManifest(const std::string& out_dir, const Manifest& manifest) {
   nlohmann::json models = nlohmann::json::array();
   for (const ManifestEntry& e : manifest.models) {
-    models.push_back({{"id", e.model_id},
-                      {"file", e.file},
-                      {"width", e.width},
-                      {"height", e.height},
-                      {"uv_set", kLightmapUvSet},
-                      {"digest", e.digest},
-                      {"units", kLightmapUnits}});
+    nlohmann::json& m = models.emplace_back(nlohmann::json{{"id", e.model_id},
+                                                           {"file", e.file},
+                                                           {"width", e.width},
+                                                           {"height", e.height},
+                                                           {"uv_set", kLightmapUvSet},
+                                                           {"digest", e.digest},
+                                                           {"units", kLightmapUnits}});
+    if (!e.reused_from.empty()) {
+      m["reused_from"] = e.reused_from;
+      m["reuse_bound"] = e.reuse_bound;
+    }
   }
   nlohmann::json warnings = nlohmann::json::array();
   for (const ManifestWarning& w : manifest.warnings) {
@@ -125,6 +144,9 @@ absl::Status WriteManifest(const std::string& out_dir, const Manifest& manifest)
   }
   const nlohmann::json j = {{"scene_id", manifest.scene_id},
                             {"revision", manifest.revision},
+                            {"base_revision", manifest.base_revision},
+                            {"models_rebaked", manifest.models_rebaked},
+                            {"models_reused", manifest.models_reused},
                             {"models", models},
                             {"warnings", warnings}};
   return WriteFileAtomically((fs::path(out_dir) / kManifestName).string(), j.dump(2) + "\n");

@@ -19,6 +19,13 @@ namespace cloudgi {
 
 inline constexpr char kLightmapUvSet[] = "TEXCOORD_1";
 inline constexpr char kLightmapUnits[] = "E/pi cd/m^2 linear";
+inline constexpr char kLightmapDir[] = "lightmaps";
+
+// "lightmaps/<stem>.exr": where a model's lightmap goes, relative to an output or patch folder
+// (`stem` from AssignFileStems, client/file_names.h).
+inline std::string LightmapFile(const std::string& stem) {
+  return std::string(kLightmapDir) + "/" + stem + ".exr";
+}
 
 struct ManifestEntry {
   std::string model_id;
@@ -26,6 +33,12 @@ struct ManifestEntry {
   int width = 0;
   int height = 0;
   std::string digest;  // lightmap digest hash (canonical pixel data, common/lightmap.h)
+  // Incremental bakes (docs/minpatch.md): the server kept this lightmap from the bake of
+  // revision `reused_from` instead of re-baking it; `reuse_bound` bounds the model's relative
+  // irradiance change since (a fraction of its mean irradiance). Empty = baked for this
+  // revision; the JSON then has neither key.
+  std::string reused_from;
+  double reuse_bound = 0;
 };
 
 struct ManifestWarning {
@@ -38,6 +51,12 @@ struct Manifest {
   std::string revision;
   std::vector<ManifestEntry> models;  // sorted by model id
   std::vector<ManifestWarning> warnings;
+  // The bake that produced it (v1::BakeStats): the revision an incremental bake started from
+  // (empty = a full bake) and how many lightmaps it re-baked and reused. Manifests written
+  // before incremental bakes lack the keys and read back as 0 / empty.
+  std::string base_revision;
+  int models_rebaked = 0;
+  int models_reused = 0;
 };
 
 // Writes `bytes` to `path` via a temp file in the same folder and a rename; creates parents.

@@ -1,15 +1,18 @@
-// `cloudgi bake`: import -> connect (remote or embedded) -> sync -> bake -> preview -> summary.
+// `cloudgi bake`: import -> connect (remote or embedded) -> sync -> bake -> preview -> summary
+// [-> tag]; and the CLI's dispatch on its command.
 #include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/cli.h"
 #include "client/client.h"
+#include "client/minpatch.h"
 #include "client/preview.h"
 #include "common/gltf_import.h"
 #include "common/image_io.h"
@@ -21,45 +24,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A connection: the embedded server (if any) must outlive the channel it hands out.
-struct Connection {
-  std::unique_ptr<EmbeddedServer> embedded;
-  std::shared_ptr<grpc::Channel> channel;
-  std::string identity;
-};
-
 bool IsLoopback(const std::string& host_port) {
   const std::string host = host_port.substr(0, host_port.rfind(':'));
   return host == "localhost" || host.rfind("127.", 0) == 0 || host == "[::1]";
-}
-
-absl::StatusOr<Connection> Connect(const BakeCommand& cmd) {
-  Connection c;
-  if (cmd.server.empty()) {
-    std::error_code ec;
-    fs::create_directories(cmd.store, ec);
-    const fs::path store = fs::weakly_canonical(fs::absolute(cmd.store), ec);
-    ASSIGN_OR_RETURN(c.embedded, EmbeddedServer::Start(ServerOptions{.store_dir = store.string()}));
-    c.channel = c.embedded->Channel();
-    c.identity = absl::StrCat("embedded:", store.string());
-    return c;
-  }
-  if (!IsLoopback(cmd.server)) {
-    std::fprintf(stderr, "cloudgi: warning: connecting to %s without TLS\n", cmd.server.c_str());
-  }
-  c.channel = grpc::CreateChannel(cmd.server, grpc::InsecureChannelCredentials());
-  if (!c.channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(10))) {
-    return absl::UnavailableError(absl::StrCat("cannot reach server ", cmd.server));
-  }
-  c.identity = absl::StrCat("grpc://", cmd.server);
-  return c;
-}
-
-// The terminal's width for the progress bar (80 when unknown).
-int TerminalColumns() {
-  winsize ws{};
-  if (ioctl(fileno(stdout), TIOCGWINSZ, &ws) == 0 && ws.ws_col >= 20) return ws.ws_col;
-  return 80;
 }
 
 absl::Status WritePreview(const ImportedScene& scene, const BakeResult& baked,
@@ -83,6 +50,11 @@ void PrintSummary(const BakeCommand& cmd, const SyncResult& sync, const BakeResu
       "  files: %d written, %d kept; sync sent %d entities, %d removals, %d blobs (%lld B)\n",
       baked.files_written, baked.files_kept, sync.upserts, sync.removals, sync.blobs_uploaded,
       static_cast<long long>(sync.bytes_uploaded));
+  if (!baked.stats.base_revision().empty()) {
+    std::printf("  incremental from revision %s: %d re-baked, %d reused\n",
+                baked.stats.base_revision().substr(0, 12).c_str(), baked.stats.models_rebaked(),
+                baked.stats.models_reused());
+  }
   for (const ManifestWarning& w : baked.manifest.warnings) {
     std::printf("  warning: %s: %s\n", w.entity_id.c_str(), w.message.c_str());
   }
@@ -105,8 +77,7 @@ absl::Status Run(const BakeCommand& cmd) {
               sync.removals, sync.blobs_uploaded,
               sync.rebased ? " (re-based on the server's head)" : "");
   std::fflush(stdout);
-  const bool tty = isatty(fileno(stdout)) != 0;
-  ProgressPrinter printer(stdout, tty, tty ? TerminalColumns() : 80);
+  ProgressPrinter printer = StdoutProgress();
   absl::StatusOr<BakeResult> baked =
       client.Bake(cmd.scene_id, sync.revision, cmd.settings, scene, cmd.out_dir,
                   [&](const ProgressUpdate& p) { printer.Update(p); });
@@ -116,20 +87,74 @@ absl::Status Run(const BakeCommand& cmd) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   PrintSummary(cmd, sync, *baked, seconds);
+  if (!cmd.tag.empty()) {
+    RETURN_IF_ERROR(SaveTag(cmd.out_dir, cmd.tag, sync.revision));
+    std::printf("  tag:       %s -> %s (%s)\n", cmd.tag.c_str(), sync.revision.c_str(),
+                TagsPath(cmd.out_dir).c_str());
+  }
   return absl::OkStatus();
+}
+
+// Parses a command's arguments: a usage error or --help ends the run with its exit code.
+template <typename Command>
+std::optional<int> Parse(const absl::StatusOr<Command>& cmd, const std::string& name,
+                         const std::string& usage) {
+  if (!cmd.ok()) {
+    std::fprintf(stderr, "cloudgi: %s (try 'cloudgi %s --help')\n",
+                 std::string(cmd.status().message()).c_str(), name.c_str());
+    return kExitUsage;
+  }
+  if (cmd->help) {
+    std::printf("%s", usage.c_str());
+    return kExitOk;
+  }
+  return std::nullopt;
 }
 
 }  // namespace
 
-int RunBake(const BakeCommand& cmd) {
-  const absl::Status st = Run(cmd);
-  if (st.ok()) return kExitOk;
+absl::StatusOr<Connection> Connect(const BakeOptions& options) {
+  Connection c;
+  if (options.server.empty()) {
+    std::error_code ec;
+    fs::create_directories(options.store, ec);
+    const fs::path store = fs::weakly_canonical(fs::absolute(options.store), ec);
+    ASSIGN_OR_RETURN(c.embedded, EmbeddedServer::Start(ServerOptions{.store_dir = store.string()}));
+    c.channel = c.embedded->Channel();
+    c.identity = absl::StrCat("embedded:", store.string());
+    return c;
+  }
+  if (!IsLoopback(options.server)) {
+    std::fprintf(stderr, "cloudgi: warning: connecting to %s without TLS\n",
+                 options.server.c_str());
+  }
+  c.channel = grpc::CreateChannel(options.server, grpc::InsecureChannelCredentials());
+  if (!c.channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(10))) {
+    return absl::UnavailableError(absl::StrCat("cannot reach server ", options.server));
+  }
+  c.identity = absl::StrCat("grpc://", options.server);
+  return c;
+}
+
+ProgressPrinter StdoutProgress() {
+  const bool tty = isatty(fileno(stdout)) != 0;
+  winsize ws{};  // the terminal's width for the bar (80 when unknown)
+  const bool wide = tty && ioctl(fileno(stdout), TIOCGWINSZ, &ws) == 0 && ws.ws_col >= 20;
+  return ProgressPrinter(stdout, tty, wide ? ws.ws_col : 80);
+}
+
+int ReportFailure(const absl::Status& status) {
   // One line: the first line of the reason (worker errors may carry more).
-  std::string reason(st.message());
+  std::string reason(status.message());
   if (const size_t nl = reason.find('\n'); nl != std::string::npos) reason.resize(nl);
   std::fflush(stdout);
   std::fprintf(stderr, "cloudgi: %s\n", reason.c_str());
   return kExitFailure;
+}
+
+int RunBake(const BakeCommand& cmd) {
+  const absl::Status st = Run(cmd);
+  return st.ok() ? kExitOk : ReportFailure(st);
 }
 
 int CliMain(int argc, char** argv) {
@@ -142,22 +167,19 @@ int CliMain(int argc, char** argv) {
     std::printf("%s", MainUsage().c_str());
     return kExitOk;
   }
-  if (args[0] != "bake") {
-    std::fprintf(stderr, "cloudgi: unknown command '%s' (try 'cloudgi --help')\n", args[0].c_str());
-    return kExitUsage;
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "bake") {
+    absl::StatusOr<BakeCommand> cmd = ParseBakeArgs(rest, DefaultStoreDir());
+    if (std::optional<int> code = Parse(cmd, "bake", BakeUsage())) return *code;
+    return RunBake(*cmd);
   }
-  absl::StatusOr<BakeCommand> cmd =
-      ParseBakeArgs(std::vector<std::string>(args.begin() + 1, args.end()), DefaultStoreDir());
-  if (!cmd.ok()) {
-    std::fprintf(stderr, "cloudgi: %s (try 'cloudgi bake --help')\n",
-                 std::string(cmd.status().message()).c_str());
-    return kExitUsage;
+  if (args[0] == "minpatch") {
+    absl::StatusOr<MinpatchCommand> cmd = ParseMinpatchArgs(rest, DefaultStoreDir());
+    if (std::optional<int> code = Parse(cmd, "minpatch", MinpatchUsage())) return *code;
+    return RunMinpatch(*cmd);
   }
-  if (cmd->help) {
-    std::printf("%s", BakeUsage().c_str());
-    return kExitOk;
-  }
-  return RunBake(*cmd);
+  std::fprintf(stderr, "cloudgi: unknown command '%s' (try 'cloudgi --help')\n", args[0].c_str());
+  return kExitUsage;
 }
 
 }  // namespace cloudgi

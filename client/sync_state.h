@@ -1,5 +1,6 @@
 // What a client remembers about its last successful sync (kept in <out>/.cloudgi/state.json),
-// and the per-entity diff that turns a scene into the smallest patch against it.
+// the per-entity diff that turns a scene into the smallest patch against it, and the tags
+// `cloudgi bake --tag` records for `cloudgi minpatch` (<out>/.cloudgi/tags.json).
 #ifndef CLOUDGI_CLIENT_SYNC_STATE_H_
 #define CLOUDGI_CLIENT_SYNC_STATE_H_
 
@@ -43,6 +44,23 @@ struct EntityDiff {
 
 // Sorted by key; unchanged entities appear in neither list.
 EntityDiff DiffEntities(const EntityDigests& current, const EntityDigests& base);
+
+// A scene revision as the server names it: 64 lowercase hex digits (SHA-256).
+bool IsRevisionDigest(const std::string& s);
+
+// Tag name -> revision, as recorded in <out>/.cloudgi/tags.json ({"v1": "<revision>", ...}).
+using Tags = std::map<std::string, std::string>;
+
+// <out>/.cloudgi/tags.json.
+std::string TagsPath(const std::string& out_dir);
+// A tag is [A-Za-z0-9._-]+, neither "HEAD" nor 64 hex digits (those name revisions); else
+// INVALID_ARGUMENT naming the tag.
+absl::Status ValidateTagName(const std::string& name);
+// A missing file is no tags; a malformed one is an error naming the file (and the bad tag).
+absl::StatusOr<Tags> LoadTags(const std::string& out_dir);
+// Records (or moves) `name` -> `revision` and rewrites the file atomically.
+absl::Status SaveTag(const std::string& out_dir, const std::string& name,
+                     const std::string& revision);
 
 }  // namespace cloudgi
 

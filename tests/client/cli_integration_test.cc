@@ -1,5 +1,6 @@
 // Runs the built `cloudgi` binary end to end: embedded mode on the Cornell box, an unchanged
-// re-run, a scene without lightmap UVs, and remote mode against a real `cloudgi-server`.
+// re-run, a scene without lightmap UVs, remote mode against a real `cloudgi-server`, and
+// `cloudgi minpatch` between two tagged revisions.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <poll.h>
@@ -14,6 +15,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -249,6 +251,204 @@ TEST_F(EmbeddedBakeTest, EditSendsOneEntityAndAStaleEditorIsRebased) {
   CheckOutput(*root_ / "out", 32, check);
 }
 
+nlohmann::json ReadJson(const fs::path& p) {
+  return nlohmann::json::parse(Slurp(p), nullptr, false);
+}
+
+// model id -> digest of a lightmaps.json.
+std::map<std::string, std::string> Digests(const nlohmann::json& manifest) {
+  std::map<std::string, std::string> out;
+  for (const auto& m : manifest["models"]) out[m["id"]] = m["digest"];
+  return out;
+}
+
+// The Cornell box baked twice into one output folder, tagged v1 and v2; v2 moves the tall box
+// 10 cm and renames the short box (a removal and an addition).
+class MinpatchTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(FreshDir("minpatch"));
+    nlohmann::json gltf = nlohmann::json::parse(Slurp(CornellBox()), nullptr, false);
+    for (auto& node : gltf["nodes"]) {
+      if (node.value("name", "") == "short_box") node["name"] = "small_box";
+      if (node.value("name", "") == "tall_box")
+        node["translation"][0] = node["translation"][0].get<double>() + 0.1;
+    }
+    fs::create_directories(*root_ / "v2");
+    std::ofstream(*root_ / "v2" / "cornell_box.gltf") << gltf.dump();
+    v1_ = new RunResult(Bake(CornellBox(), "v1"));
+    v1_manifest_ = new nlohmann::json(ReadJson(*root_ / "out" / "lightmaps.json"));
+    mtimes_ = new std::map<std::string, fs::file_time_type>;
+    std::error_code ec;  // no folder when the bake failed; SetUp reports that
+    for (const auto& e : fs::directory_iterator(*root_ / "out" / "lightmaps", ec)) {
+      (*mtimes_)[e.path().filename().string()] = fs::last_write_time(e.path());
+    }
+    v2_ = new RunResult(Bake(*root_ / "v2" / "cornell_box.gltf", "v2"));
+    v2_manifest_ = new nlohmann::json(ReadJson(*root_ / "out" / "lightmaps.json"));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete root_;
+    delete v1_;
+    delete v2_;
+    delete v1_manifest_;
+    delete v2_manifest_;
+    delete mtimes_;
+  }
+  static RunResult Bake(const fs::path& scene, const std::string& tag) {
+    return RunCloudgi(
+        {"bake", scene.string(), "-o", (*root_ / "out").string(), "--store",
+         (*root_ / "store").string(), "--resolution", "16", "--bounces", "0", "--tag", tag},
+        *root_);
+  }
+  // `cloudgi minpatch ARGS -o <root>/<patch> --state <out>` with the bakes' store and settings.
+  static RunResult Minpatch(std::vector<std::string> args, const std::string& patch) {
+    args.insert(args.begin(), "minpatch");
+    for (const std::string& a :
+         {std::string("-o"), (*root_ / patch).string(), std::string("--state"),
+          (*root_ / "out").string(), std::string("--store"), (*root_ / "store").string(),
+          std::string("--resolution"), std::string("16"), std::string("--bounces"),
+          std::string("0")}) {
+      args.push_back(a);
+    }
+    return RunCloudgi(args, *root_);
+  }
+  void SetUp() override {
+    ASSERT_EQ(v1_->exit_code, 0) << v1_->out << v1_->err;
+    ASSERT_EQ(v2_->exit_code, 0) << v2_->out << v2_->err;
+  }
+  static fs::path* root_;
+  static RunResult *v1_, *v2_;
+  static nlohmann::json *v1_manifest_, *v2_manifest_;
+  static std::map<std::string, fs::file_time_type>* mtimes_;  // v1's EXRs by file name
+};
+fs::path* MinpatchTest::root_ = nullptr;
+RunResult* MinpatchTest::v1_ = nullptr;
+RunResult* MinpatchTest::v2_ = nullptr;
+nlohmann::json* MinpatchTest::v1_manifest_ = nullptr;
+nlohmann::json* MinpatchTest::v2_manifest_ = nullptr;
+std::map<std::string, fs::file_time_type>* MinpatchTest::mtimes_ = nullptr;
+
+// The second bake sent only the edited entities, recorded its tag, rewrote only the lightmaps
+// whose digest changed and removed the renamed model's file.
+TEST_F(MinpatchTest, EditedBakeIsIncrementalAndTagged) {
+  EXPECT_NE(v2_->out.find("2 entities sent, 1 removed"), std::string::npos) << v2_->out;
+  const nlohmann::json tags = ReadJson(*root_ / "out" / ".cloudgi" / "tags.json");
+  EXPECT_EQ(tags, (nlohmann::json{{"v1", (*v1_manifest_)["revision"]},
+                                  {"v2", (*v2_manifest_)["revision"]}}));
+  const auto before = Digests(*v1_manifest_), after = Digests(*v2_manifest_);
+  EXPECT_FALSE(fs::exists(*root_ / "out" / "lightmaps" / "short_box.exr"));
+  for (const auto& m : (*v2_manifest_)["models"]) {
+    const std::string id = m["id"], file = fs::path(m["file"].get<std::string>()).filename();
+    if (before.count(id) == 0 || before.at(id) != after.at(id)) continue;
+    EXPECT_EQ(fs::last_write_time(*root_ / "out" / "lightmaps" / file), mtimes_->at(file))
+        << id << " kept its digest, so its file is not rewritten";
+  }
+  EXPECT_TRUE((*v2_manifest_).contains("models_rebaked")) << v2_manifest_->dump(2);
+}
+
+TEST_F(MinpatchTest, PatchHoldsExactlyTheLightmapsThatDiffer) {
+  const RunResult r = Minpatch({"--from", "v1", "--to", "v2"}, "patch");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const auto from = Digests(*v1_manifest_), to = Digests(*v2_manifest_);
+  const fs::path patch = *root_ / "patch";
+  const nlohmann::json delta = ReadJson(patch / "manifest_delta.json");
+  ASSERT_TRUE(delta.is_object()) << Slurp(patch / "manifest_delta.json");
+  EXPECT_EQ(delta["scene_id"], "cornell_box");
+  EXPECT_EQ(delta["from"], (*v1_manifest_)["revision"]);
+  EXPECT_EQ(delta["to"], (*v2_manifest_)["revision"]);
+  EXPECT_EQ(delta["removed"],
+            (nlohmann::json{{{"model_id", "short_box"}, {"digest", from.at("short_box")}}}));
+  EXPECT_EQ(delta["added"], (nlohmann::json{{{"model_id", "small_box"},
+                                             {"file", "lightmaps/small_box.exr"},
+                                             {"digest", to.at("small_box")}}}));
+  std::set<std::string> changed, want_changed, files, want_files = {"small_box.exr"};
+  for (const auto& c : delta["changed"]) {
+    const std::string id = c["model_id"];
+    changed.insert(id);
+    EXPECT_EQ(c["from_digest"], from.at(id));
+    EXPECT_EQ(c["to_digest"], to.at(id));
+    EXPECT_EQ(c["file"], absl::StrCat("lightmaps/", id, ".exr"));
+  }
+  for (const auto& [id, digest] : to) {
+    if (from.count(id) != 0 && from.at(id) != digest) {
+      want_changed.insert(id);
+      want_files.insert(id + ".exr");
+    }
+  }
+  EXPECT_EQ(changed, want_changed);
+  EXPECT_TRUE(want_changed.count("tall_box")) << "the moved box's own lightmap changed";
+  // The patch's EXRs are the to-revision's lightmaps, and all that was downloaded.
+  int64_t bytes = 0, canonical = 0;
+  for (const auto& e : fs::directory_iterator(patch / "lightmaps")) {
+    const std::string name = e.path().filename().string();
+    files.insert(name);
+    absl::StatusOr<Lightmap> lm = ReadLightmapExr(e.path().string());
+    ASSERT_TRUE(lm.ok()) << lm.status();
+    const std::string id = fs::path(name).stem().string();
+    EXPECT_EQ(LightmapDigest(*lm).hash, to.at(id)) << id;
+    bytes += static_cast<int64_t>(fs::file_size(e.path()));
+    canonical += static_cast<int64_t>(EncodeLightmap(*lm).size());
+  }
+  EXPECT_EQ(files, want_files);
+  std::set<std::string> top;
+  for (const auto& e : fs::directory_iterator(patch)) top.insert(e.path().filename().string());
+  EXPECT_EQ(top, (std::set<std::string>{"lightmaps", "manifest_delta.json", "summary.json"}));
+  const nlohmann::json summary = ReadJson(patch / "summary.json");
+  EXPECT_EQ(summary["from"], delta["from"]);
+  EXPECT_EQ(summary["to"], delta["to"]);
+  EXPECT_EQ(summary["empty"], false);
+  EXPECT_EQ(summary["lightmaps_in_patch"], want_files.size());
+  EXPECT_EQ(summary["patch_bytes"],
+            bytes + static_cast<int64_t>(fs::file_size(patch / "manifest_delta.json")));
+  EXPECT_EQ(summary["bytes_downloaded"], canonical) << "only the patch's lightmaps travelled";
+  EXPECT_TRUE(summary.contains("models_rebaked") && summary.contains("models_reused"));
+  EXPECT_GE(summary["wall_seconds"].get<double>(), 0.0);
+  // The same patch with a revision digest instead of a tag, and a detailed exit code.
+  const RunResult again = Minpatch(
+      {"--from", (*v1_manifest_)["revision"], "--to", "v2", "--detailed-exitcode"}, "patch");
+  EXPECT_EQ(again.exit_code, 3) << again.out << again.err;
+  EXPECT_EQ(ReadJson(patch / "manifest_delta.json"), delta);
+}
+
+// Between a revision and itself the patch is empty and replaces an earlier, fuller one.
+TEST_F(MinpatchTest, EmptyPatchAndExitCodes) {
+  ASSERT_EQ(Minpatch({"--from", "v1", "--to", "v2"}, "same").exit_code, 0);
+  ASSERT_TRUE(fs::exists(*root_ / "same" / "lightmaps"));
+  RunResult r = Minpatch({"--from", "v2", "--to", "HEAD"}, "same");
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const nlohmann::json summary = ReadJson(*root_ / "same" / "summary.json");
+  EXPECT_EQ(summary["empty"], true);
+  EXPECT_EQ(summary["lightmaps_in_patch"], 0);
+  EXPECT_EQ(summary["bytes_downloaded"], 0);
+  const nlohmann::json delta = ReadJson(*root_ / "same" / "manifest_delta.json");
+  EXPECT_EQ(delta["from"], delta["to"]);
+  EXPECT_TRUE(delta["added"].empty() && delta["changed"].empty() && delta["removed"].empty());
+  EXPECT_FALSE(fs::exists(*root_ / "same" / "lightmaps")) << "the earlier patch is replaced";
+  r = Minpatch({"--from", "v2", "--to", "v2", "--detailed-exitcode"}, "same");
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  r = Minpatch({"--from", "v2", "--to", "v1", "--detailed-exitcode"}, "same");
+  EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+}
+
+TEST_F(MinpatchTest, UnknownTagAndForeignFolderFailInOneLine) {
+  RunResult r = Minpatch({"--from", "v9", "--to", "v2"}, "unknown");
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "not one line: " << r.err;
+  EXPECT_NE(r.err.find("'v9'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("tags.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(*root_ / "unknown"));
+  fs::create_directories(*root_ / "mine");
+  std::ofstream(*root_ / "mine" / "notes.txt") << "keep me";
+  r = Minpatch({"--from", "v1", "--to", "v2"}, "mine");
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("not a patch folder"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(*root_ / "mine" / "notes.txt"));
+  r = Minpatch({"--from", "v1"}, "usage");
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("--to"), std::string::npos) << r.err;
+}
+
 TEST(CliErrorsTest, MissingLightmapUvNamesTheMesh) {
   const fs::path box = fs::path(CLOUDGI_KHRONOS_DIR) / "Box.gltf";
   if (!fs::exists(box)) GTEST_SKIP() << box << " is absent";
@@ -288,6 +488,10 @@ TEST(CliErrorsTest, UsageAndHelp) {
   r = RunCloudgi({"--help"}, dir);
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("usage: cloudgi"), std::string::npos);
+  EXPECT_NE(r.out.find("--detailed-exitcode"), std::string::npos);
+  r = RunCloudgi({"minpatch", "--help"}, dir);
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("--from"), std::string::npos);
   r = RunCloudgi({"bake", "--help"}, dir);
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("--resolution"), std::string::npos);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+
 namespace cloudgi {
 namespace {
 
@@ -90,12 +92,111 @@ TEST(ParseBakeArgsTest, UsageErrorsNameTheProblem) {
             std::string::npos);
 }
 
+TEST(ParseBakeArgsTest, IncrementalFlags) {
+  absl::StatusOr<BakeCommand> c =
+      ParseBakeArgs({"a.gltf", "--exact", "-o", "o", "--tag", "v1.2_rc-3"}, "/s");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_TRUE(c->settings.exact);
+  EXPECT_EQ(c->out_dir, "o") << "--exact takes no value";
+  EXPECT_EQ(c->tag, "v1.2_rc-3");
+  c = ParseBakeArgs({"a.gltf", "-o", "o", "--reuse-threshold=0.02"}, "/s");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_FALSE(c->settings.exact);
+  EXPECT_FLOAT_EQ(c->settings.reuse_threshold, 0.02f);
+  EXPECT_FLOAT_EQ(ParseBakeArgs({"a.gltf", "-o", "o"}, "/s")->settings.reuse_threshold,
+                  BakeSettings::kDefaultReuseThreshold);
+  EXPECT_TRUE(ParseBakeArgs({"a.gltf", "-o", "o"}, "/s")->tag.empty());
+
+  const auto message = [](std::vector<std::string> args) {
+    args.insert(args.begin(), {"a.gltf", "-o", "o"});
+    absl::StatusOr<BakeCommand> cmd = ParseBakeArgs(args, "/s");
+    EXPECT_EQ(cmd.status().code(), absl::StatusCode::kInvalidArgument);
+    return std::string(cmd.status().message());
+  };
+  // 0 would travel as "the default"; no reuse is --exact.
+  for (const char* bad : {"0", "-0.1", "1.5", "nan", "x", ""}) {
+    const std::string m = message({"--reuse-threshold", bad});
+    EXPECT_NE(m.find("--reuse-threshold"), std::string::npos) << bad << ": " << m;
+    EXPECT_NE(m.find(absl::StrCat("'", bad, "'")), std::string::npos) << m;
+  }
+  EXPECT_NE(message({"--reuse-threshold", "0"}).find("--exact"), std::string::npos);
+  EXPECT_NE(message({"--exact=yes"}).find("--exact: takes no value"), std::string::npos);
+  for (const std::string& bad : {std::string("a/b"), std::string("v 1"), std::string(""),
+                                 std::string("HEAD"), std::string(64, 'a')}) {
+    const std::string m = message({"--tag", bad});
+    EXPECT_NE(m.find("--tag"), std::string::npos) << m;
+    EXPECT_NE(m.find(absl::StrCat("'", bad, "'")), std::string::npos) << m;
+  }
+  EXPECT_TRUE(ParseBakeArgs({"a.gltf", "-o", "o", "--tag", std::string(63, 'a')}, "/s").ok());
+}
+
+TEST(ParseMinpatchArgsTest, RevisionsTagsAndSettings) {
+  const std::string rev(64, 'c');
+  absl::StatusOr<MinpatchCommand> c =
+      ParseMinpatchArgs({"--from", "v1", "--to=HEAD", "-o", "patch", "--state", "out",
+                         "--detailed-exitcode", "--resolution", "32", "--exact"},
+                        "/s");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->from, "v1");
+  EXPECT_EQ(c->to, "HEAD");
+  EXPECT_EQ(c->patch_dir, "patch");
+  EXPECT_EQ(c->state_dir, "out");
+  EXPECT_TRUE(c->detailed_exitcode);
+  EXPECT_EQ(c->settings.resolution, 32);
+  EXPECT_TRUE(c->settings.exact);
+  EXPECT_EQ(c->settings.bounces, BakeSettings::kDefaultCliBounces) << "the same default as bake";
+  EXPECT_EQ(c->store, "/s");
+  EXPECT_TRUE(c->scene_id.empty()) << "taken from the state at run time";
+  // Revisions need neither --state nor tags; upper case is accepted and lowered.
+  c = ParseMinpatchArgs({"--from", std::string(64, 'A'), "--to", rev, "-o", "p", "--scene-id",
+                         "room", "--server", "127.0.0.1:1"},
+                        "");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->from, std::string(64, 'a'));
+  EXPECT_FALSE(c->detailed_exitcode);
+
+  const auto message = [](std::vector<std::string> args) {
+    absl::StatusOr<MinpatchCommand> cmd = ParseMinpatchArgs(args, "/s");
+    EXPECT_EQ(cmd.status().code(), absl::StatusCode::kInvalidArgument);
+    return std::string(cmd.status().message());
+  };
+  EXPECT_NE(message({"--to", rev, "-o", "p", "--scene-id", "s"}).find("missing --from"),
+            std::string::npos);
+  EXPECT_NE(message({"--from", rev, "--to", rev, "--scene-id", "s"}).find("-o"), std::string::npos);
+  EXPECT_NE(message({"--from", rev, "--to", rev, "-o", "p"}).find("--scene-id"), std::string::npos);
+  const std::string tag_without_state =
+      message({"--from", "v1", "--to", rev, "-o", "p", "--scene-id", "s"});
+  EXPECT_NE(tag_without_state.find("'v1'"), std::string::npos) << tag_without_state;
+  EXPECT_NE(tag_without_state.find("--state"), std::string::npos) << tag_without_state;
+  EXPECT_NE(message({"--from", "a/b", "--to", rev, "-o", "p", "--state", "o"}).find("'a/b'"),
+            std::string::npos);
+  EXPECT_NE(message({"--from", rev, "--to", rev, "-o", "p", "--state", "o", "x"}).find("'x'"),
+            std::string::npos);
+  EXPECT_NE(
+      message({"--from", rev, "--to", rev, "-o", "p", "--state", "o", "--tag", "t"}).find("--tag"),
+      std::string::npos);
+  EXPECT_NE(
+      message({"--from", rev, "--to", rev, "-o", "p", "--state", "o", "--reuse-threshold", "2"})
+          .find("--reuse-threshold"),
+      std::string::npos);
+}
+
 TEST(ParseBakeArgsTest, Help) {
   absl::StatusOr<BakeCommand> c = ParseBakeArgs({"a.gltf", "--help"}, "");
   ASSERT_TRUE(c.ok());
   EXPECT_TRUE(c->help);
   EXPECT_NE(BakeUsage().find("--texel-density"), std::string::npos);
   EXPECT_NE(MainUsage().find("bake"), std::string::npos);
+  EXPECT_NE(MainUsage().find("minpatch"), std::string::npos);
+  EXPECT_NE(MainUsage().find("--detailed-exitcode"), std::string::npos);
+  EXPECT_NE(BakeUsage().find("--exact"), std::string::npos);
+  EXPECT_NE(BakeUsage().find("--reuse-threshold"), std::string::npos);
+  EXPECT_NE(BakeUsage().find("--tag"), std::string::npos);
+  EXPECT_NE(MinpatchUsage().find("--state"), std::string::npos);
+  EXPECT_NE(MinpatchUsage().find("--texel-density"), std::string::npos);
+  absl::StatusOr<MinpatchCommand> m = ParseMinpatchArgs({"--help"}, "");
+  ASSERT_TRUE(m.ok());
+  EXPECT_TRUE(m->help);
 }
 
 }  // namespace

@@ -55,6 +55,55 @@ TEST_F(OutputFilesTest, ManifestRoundTripsWithUnitsAndUvSet) {
   EXPECT_EQ(back->warnings[0].message, "too bright");
 }
 
+TEST_F(OutputFilesTest, ManifestRecordsReuseOnlyForReusedLightmaps) {
+  Manifest m{"cornell", "rev2", {{"Floor", "lightmaps/Floor.exr", 32, 32, "abc"}}, {}};
+  m.models.push_back({"Wall", "lightmaps/Wall.exr", 16, 16, "def", "rev1", 0.0031});
+  m.base_revision = "rev1";
+  m.models_rebaked = 1;
+  m.models_reused = 1;
+  ASSERT_TRUE(WriteManifest(dir_.string(), m).ok());
+  std::ifstream in(dir_ / "lightmaps.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_FALSE(j["models"][0].contains("reused_from"));
+  EXPECT_FALSE(j["models"][0].contains("reuse_bound"));
+  EXPECT_EQ(j["models"][1]["reused_from"], "rev1");
+  EXPECT_DOUBLE_EQ(j["models"][1]["reuse_bound"].get<double>(), 0.0031);
+  EXPECT_EQ(j["base_revision"], "rev1");
+  EXPECT_EQ(j["models_rebaked"], 1);
+  EXPECT_EQ(j["models_reused"], 1);
+  absl::StatusOr<Manifest> back = ReadManifest(dir_.string());
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->models.size(), 2u);
+  EXPECT_TRUE(back->models[0].reused_from.empty());
+  EXPECT_EQ(back->models[1].reused_from, "rev1");
+  EXPECT_DOUBLE_EQ(back->models[1].reuse_bound, 0.0031);
+  EXPECT_EQ(back->base_revision, "rev1");
+  EXPECT_EQ(back->models_rebaked, 1);
+  EXPECT_EQ(back->models_reused, 1);
+}
+
+TEST_F(OutputFilesTest, ManifestFromBeforeIncrementalBakesStillReads) {
+  std::ofstream(dir_ / "lightmaps.json") << R"({"scene_id": "s", "revision": "r",
+      "models": [{"id": "A", "file": "lightmaps/A.exr", "width": 8, "height": 4,
+                  "uv_set": "TEXCOORD_1", "digest": "abc", "units": "E/pi cd/m^2 linear"}],
+      "warnings": []})";
+  absl::StatusOr<Manifest> m = ReadManifest(dir_.string());
+  ASSERT_TRUE(m.ok()) << m.status();
+  ASSERT_EQ(m->models.size(), 1u);
+  EXPECT_EQ(m->models[0].digest, "abc");
+  EXPECT_TRUE(m->models[0].reused_from.empty());
+  EXPECT_TRUE(m->base_revision.empty());
+  EXPECT_EQ(m->models_rebaked, 0);
+  EXPECT_EQ(m->models_reused, 0);
+  // A reuse key of the wrong type is malformed, naming the model.
+  std::ofstream(dir_ / "lightmaps.json") << R"({"scene_id": "s", "revision": "r",
+      "models": [{"id": "A", "file": "f", "width": 8, "height": 4, "digest": "abc",
+                  "reused_from": "r0", "reuse_bound": "small"}]})";
+  m = ReadManifest(dir_.string());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("'A'"), absl::string_view::npos) << m.status();
+}
+
 TEST_F(OutputFilesTest, MalformedManifestIsAnError) {
   std::ofstream(dir_ / "lightmaps.json")
       << R"({"scene_id":"s","revision":"r","models":[{"id":1}]})";

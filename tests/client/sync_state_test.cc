@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace cloudgi {
 namespace {
@@ -80,6 +81,60 @@ TEST_F(SyncStateFileTest, CorruptFileIsAnErrorNamingIt) {
   s = LoadSyncState(dir_.string());
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.status().message().find("model/A"), absl::string_view::npos);
+}
+
+TEST(TagNameTest, CharsetHeadAndRevisions) {
+  EXPECT_TRUE(ValidateTagName("v1").ok());
+  EXPECT_TRUE(ValidateTagName("release-2024.06_rc1").ok());
+  EXPECT_TRUE(ValidateTagName(std::string(65, 'a')).ok()) << "not a revision: 65 digits";
+  EXPECT_TRUE(ValidateTagName(std::string(64, 'g')).ok()) << "not hex";
+  for (const std::string& bad :
+       {std::string(""), std::string("a b"), std::string("a/b"), std::string("t\u00e9"),
+        std::string("HEAD"), std::string(64, 'f'), std::string(64, 'F')}) {
+    const absl::Status st = ValidateTagName(bad);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_NE(st.message().find("'" + bad + "'"), absl::string_view::npos) << st;
+  }
+  EXPECT_TRUE(IsRevisionDigest(std::string(64, '0')));
+  EXPECT_FALSE(IsRevisionDigest(std::string(64, 'A'))) << "the server's digests are lower case";
+  EXPECT_FALSE(IsRevisionDigest(std::string(63, '0')));
+}
+
+TEST_F(SyncStateFileTest, TagsRoundTripAndRetaggingMoves) {
+  const std::string r1(64, '1'), r2(64, '2');
+  absl::StatusOr<Tags> tags = LoadTags(dir_.string());
+  ASSERT_TRUE(tags.ok()) << tags.status();
+  EXPECT_TRUE(tags->empty()) << "no file: no tags";
+  ASSERT_TRUE(SaveTag(dir_.string(), "v1", r1).ok());
+  ASSERT_TRUE(SaveTag(dir_.string(), "v2", r1).ok());
+  ASSERT_TRUE(SaveTag(dir_.string(), "v2", r2).ok());
+  tags = LoadTags(dir_.string());
+  ASSERT_TRUE(tags.ok()) << tags.status();
+  EXPECT_EQ(*tags, (Tags{{"v1", r1}, {"v2", r2}}));
+  EXPECT_EQ(TagsPath(dir_.string()), (dir_ / ".cloudgi" / "tags.json").string());
+  // The file is the plain {tag: revision} object, and only it is left behind.
+  std::ifstream in(TagsPath(dir_.string()));
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), "{\n  \"v1\": \"" + r1 + "\",\n  \"v2\": \"" + r2 + "\"\n}\n");
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir_ / ".cloudgi")) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+
+  EXPECT_EQ(SaveTag(dir_.string(), "a/b", r1).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(SaveTag(dir_.string(), "v3", "nope").code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(SyncStateFileTest, CorruptTagsAreAnErrorNamingTheFile) {
+  fs::create_directories(dir_ / ".cloudgi");
+  std::ofstream(dir_ / ".cloudgi" / "tags.json") << "[1, 2";
+  absl::StatusOr<Tags> tags = LoadTags(dir_.string());
+  ASSERT_FALSE(tags.ok());
+  EXPECT_NE(tags.status().message().find("tags.json"), absl::string_view::npos);
+  std::ofstream(dir_ / ".cloudgi" / "tags.json") << R"({"v1": "not-a-revision"})";
+  tags = LoadTags(dir_.string());
+  ASSERT_FALSE(tags.ok());
+  EXPECT_NE(tags.status().message().find("'v1'"), absl::string_view::npos) << tags.status();
 }
 
 }  // namespace

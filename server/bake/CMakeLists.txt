@@ -2,6 +2,7 @@
 add_library(cloudgi_bake STATIC
   bake.cc
   bake_record.cc
+  change_bound.cc
   chunks.cc
   shadow_maps.cc
   sun_shadow.cc

@@ -382,6 +382,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   for (const Tile& tile : tiles) to_bake += tile.owned.size();
   // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with
   // `far` (or the coarse cloud) standing for the world beyond each tile's margin.
+  const double bounce = base ? InterreflectionFactor(base->record) : 1.0;
   const auto bake_tiles = [&](const std::vector<Tile>& round,
                               const CoarseCloud* far) -> absl::Status {
     const std::string far_digest = FarFieldDigest(input, far ? far->RawBytes() : "");
@@ -420,6 +421,27 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       if (indirect) {
         TileScope scope{tile.nearby, far, &cache, release[t], tile.owned, {}};
         for (const size_t m : tile.owned) scope.owned_bounds.push_back(bounds[m]);
+        // Incremental: surfels far enough from the edits keep their earlier light.
+        TileScope::Keep keep{{}, {}, nullptr, bounce, {}, input.settings.reuse_threshold};
+        ChangeBound edits;
+        if (reuse) {
+          std::set<std::string> here;
+          for (const size_t m : tile.owned) {
+            const std::string& id = models[m]->id;
+            auto it = base->record.models.find(id);
+            if (base->changes.models.count(id)) here.insert(id);
+            if (it == base->record.models.end()) continue;
+            if (base->changes.models.count(id)) {
+              keep.edited[m] = &it->second;
+            } else {
+              keep.earlier[m] = &it->second;
+              keep.reference[m] = ReferenceIrradiance(base->record, it->second.mean_irradiance);
+            }
+          }
+          edits = EditSources(*base, now, here);
+          keep.edits = &edits;
+          scope.keep = &keep;
+        }
         ASSIGN_OR_RETURN(light,
                          IndirectLight::Compute(ctx, passes.gbuffer, passes.direct, passes.textures,
                                                 input, shadows, sizes, progress, sun_masks,
@@ -442,13 +464,17 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
         }
         entry.bounds = bounds[index];
         entry.mean_irradiance = MeanIrradiance(*lightmaps[index]);
+        // Its kept surfels' light is as old as their drift says.
+        entry.reuse_bound = 0;
+        for (const float d : entry.drift)
+          entry.reuse_bound = std::max<double>(entry.reuse_bound, d);
       }
       if (scoped) ++tiles_done;
     }
     recorded.clear();  // the surfels of nearby models no tile here owned
     return absl::OkStatus();
   };
-  std::vector<double> bound(count, 0.0);
+  std::vector<Drift> drift(count);  // reused models: their bound, accumulated
   if (reuse) {
     // Round 1 sees the world through the earlier surfels of the models no edit touched.
     std::vector<bool> fresh(count, false);
@@ -456,10 +482,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
         FarFieldFromRecord(input.scene, base->record, now, fresh, base->changes.models);
     RETURN_IF_ERROR(bake_tiles(tiles, &far));
     // Round 2: the models whose indirect-change bound exceeds the threshold.
-    bound = IndirectChangeBound(input.scene, bounds, *base, *reuse, now);
+    drift = IndirectChangeBound(input.scene, bounds, *base, *reuse, now,
+                                input.settings.reuse_threshold);
     std::vector<bool> round2(count, false);
     for (size_t i = 0; i < count; ++i) {
-      round2[i] = !reuse->rebake[i] && bound[i] > input.settings.reuse_threshold;
+      round2[i] = !reuse->rebake[i] && drift[i].bound > input.settings.reuse_threshold;
     }
     if (std::count(round2.begin(), round2.end(), true) > 0) {
       const std::vector<Tile> more = TilesToRebake(plan, round2);
@@ -514,7 +541,8 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     if (fixed[i]) {  // reused: the earlier record entry, its bound accumulated
       RecordedModel entry = base->record.models.at(id);
       if (entry.baked_in.empty()) entry.baked_in = base->revision;
-      entry.reuse_bound = bound[i];
+      entry.reuse_bound = drift[i].bound;
+      entry.drift = std::move(drift[i].surfels);
       out.reused.push_back({id, entry.baked_in, entry.reuse_bound});
       out.record.models.emplace(id, std::move(entry));
       continue;

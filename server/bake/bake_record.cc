@@ -7,7 +7,7 @@
 namespace cloudgi {
 namespace {
 
-constexpr char kRecordMagic[] = "CGIREC02";
+constexpr char kRecordMagic[] = "CGIREC03";
 
 void PutString(ByteWriter& w, const std::string& s) {
   w.PutU32(static_cast<uint32_t>(s.size()));
@@ -44,6 +44,10 @@ std::string EncodeBakeRecord(const BakeRecord& record) {
     for (const std::vector<glm::vec3>& b : m.radiosity) {
       if (!b.empty()) w.PutFloats(&b[0].x, 3 * b.size());
     }
+    if (!m.surfels.empty()) {
+      w.PutFloats(&m.indirect[0].x, 3 * m.surfels.size());
+      w.PutFloats(m.drift.data(), m.surfels.size());
+    }
   }
   return std::move(w).Take();
 }
@@ -52,7 +56,7 @@ absl::StatusOr<BakeRecord> DecodeBakeRecord(absl::string_view bytes) {
   ByteReader r(bytes);
   char magic[8] = {};
   if (!r.GetBytes(magic, 8).ok() || std::string(magic, 8) != kRecordMagic) {
-    return absl::InvalidArgumentError("bake record: not a CloudGI bake record (version 2)");
+    return absl::InvalidArgumentError("bake record: not a CloudGI bake record (version 3)");
   }
   BakeRecord record;
   uint32_t count = 0;
@@ -69,7 +73,7 @@ absl::StatusOr<BakeRecord> DecodeBakeRecord(absl::string_view bytes) {
     uint32_t surfels = 0, bounces = 0;
     RETURN_IF_ERROR(r.GetU32(surfels));
     RETURN_IF_ERROR(r.GetU32(bounces));
-    if (static_cast<uint64_t>(surfels) * (sizeof(Surfel) + 1 + 12ull * bounces) > r.remaining()) {
+    if (static_cast<uint64_t>(surfels) * (sizeof(Surfel) + 17 + 12ull * bounces) > r.remaining()) {
       return absl::InvalidArgumentError(absl::StrCat("bake record: model '", id, "' is truncated"));
     }
     m.surfels.resize(surfels);
@@ -79,6 +83,12 @@ absl::StatusOr<BakeRecord> DecodeBakeRecord(absl::string_view bytes) {
     m.radiosity.assign(bounces, std::vector<glm::vec3>(surfels));
     for (std::vector<glm::vec3>& b : m.radiosity) {
       if (surfels > 0) RETURN_IF_ERROR(r.GetFloats(&b[0].x, 3 * b.size()));
+    }
+    m.indirect.resize(surfels);
+    m.drift.resize(surfels);
+    if (surfels > 0) {
+      RETURN_IF_ERROR(r.GetFloats(&m.indirect[0].x, 3 * surfels));
+      RETURN_IF_ERROR(r.GetFloats(m.drift.data(), surfels));
     }
     record.models.emplace(std::move(id), std::move(m));
   }

@@ -29,6 +29,8 @@ struct RecordedModel {
   std::vector<Surfel> surfels;
   std::vector<uint8_t> hidden;
   std::vector<std::vector<glm::vec3>> radiosity;  // [bounce − 1][surfel]: B seen, lm/m²
+  std::vector<glm::vec3> indirect;                // E_indirect per surfel (lux): the lightmap's
+  std::vector<float> drift;  // per surfel: relative bound accumulated since it was gathered
 };
 
 struct BakeRecord {

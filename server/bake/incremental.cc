@@ -22,10 +22,6 @@ bool Overlap(const Bounds& a, const Bounds& b) {
 
 Bounds Expand(const Bounds& b, float by) { return {b.lo - glm::vec3(by), b.hi + glm::vec3(by)}; }
 
-float DistanceToBox(const glm::vec3& p, const Bounds& b) {
-  return glm::length(glm::max(glm::max(b.lo - p, p - b.hi), glm::vec3(0.0f)));
-}
-
 // Does `m` meet the volume `x` sweeps along the light's travel direction `dir` (its sun shadow)?
 // Bounding spheres: conservative.
 bool InSunShadow(const Bounds& x, const glm::vec3& dir, const Bounds& m) {
@@ -51,8 +47,6 @@ bool Reaches(const Light& light, const Bounds& b) {
   if (light.type == LightType::kDirectional || light.range <= 0) return true;
   return glm::length(glm::clamp(light.position, b.lo, b.hi) - light.position) < light.range;
 }
-
-float MaxChannel(const glm::vec3& v) { return std::max(v.r, std::max(v.g, v.b)); }
 
 }  // namespace
 
@@ -146,105 +140,50 @@ ReusePlan PlanDirectReach(const Scene& scene, const std::vector<Bounds>& bounds,
   return plan;
 }
 
-std::vector<double> IndirectChangeBound(const Scene& scene, const std::vector<Bounds>& bounds,
-                                        const BakeBase& base, const ReusePlan& plan,
-                                        const BakeRecord& now) {
-  // Every changed surfel, as its earlier and its new self (positions p, normals n, powers
-  // Φ = A·B in lm, the largest channel). Its light at a receiver box at distance d changes by
-  // at most (c·|ΔΦ| + max Φ · min(2c, 4δ/d + |Δn|)) / (π·d²): c bounds the source cosine
-  // towards the box (0 for a box wholly behind the surfel), 1/d² changes by at most 2δ/d of
-  // itself for a move δ, each cosine by δ/d, and the source cosine by the normal's turn |Δn|;
-  // 2c is the old plus the new contribution, the bound for surfels that do not pair up (a new
-  // mesh). The receiver's cosine and visibility are taken as 1.
-  // The edited models count with the B of the last bounce (all their light); the models re-baked
-  // in place with the change of B₀ = emission + ρ·E_direct only (a moved shadow): their later
-  // bounces differ from the earlier bake's also by the far field's approximation, which is not
-  // a change of the scene. The light a change starts bounces on: the sum is scaled by
-  // 1 / (1 − ρ̄), ρ̄ the scene's mean albedo (area-weighted, largest channel).
-  struct Source {
-    glm::vec3 p0, p1, n0, n1;
-    float phi0, phi1;
-  };
-  std::vector<Source> sources;
-  const auto power = [](const RecordedModel& m, size_t s, bool first) {
-    const std::vector<glm::vec3>& b = first ? m.radiosity.front() : m.radiosity.back();
-    return m.hidden[s] ? 0.0f : m.surfels[s].area * MaxChannel(b[s]);
-  };
-  const auto add_change = [&](const RecordedModel* before, const RecordedModel* after, bool first) {
-    if (before && before->radiosity.empty()) before = nullptr;
-    if (after && after->radiosity.empty()) after = nullptr;
-    if (before && after && before->surfels.size() == after->surfels.size()) {
-      for (size_t s = 0; s < after->surfels.size(); ++s) {
-        const Surfel &a = before->surfels[s], &b = after->surfels[s];
-        const Source src{a.position,
-                         b.position,
-                         a.normal,
-                         b.normal,
-                         power(*before, s, first),
-                         power(*after, s, first)};
-        if (src.phi0 != src.phi1 || src.p0 != src.p1 || src.n0 != src.n1) sources.push_back(src);
-      }
-      return;
-    }
-    for (const RecordedModel* m : {before, after}) {  // unpaired: Φ on one side only
-      for (size_t s = 0; m && s < m->surfels.size(); ++s) {
-        const Surfel& x = m->surfels[s];
-        sources.push_back({x.position, x.position, x.normal, x.normal, power(*m, s, first), 0.0f});
-      }
-    }
-  };
+ChangeBound EditSources(const BakeBase& base, const BakeRecord& now,
+                        const std::set<std::string>& except) {
+  ChangeBound bound;
   const auto find = [](const BakeRecord& r, const std::string& id) -> const RecordedModel* {
     auto it = r.models.find(id);
     return it == r.models.end() ? nullptr : &it->second;
   };
   for (const std::string& id : base.changes.models) {
-    add_change(find(base.record, id), find(now, id), /*first=*/false);
+    if (!except.count(id)) bound.AddModel(find(base.record, id), find(now, id), /*first=*/false);
   }
   for (const auto& [id, m] : now.models) {
-    if (!base.changes.models.count(id)) add_change(find(base.record, id), &m, /*first=*/true);
+    if (!base.changes.models.count(id)) bound.AddModel(find(base.record, id), &m, /*first=*/true);
   }
-  // The mean albedo, and the floor of a model's mean irradiance: a model darker than 1% of the
-  // scene's mean is held to that, so an unlit corner is not re-baked for every change anywhere.
-  double albedo = 0, area = 0, mean = 0;
-  for (const auto& [id, m] : base.record.models) {
-    mean += m.mean_irradiance;
-    for (const Surfel& x : m.surfels) albedo += x.area * MaxChannel(x.albedo), area += x.area;
-  }
-  if (!base.record.models.empty()) mean /= static_cast<double>(base.record.models.size());
-  const double bounce = 1.0 / (1.0 - std::min(0.9, area > 0 ? albedo / area : 0.0));
-  const double floor = std::max(1e-6, 0.01 * mean);
-  std::vector<double> out(scene.models.size(), 0.0);
+  return bound;
+}
+
+std::vector<Drift> IndirectChangeBound(const Scene& scene, const std::vector<Bounds>& bounds,
+                                       const BakeBase& base, const ReusePlan& plan,
+                                       const BakeRecord& now, float threshold) {
+  const ChangeBound change = EditSources(base, now, {});
+  const double bounce = InterreflectionFactor(base.record);
+  std::vector<Drift> out(scene.models.size());
   size_t i = 0;
   for (const auto& [id, model] : scene.models) {
     const size_t k = i++;
     if (plan.rebake[k]) continue;
     const RecordedModel& rec = base.record.models.at(id);  // PlanDirectReach re-bakes the rest
-    const Bounds& box = bounds[k];
-    glm::vec3 corners[8];
-    for (int c = 0; c < 8; ++c) {
-      corners[c] = glm::vec3(c & 1 ? box.hi.x : box.lo.x, c & 2 ? box.hi.y : box.lo.y,
-                             c & 4 ? box.hi.z : box.lo.z);
+    const double ref = ReferenceIrradiance(base.record, rec.mean_irradiance);
+    // The whole box first (cheap); where that is over the threshold, each surfel (the light the
+    // lightmap interpolates), with its own cosine and distance.
+    const float box = static_cast<float>(bounce * change.AtBox(bounds[k]) / ref);
+    Drift& d = out[k];
+    d.surfels = rec.drift;
+    for (float& v : d.surfels) v += box;
+    d.bound = rec.reuse_bound + box;
+    if (!(d.bound > threshold)) continue;
+    d.bound = 0;
+    for (size_t j = 0; j < rec.surfels.size(); ++j) {
+      d.surfels[j] =
+          rec.drift[j] +
+          static_cast<float>(bounce *
+                             change.AtPoint(rec.surfels[j].position, rec.surfels[j].normal) / ref);
+      d.bound = std::max<double>(d.bound, d.surfels[j]);
     }
-    // Largest n·(q − p) over the box (a linear function: at a corner) over the nearest distance.
-    const auto cosine = [&](const glm::vec3& p, const glm::vec3& n, float d) {
-      float reach = 0;
-      for (const glm::vec3& q : corners) reach = std::max(reach, glm::dot(n, q - p));
-      return std::min(1.0f, reach / d);
-    };
-    double e = 0;
-    for (const Source& s : sources) {
-      const float d = std::min(DistanceToBox(s.p0, box), DistanceToBox(s.p1, box));
-      if (!(d > 1e-3f)) {
-        e = INFINITY;
-        break;
-      }
-      const float c = std::max(cosine(s.p0, s.n0, d), cosine(s.p1, s.n1, d));
-      if (!(c > 0)) continue;
-      const float moved = 4.0f * glm::length(s.p1 - s.p0) / d + glm::length(s.n1 - s.n0);
-      e += (c * std::abs(s.phi1 - s.phi0) + std::max(s.phi0, s.phi1) * std::min(2 * c, moved)) /
-           (kPi * d * d);
-    }
-    out[k] = rec.reuse_bound + bounce * e / std::max(rec.mean_irradiance, floor);
   }
   return out;
 }

@@ -30,6 +30,7 @@
 
 #include "common/scene.h"
 #include "server/bake/bake_record.h"
+#include "server/bake/change_bound.h"
 #include "server/bake/indirect.h"
 #include "server/bake/memory_plan.h"
 #include "server/bake/tiles.h"
@@ -47,12 +48,24 @@ struct ReusePlan {
 ReusePlan PlanDirectReach(const Scene& scene, const std::vector<Bounds>& bounds,
                           const BakeBase& base, float margin);
 
-// Round 2: the relative bound (fraction of the mean irradiance, accumulated with the model's
-// recorded one) for every model `plan` does not re-bake (0 for the others). `now` holds the
-// record entries this bake made for the models round 1 re-baked.
-std::vector<double> IndirectChangeBound(const Scene& scene, const std::vector<Bounds>& bounds,
-                                        const BakeBase& base, const ReusePlan& plan,
-                                        const BakeRecord& now);
+// The surfel changes of the edits (their models' old and new surfels, last bounce's B) and of
+// the models re-baked in place so far (`now`, their B₀), leaving out the edited models `except`
+// (a tile that bakes them adds their changes itself).
+ChangeBound EditSources(const BakeBase& base, const BakeRecord& now,
+                        const std::set<std::string>& except);
+
+// Round 2: for every model `plan` does not re-bake, the bound on its relative irradiance
+// change (a fraction of its reference irradiance, change_bound.h) accumulated with what its
+// record held: per surfel, and the largest of them (its lightmap interpolates its surfels).
+// `now` holds the record entries this bake made for the models round 1 re-baked. The box bound
+// is tried first; only a model it puts over `threshold` is bounded surfel by surfel.
+struct Drift {
+  double bound = 0;
+  std::vector<float> surfels;
+};
+std::vector<Drift> IndirectChangeBound(const Scene& scene, const std::vector<Bounds>& bounds,
+                                       const BakeBase& base, const ReusePlan& plan,
+                                       const BakeRecord& now, float threshold);
 
 // π × mean over the texels of their largest channel (lux): RecordedModel::mean_irradiance.
 double MeanIrradiance(const Lightmap& lm);

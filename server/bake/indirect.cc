@@ -442,6 +442,114 @@ std::vector<bool> FinalReceivers(const SurfelSet& set, const TileScope& tile) {
   return final;
 }
 
+// The surfels an incremental tile keeps (TileScope::Keep): their recorded light, with the
+// per-bounce radiosity moved by the change of their own B₀.
+struct KeptSurfels {
+  std::vector<Surfel> surfels;
+  std::vector<int32_t> models;
+  PerBounce radiosity;  // [bounce − 1][kept]
+  std::vector<glm::vec3> indirect;
+  std::vector<uint8_t> hidden;
+  std::vector<float> drift;
+};
+
+// Splits `set` into the surfels to gather again (left in `set`) and the kept ones; `slot[i]`
+// (i = the surfel's index before the split) is its index in `set` (>= 0) or −1 − its index in
+// the kept ones. A surfel is kept when its recorded drift plus the edits' bound at it (their
+// surfel changes, and the B₀ changes of this tile's unedited surfels other than its own) stays
+// within the threshold of its model's reference irradiance.
+KeptSurfels SplitKept(SurfelSet& set, const BakeInput& input, const TileScope::Keep& keep,
+                      std::vector<int64_t>* slot) {
+  const size_t n = set.surfels.size();
+  const bool lit = input.settings.bounces > 0;
+  std::map<int32_t, size_t> count;  // surfels per model
+  for (const int32_t m : set.models) ++count[m];
+  // Per surfel: its model's earlier record and its index there, when the model pairs up (the
+  // same number of surfels: the same raster); `edited`: the model was edited (never kept).
+  std::vector<const RecordedModel*> rec(n, nullptr);
+  std::vector<size_t> local(n, 0);
+  std::vector<bool> edited(n, false);
+  for (size_t i = 0, j = 0; i < n; ++i) {
+    j = i > 0 && set.models[i] == set.models[i - 1] ? j + 1 : 0;
+    const size_t m = static_cast<size_t>(set.models[i]);
+    auto it = keep.earlier.find(m);
+    edited[i] = it == keep.earlier.end();
+    const RecordedModel* r = nullptr;
+    if (!edited[i]) {
+      r = it->second;
+    } else if (auto e = keep.edited.find(m); e != keep.edited.end()) {
+      r = e->second;
+    }
+    if (r && !r->radiosity.empty() && r->surfels.size() == count[set.models[i]]) {
+      rec[i] = r, local[i] = j;
+    }
+  }
+  const auto b0 = [&](size_t i) {
+    const Surfel& x = set.surfels[i];
+    return x.emission + (lit ? x.albedo * set.direct[i] : glm::vec3(0.0f));
+  };
+  // The changes: the other tiles' and edits', and here each surfel's from its earlier self. An
+  // unedited surfel changed its B₀ (a moved shadow); an edited one moved, its B until gathered
+  // estimated as its new B₀ plus its old B − B₀. Edited surfels that do not pair count alone.
+  ChangeBound bound = *keep.edits;
+  std::vector<size_t> own(n, SIZE_MAX);  // the index of each surfel's own change in `bound`
+  for (size_t i = 0; i < n; ++i) {
+    const Surfel& x = set.surfels[i];
+    if (!rec[i]) {
+      if (edited[i])
+        bound.Add(x.position, x.normal, 0.0f, x.position, x.normal, x.area * MaxChannel(b0(i)));
+      continue;
+    }
+    const RecordedModel& r = *rec[i];
+    const size_t j = local[i];
+    const std::vector<glm::vec3>& old = edited[i] ? r.radiosity.back() : r.radiosity[0];
+    const glm::vec3 now = edited[i] ? b0(i) + r.radiosity.back()[j] - r.radiosity[0][j] : b0(i);
+    const float phi0 = r.hidden[j] ? 0.0f : r.surfels[j].area * MaxChannel(old[j]);
+    const float phi1 = r.hidden[j] ? 0.0f : x.area * MaxChannel(glm::max(now, glm::vec3(0.0f)));
+    own[i] =
+        bound.Add(r.surfels[j].position, r.surfels[j].normal, phi0, x.position, x.normal, phi1);
+  }
+  KeptSurfels kept;
+  kept.radiosity.resize(rec.empty() ? 0 : std::max<size_t>(1, input.settings.bounces));
+  SurfelSet live;
+  slot->assign(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    float drift = INFINITY;
+    if (rec[i] && !edited[i]) {
+      const RecordedModel& r = *rec[i];
+      const size_t j = local[i];
+      const double ref = keep.reference.at(static_cast<size_t>(set.models[i]));
+      drift = r.drift[j] +
+              static_cast<float>(keep.bounce *
+                                 bound.AtPoint(r.surfels[j].position, r.surfels[j].normal, own[i]) /
+                                 ref);
+    }
+    if (!(drift <= keep.threshold)) {
+      (*slot)[i] = static_cast<int64_t>(live.surfels.size());
+      live.surfels.push_back(set.surfels[i]);
+      live.direct.push_back(set.direct[i]);
+      live.coarse.push_back(set.coarse[i]);
+      live.models.push_back(set.models[i]);
+      continue;
+    }
+    const RecordedModel& r = *rec[i];
+    const size_t j = local[i];
+    (*slot)[i] = -1 - static_cast<int64_t>(kept.surfels.size());
+    kept.surfels.push_back(set.surfels[i]);
+    kept.models.push_back(set.models[i]);
+    const glm::vec3 moved = b0(i) - r.radiosity[0][j];
+    for (size_t k = 0; k < kept.radiosity.size(); ++k) {
+      kept.radiosity[k].push_back(
+          glm::max(r.radiosity[std::min(k, r.radiosity.size() - 1)][j] + moved, glm::vec3(0.0f)));
+    }
+    kept.indirect.push_back(r.indirect[j]);
+    kept.hidden.push_back(r.hidden[j]);
+    kept.drift.push_back(drift);
+  }
+  set = std::move(live);
+  return kept;
+}
+
 }  // namespace
 
 absl::StatusOr<IndirectLight> IndirectLight::Compute(
@@ -456,32 +564,60 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   if (tile && tile->cache) {  // models no later tile needs
     for (const size_t m : tile->release) tile->cache->models.erase(m);
   }
+  // Incremental: the surfels far enough from the edits keep their recorded light.
+  std::vector<int64_t> slot;  // before the split: index into `set` (>= 0) or −1 − kept index
+  KeptSurfels kept;
+  if (tile && tile->keep) {
+    kept = SplitKept(set, input, *tile->keep, &slot);
+    if (progress) {
+      progress({"gather", 0.0,
+                absl::StrCat(set.surfels.size(), " surfels gathered again, ", kept.surfels.size(),
+                             " keep their earlier light")});
+    }
+  } else {
+    slot.resize(set.surfels.size());
+    for (size_t i = 0; i < slot.size(); ++i) slot[i] = static_cast<int64_t>(i);
+  }
   if (tile) set.final = FinalReceivers(set, *tile);
   // A tile sees the world beyond its margin through the coarse cloud's surfels of the models
-  // it does not hold, merged into clusters that grow with the distance (far_field.h).
+  // it does not hold, merged into clusters that grow with the distance (far_field.h); the kept
+  // surfels of its own models join them as they are.
   FarField far;
   if (tile && !set.surfels.empty()) {
     std::vector<bool> near(input.scene.models.size(), false);
     for (const size_t m : tile->nearby) near[m] = true;
     far = MergeFarField(*tile->coarse, near, SurfelBounds(set.surfels),
                         input.settings.far_cluster_ratio);
+    far.radiosity.resize(std::max(far.radiosity.size(), kept.radiosity.size()));
+    for (size_t i = 0; i < kept.surfels.size(); ++i) {
+      if (kept.hidden[i]) continue;
+      far.surfels.push_back(kept.surfels[i]);
+      for (size_t k = 0; k < kept.radiosity.size(); ++k) {
+        far.radiosity[k].push_back(kept.radiosity[k][i]);
+      }
+    }
   }
   std::vector<bool> inside;
   PerBounce seen;
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
                    SolveBounces(ctx, set, input, progress, &inside, tile ? &far.surfels : nullptr,
                                 tile ? &far.radiosity : nullptr, recorded ? &seen : nullptr));
-  if (recorded) {
+  if (recorded) {  // in raster order, gathered and kept surfels alike
     std::set<size_t> owned;
     if (tile) owned.insert(tile->owned.begin(), tile->owned.end());
-    for (size_t i = 0; i < set.surfels.size(); ++i) {
-      const size_t m = static_cast<size_t>(set.models[i]);
+    for (const int64_t at : slot) {
+      const bool again = at >= 0;
+      const size_t i = again ? static_cast<size_t>(at) : static_cast<size_t>(-1 - at);
+      const size_t m = static_cast<size_t>(again ? set.models[i] : kept.models[i]);
       if (tile && !owned.count(m)) continue;
       RecordedModel& rec = (*recorded)[m];
-      rec.surfels.push_back(set.surfels[i]);
-      rec.hidden.push_back(inside[i] ? 1 : 0);
-      rec.radiosity.resize(seen.size());
-      for (size_t k = 0; k < seen.size(); ++k) rec.radiosity[k].push_back(seen[k][i]);
+      rec.surfels.push_back(again ? set.surfels[i] : kept.surfels[i]);
+      rec.hidden.push_back(again ? (inside[i] ? 1 : 0) : kept.hidden[i]);
+      const PerBounce& b = again ? seen : kept.radiosity;
+      rec.radiosity.resize(b.size());
+      for (size_t k = 0; k < b.size(); ++k) rec.radiosity[k].push_back(b[k][i]);
+      rec.indirect.push_back(again ? e_in[i] : kept.indirect[i]);
+      rec.drift.push_back(again ? 0.0f : kept.drift[i]);
     }
   }
   if (!set.final.empty()) {  // only the final receivers have the last bounce's light
@@ -492,6 +628,12 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
       inside[n++] = inside[i];
     }
     set.surfels.resize(n), e_in.resize(n), set.models.resize(n), inside.resize(n);
+  }
+  for (size_t i = 0; i < kept.surfels.size(); ++i) {  // kept surfels interpolate their old E
+    set.surfels.push_back(kept.surfels[i]);
+    e_in.push_back(kept.indirect[i]);
+    set.models.push_back(kept.models[i]);
+    inside.push_back(kept.hidden[i] != 0);
   }
   if (progress) progress({"interpolate", 0.0, "indirect light: K-nearest grid"});
   ASSIGN_OR_RETURN(IndirectLight light, FromSurfels(ctx, std::move(set.surfels), std::move(e_in),

@@ -18,9 +18,10 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "server/bake/bake.h"
+#include "server/bake/bake_record.h"
+#include "server/bake/change_bound.h"
 #include "server/bake/direct_light_pass.h"
 #include "server/bake/gbuffer_pass.h"
-#include "server/bake/bake_record.h"
 #include "server/bake/octree/surfel.h"
 #include "server/bake/shadow_maps.h"
 #include "server/gpu/context.h"
@@ -118,6 +119,21 @@ struct TileScope {
   // surfels and their neighbours' (the interpolation's reach); the margin's only light them.
   std::vector<size_t> owned;
   std::vector<Bounds> owned_bounds;
+  // Incremental bakes (incremental.h): a surfel of an owned model that was not edited keeps its
+  // recorded light while the bound on its irradiance change stays below the threshold; it is
+  // then a fixed source (its recorded B per bounce, moved by the change of its own B₀), not
+  // gathered at. Null: every surfel is gathered.
+  struct Keep {
+    std::map<size_t, const RecordedModel*> earlier;  // by scene index: unedited owned models
+    // Edited owned models' earlier records: their old surfels pair with the new ones as change
+    // sources (new B = new B₀ + the old B − old B₀ until gathered).
+    std::map<size_t, const RecordedModel*> edited;
+    const ChangeBound* edits = nullptr;  // EditSources of every change not in this tile
+    double bounce = 1;                   // InterreflectionFactor
+    std::map<size_t, double> reference;  // ReferenceIrradiance per earlier model
+    float threshold = 0;                 // settings.reuse_threshold
+  };
+  const Keep* keep = nullptr;
 };
 
 // Surfels and their indirect irradiance, with a uniform grid for K-nearest queries (CPU).

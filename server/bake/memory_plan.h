@@ -49,10 +49,10 @@ struct BakePlan {
   // The safety margin (m) the plan's tiles have or would have: an incremental bake re-bakes the
   // models within it of an edit, tiled or not (server/bake/incremental.h).
   float margin = 0;
-  std::vector<Tile> tiles;               // untiled: one tile owning every model
-  int64_t memory_budget = 0;             // bytes, resolved
-  int64_t sun_cache_bytes = 0;           // the suns' cache budget (map size cap)
-  bool sun_on_disk = false;              // the maps live in temporary files, not in memory
+  std::vector<Tile> tiles;      // untiled: one tile owning every model
+  int64_t memory_budget = 0;    // bytes, resolved
+  int64_t sun_cache_bytes = 0;  // the suns' cache budget (map size cap)
+  bool sun_on_disk = false;     // the maps live in temporary files, not in memory
   MemoryEstimate memory;
 };
 

@@ -1,0 +1,109 @@
+#include "server/bake/change_bound.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace cloudgi {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+float DistanceToBox(const glm::vec3& p, const Bounds& b) {
+  return glm::length(glm::max(glm::max(b.lo - p, p - b.hi), glm::vec3(0.0f)));
+}
+
+// Largest n·(q − p) over the box's corners (a linear function of q: its maximum over the box),
+// over the box's nearest distance d: a bound on the cosine towards any point of the box.
+float BoxCosine(const glm::vec3& p, const glm::vec3& n, const Bounds& b, float d) {
+  float reach = 0;
+  for (int c = 0; c < 8; ++c) {
+    const glm::vec3 q(c & 1 ? b.hi.x : b.lo.x, c & 2 ? b.hi.y : b.lo.y, c & 4 ? b.hi.z : b.lo.z);
+    reach = std::max(reach, glm::dot(n, q - p));
+  }
+  return std::min(1.0f, reach / d);
+}
+
+float Cosine(const glm::vec3& n, const glm::vec3& towards) {
+  const float len = glm::length(towards);
+  return len > 0 ? std::clamp(glm::dot(n, towards) / len, 0.0f, 1.0f) : 1.0f;
+}
+
+}  // namespace
+
+size_t ChangeBound::Add(const glm::vec3& p0, const glm::vec3& n0, float phi0, const glm::vec3& p1,
+                        const glm::vec3& n1, float phi1) {
+  if (phi0 == phi1 && p0 == p1 && n0 == n1) return SIZE_MAX;
+  sources_.push_back({p0, n0, p1, n1, phi0, phi1});
+  return sources_.size() - 1;
+}
+
+void ChangeBound::AddModel(const RecordedModel* before, const RecordedModel* after, bool first) {
+  const auto power = [first](const RecordedModel& m, size_t s) {
+    const std::vector<glm::vec3>& b = first ? m.radiosity.front() : m.radiosity.back();
+    return m.hidden[s] ? 0.0f : m.surfels[s].area * MaxChannel(b[s]);
+  };
+  if (before && before->radiosity.empty()) before = nullptr;
+  if (after && after->radiosity.empty()) after = nullptr;
+  if (before && after && before->surfels.size() == after->surfels.size()) {
+    for (size_t s = 0; s < after->surfels.size(); ++s) {
+      const Surfel &a = before->surfels[s], &b = after->surfels[s];
+      Add(a.position, a.normal, power(*before, s), b.position, b.normal, power(*after, s));
+    }
+    return;
+  }
+  for (const RecordedModel* m : {before, after}) {  // unpaired: Φ on one side only
+    for (size_t s = 0; m && s < m->surfels.size(); ++s) {
+      const Surfel& x = m->surfels[s];
+      Add(x.position, x.normal, power(*m, s), x.position, x.normal, 0.0f);
+    }
+  }
+}
+
+double ChangeBound::Term(const Source& s, float d, float c) {
+  if (!(c > 0)) return 0.0;
+  const float moved = 4.0f * glm::length(s.p1 - s.p0) / d + glm::length(s.n1 - s.n0);
+  return (c * std::abs(s.phi1 - s.phi0) + std::max(s.phi0, s.phi1) * std::min(2 * c, moved)) /
+         (kPi * d * d);
+}
+
+double ChangeBound::AtBox(const Bounds& box) const {
+  double e = 0;
+  for (const Source& s : sources_) {
+    const float d = std::min(DistanceToBox(s.p0, box), DistanceToBox(s.p1, box));
+    if (!(d > 1e-3f)) return std::numeric_limits<double>::infinity();
+    e += Term(s, d, std::max(BoxCosine(s.p0, s.n0, box, d), BoxCosine(s.p1, s.n1, box, d)));
+  }
+  return e;
+}
+
+double ChangeBound::AtPoint(const glm::vec3& p, const glm::vec3& n, size_t skip) const {
+  double e = 0;
+  for (size_t i = 0; i < sources_.size(); ++i) {
+    if (i == skip) continue;
+    const Source& s = sources_[i];
+    const float d = std::min(glm::length(p - s.p0), glm::length(p - s.p1));
+    if (!(d > 1e-3f)) return std::numeric_limits<double>::infinity();
+    const float source = std::max(Cosine(s.n0, p - s.p0), Cosine(s.n1, p - s.p1));
+    const float receiver = std::max(Cosine(n, s.p0 - p), Cosine(n, s.p1 - p));
+    e += Term(s, d, source * receiver);
+  }
+  return e;
+}
+
+double InterreflectionFactor(const BakeRecord& record) {
+  double albedo = 0, area = 0;
+  for (const auto& [id, m] : record.models) {
+    for (const Surfel& x : m.surfels) albedo += x.area * MaxChannel(x.albedo), area += x.area;
+  }
+  return 1.0 / (1.0 - std::min(0.9, area > 0 ? albedo / area : 0.0));
+}
+
+double ReferenceIrradiance(const BakeRecord& record, double mean) {
+  double scene = 0;
+  for (const auto& [id, m] : record.models) scene += m.mean_irradiance;
+  if (!record.models.empty()) scene /= static_cast<double>(record.models.size());
+  return std::max({mean, 0.01 * scene, 1e-6});
+}
+
+}  // namespace cloudgi

@@ -8,6 +8,7 @@
 #include "server/bake/bake.h"
 #include "server/bake/chunks.h"
 #include "server/bake/far_field.h"
+#include "server/bake/incremental.h"
 #include "server/bake/lights.h"
 #include "server/bake/tile_digest.h"
 #include "server/bake/tiles.h"
@@ -367,6 +368,114 @@ TEST(TileDigestTest, EditsChangeOnlyTheTilesTheyReach) {
   EXPECT_EQ(other.near, base[0].near);
   EXPECT_NE(other.inputs, base[0].inputs);
   EXPECT_NE(FarFieldDigest(in, "x"), FarFieldDigest(in, "y"));
+}
+
+// --- Incremental bakes (issue 6) ---
+
+RecordedModel OneSurfel(glm::vec3 p, glm::vec3 n, float area, glm::vec3 b, int bounces = 2) {
+  RecordedModel m;
+  Surfel s;
+  s.position = p, s.normal = n, s.area = area, s.albedo = glm::vec3(0.5f);
+  m.surfels = {s};
+  m.hidden = {0};
+  m.radiosity.assign(bounces, {b});
+  m.indirect = {glm::vec3(1.0f)};
+  m.drift = {0.0f};
+  m.bounds = {p - glm::vec3(0.5f), p + glm::vec3(0.5f)};
+  return m;
+}
+
+TEST(BakeRecordTest, RoundTripsAndRefusesDamage) {
+  BakeRecord r;
+  r.models["a"] = OneSurfel({1, 2, 3}, {0, 1, 0}, 0.25f, {10, 20, 30});
+  r.models["a"].mean_irradiance = 123.5;
+  r.models["a"].reuse_bound = 0.002;
+  r.models["a"].baked_in = "rev";
+  r.models["empty"] = RecordedModel{};
+  const std::string bytes = EncodeBakeRecord(r);
+  absl::StatusOr<BakeRecord> back = DecodeBakeRecord(bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(EncodeBakeRecord(*back), bytes);
+  EXPECT_EQ(back->models.at("a").baked_in, "rev");
+  EXPECT_EQ(back->models.at("a").radiosity[1][0], glm::vec3(10, 20, 30));
+  EXPECT_FALSE(DecodeBakeRecord(bytes.substr(0, bytes.size() - 3)).ok());
+  EXPECT_FALSE(DecodeBakeRecord(bytes + "x").ok());
+  EXPECT_FALSE(DecodeBakeRecord("not a record").ok());
+}
+
+// A surfel that vanishes: its light at a point facing it, d away, is Φ cosθ cosθ' / (π d²) at
+// most, and nothing reaches a receiver behind it or one it faces away from.
+TEST(ChangeBoundTest, AVanishingSurfelIsBoundedByItsInverseSquareLight) {
+  ChangeBound b;
+  b.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0, 0, 0}, {0, 1, 0}, 0.0f);
+  const double d = 4.0;
+  EXPECT_NEAR(b.AtPoint({0, 4, 0}, {0, -1, 0}), 100.0 / (3.14159265 * d * d), 1e-4);
+  EXPECT_EQ(b.AtPoint({0, -4, 0}, {0, 1, 0}), 0.0) << "behind the surfel";
+  EXPECT_EQ(b.AtPoint({0, 4, 0}, {0, 1, 0}), 0.0) << "the receiver faces away";
+  // 45 degrees off its normal: the source cosine is 1/sqrt(2).
+  const float fd = static_cast<float>(d);
+  EXPECT_NEAR(b.AtPoint({fd, fd, 0}, glm::vec3(-1, -1, 0) / std::sqrt(2.0f)),
+              100.0 * std::sqrt(0.5) / (3.14159265 * 2 * d * d), 1e-4);
+  // A flat receiver box level with the surfel sees it at grazing angles only: 0.
+  EXPECT_EQ(b.AtBox({{5, 0, -1}, {7, 0, 1}}), 0.0);
+  EXPECT_GT(b.AtBox({{5, 0, -1}, {7, 2, 1}}), 0.0);
+  EXPECT_TRUE(std::isinf(b.AtPoint({0, 0.0001f, 0}, {0, -1, 0})));
+}
+
+// A small move changes the light far away by about 4δ/d of it, capped at old plus new.
+TEST(ChangeBoundTest, AMovedSurfelCountsItsMoveNotItsWholeLight) {
+  ChangeBound moved, gone;
+  moved.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0.1f, 0, 0}, {0, 1, 0}, 100.0f);
+  gone.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0, 0, 0}, {0, 1, 0}, 0.0f);
+  const glm::vec3 p(0, 10, 0), n(0, -1, 0);
+  EXPECT_LT(moved.AtPoint(p, n), 0.05 * gone.AtPoint(p, n));
+  EXPECT_GT(moved.AtPoint(p, n), 0.0);
+  ChangeBound far;  // moved further than the distance: old + new at most
+  far.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0, 20, 0}, {0, 1, 0}, 100.0f);
+  EXPECT_LE(far.AtPoint({0, 10, 0.5f}, {0, 0, -1}), 2 * 100.0 / (3.14159265 * 10 * 10) + 1e-6);
+}
+
+// Round 1 on plain boxes: the margin, the sun's shadow volume, a lamp's shadow cone and a changed
+// light's range each re-bake what they should and nothing else.
+TEST(PlanDirectReachTest, MarginShadowVolumesAndLightRanges) {
+  Scene scene;
+  std::vector<Bounds> bounds;
+  const auto add = [&](const std::string& id, glm::vec3 lo, glm::vec3 hi) {
+    scene.models[id].id = id;
+    bounds.push_back({lo, hi});  // scene order = id order: ids are added in order
+  };
+  add("a_moved", {0, 0, 0}, {1, 1, 1});
+  add("b_near", {3, 0, 0}, {4, 1, 1});             // 2 m away: within a 3 m margin
+  add("c_far", {50, 0, 50}, {51, 1, 51});          // nowhere near anything
+  add("d_sun_shadow", {-1, -10, -1}, {2, -9, 2});  // under it, the sun shines straight down
+  add("e_lamp_shadow", {20, 0, 0}, {21, 1, 1});    // behind it, seen from the lamp
+  add("f_lamp_range", {30, 0, 30}, {31, 1, 31});
+  Light sun;
+  sun.id = "sun", sun.type = LightType::kDirectional, sun.direction = {0, -1, 0};
+  Light lamp;
+  lamp.id = "lamp", lamp.range = 40, lamp.position = {-10, 0.5f, 0.5f};
+  Light bulb;
+  bulb.id = "bulb", bulb.range = 3, bulb.position = {30.5f, 2, 30.5f};
+  scene.lights = {{"sun", sun}, {"lamp", lamp}, {"bulb", bulb}};
+  BakeBase base;
+  base.scene = scene;
+  for (size_t i = 0; i < bounds.size(); ++i) {
+    const std::string id = std::next(scene.models.begin(), static_cast<long>(i))->first;
+    base.record.models[id].bounds = bounds[i];
+  }
+  base.changes.models = {"a_moved"};
+  ReusePlan plan = PlanDirectReach(scene, bounds, base, 3.0f);
+  ASSERT_TRUE(plan.full.empty());
+  EXPECT_EQ(plan.rebake, (std::vector<bool>{true, true, false, true, true, false}));
+  EXPECT_THAT(plan.why[3], ::testing::HasSubstr("sun 'sun'"));
+  EXPECT_THAT(plan.why[4], ::testing::HasSubstr("light 'lamp'"));
+  base.changes = {{}, {"bulb"}, false};
+  plan = PlanDirectReach(scene, bounds, base, 3.0f);
+  EXPECT_EQ(plan.rebake, (std::vector<bool>{false, false, false, false, false, true}));
+  base.changes = {{}, {"sun"}, false};
+  EXPECT_THAT(PlanDirectReach(scene, bounds, base, 3.0f).full, ::testing::HasSubstr("sun"));
+  base.changes = {{}, {}, true};
+  EXPECT_FALSE(PlanDirectReach(scene, bounds, base, 3.0f).full.empty());
 }
 
 }  // namespace

@@ -152,6 +152,14 @@ TEST(IncrementalBakeTest, MovingOneCrateRebakesOnlyWhatItReaches) {
     }
   }
   EXPECT_GT(near, 1);
+  // The models round 2's bound re-baked as well (its bound is conservative: they change by a
+  // few hundredths of a percent in the exact bake).
+  for (const Lightmap& lm : inc.lightmaps) {
+    const Bounds b = BoundsOf(edited, lm.model_id);
+    if (!Near(b, before, margin) && !Near(b, after, margin)) {
+      std::printf("re-baked beyond the margin: %s\n", lm.model_id.c_str());
+    }
+  }
   EXPECT_GE(inc.reused.size(), 10u) << "a 1.5 m move re-baked most of a 48 m level";
   // The crate really changed, and so did the ground it stands on.
   const std::map<std::string, Lightmap> old = ById(l0.full.lightmaps);

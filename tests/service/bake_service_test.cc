@@ -6,8 +6,8 @@
 #include <sys/stat.h>
 
 #include <chrono>
-#include <glm/gtc/matrix_transform.hpp>
 #include <fstream>
+#include <glm/gtc/matrix_transform.hpp>
 #include <map>
 #include <optional>
 #include <thread>
@@ -368,6 +368,8 @@ TEST_F(BakeServiceTest, AnEditRebakesIncrementallyFromTheParentRevisionsBake) {
   EXPECT_FALSE(delta.ready["Far"].unchanged());
   EXPECT_EQ(delta.ready["Far"].known_digest(), first.ready["Far"].digest().hash());
   EXPECT_EQ(delta.done->stats().lightmaps_sent(), 1);
+  EXPECT_EQ(delta.done->stats().bytes_sent(), static_cast<int64_t>(second.bytes["Far"].size()))
+      << "only the changed lightmap's bytes are streamed";
   known.set_known_revision(std::string(64, 'a'));
   EXPECT_EQ(Bake(known).status.error_code(), grpc::StatusCode::NOT_FOUND);
 }

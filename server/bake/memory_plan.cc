@@ -154,6 +154,10 @@ class Planner {
     for (const ModelCost& c : costs_) e.raster = std::max(e.raster, c.raster);
     if (!NeedsIndirect(input_)) return e;
     const int64_t bounces = std::max(1, input_.settings.bounces);
+    int64_t fine_total = 0;
+    for (const ModelCost& c : costs_) fine_total += c.fine;
+    e.records = fine_total * static_cast<int64_t>(sizeof(Surfel) + 17 + 12 * bounces) *
+                (input_.base && !input_.settings.exact ? 2 : 1);
     if (tiled) {
       e.coarse_cloud = coarse_total_ * static_cast<int64_t>(sizeof(Surfel) + 4 + 12 * bounces);
       e.coarse_solve = coarse_total_ * kBytesPerReceiver;
@@ -214,9 +218,10 @@ double MedianDensity(const BakeInput& input, const std::vector<int>& sizes) {
 std::string MemoryEstimate::Describe() const {
   return absl::StrFormat(
       "%.0f MiB: runtime %.0f + scene %.0f + shadow maps %.0f + sun cache %.0f + lightmaps %.0f + "
-      "coarse cloud %.0f + max(coarse solve %.0f, largest tile %.0f) + largest raster %.0f MiB",
+      "coarse cloud %.0f + bake records %.0f + max(coarse solve %.0f, largest tile %.0f) + "
+      "largest raster %.0f MiB",
       Mib(Peak()), Mib(runtime), Mib(scene), Mib(shadow_maps), Mib(sun_cache), Mib(lightmaps),
-      Mib(coarse_cloud), Mib(coarse_solve), Mib(tile_solve), Mib(raster));
+      Mib(coarse_cloud), Mib(records), Mib(coarse_solve), Mib(tile_solve), Mib(raster));
 }
 
 int64_t DefaultBakeMemoryBudget() {

@@ -30,13 +30,16 @@ struct MemoryEstimate {
   int64_t sun_cache = 0;     // the sun shadow caches (R32F), as planned under the cache budget
   int64_t lightmaps = 0;     // every finished lightmap (RGB half)
   int64_t coarse_cloud = 0;  // the coarse whole-scene cloud and its per-bounce radiosity
+  // The bake record this bake writes (every model's final surfels) and, incremental, the
+  // earlier bake's it starts from (server/bake/bake_record.h).
+  int64_t records = 0;
   // Held one at a time.
   int64_t coarse_solve = 0;  // while the coarse cloud bounces
   int64_t tile_solve = 0;    // the largest tile's fine surfels, octree and gathers
   int64_t raster = 0;        // the largest raster in flight: a G-buffer chunk or surfel raster
 
   int64_t Persistent() const {
-    return runtime + scene + shadow_maps + sun_cache + lightmaps + coarse_cloud;
+    return runtime + scene + shadow_maps + sun_cache + lightmaps + coarse_cloud + records;
   }
   int64_t Peak() const { return Persistent() + std::max(coarse_solve, tile_solve) + raster; }
   // "1234 MiB: runtime 224 + scene 12 + … MiB".

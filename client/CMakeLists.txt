@@ -14,8 +14,8 @@ add_library(cloudgi_client STATIC
 )
 target_include_directories(cloudgi_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_client
-  PUBLIC cloudgi_common cloudgi_proto gRPC::grpc++ absl::status absl::statusor absl::strings
-         absl::str_format glm::glm
+  PUBLIC cloudgi_common cloudgi_image_files cloudgi_proto gRPC::grpc++ absl::status
+         absl::statusor absl::strings absl::str_format glm::glm
   PRIVATE cloudgi_warnings cloudgi_convert cloudgi_service nlohmann_json::nlohmann_json)
 
 add_executable(cloudgi main.cc)

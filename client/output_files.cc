@@ -10,6 +10,7 @@
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
+#include "common/image_files.h"
 #include "common/image_io.h"
 #include "common/status_macros.h"
 

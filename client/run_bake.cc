@@ -15,6 +15,7 @@
 #include "client/minpatch.h"
 #include "client/preview.h"
 #include "common/gltf_import.h"
+#include "common/image_files.h"
 #include "common/image_io.h"
 #include "common/status_macros.h"
 #include "server/service/embedded.h"

@@ -16,5 +16,12 @@ add_library(cloudgi_common STATIC
 target_include_directories(cloudgi_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_common
   PUBLIC absl::status absl::statusor absl::strings glm::glm
-  PRIVATE cloudgi_warnings OpenSSL::Crypto PkgConfig::OIIO stb TinyGLTF::TinyGLTF
+  PRIVATE cloudgi_warnings OpenSSL::Crypto stb TinyGLTF::TinyGLTF
           nlohmann_json::nlohmann_json)
+
+# The client's image files (OpenImageIO): not linked by the bake worker (image_files.h).
+add_library(cloudgi_image_files STATIC image_files.cc)
+target_include_directories(cloudgi_image_files PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(cloudgi_image_files
+  PUBLIC cloudgi_common absl::status absl::statusor
+  PRIVATE cloudgi_warnings PkgConfig::OIIO absl::strings)

@@ -1,6 +1,5 @@
 #include "common/image_io.h"
 
-#include <OpenImageIO/imageio.h>
 #include <stb/stb_image.h>
 
 #include <memory>
@@ -33,8 +32,8 @@ absl::StatusOr<Image8> DecodeTexture(absl::string_view bytes, absl::string_view 
         absl::StrCat(what, ": unreadable image header (", stbi_failure_reason(), ")"));
   }
   if (w <= 0 || h <= 0 || w > kMaxTextureDim || h > kMaxTextureDim) {
-    return absl::InvalidArgumentError(absl::StrCat(what, ": image is ", w, "x", h,
-                                                   ", the limit is ", kMaxTextureDim, " a side"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, ": image is ", w, "x", h, ", the limit is ", kMaxTextureDim, " a side"));
   }
   std::unique_ptr<stbi_uc, void (*)(void*)> pixels(
       stbi_load_from_memory(data, len, &w, &h, &comp, 4), stbi_image_free);
@@ -45,51 +44,6 @@ absl::StatusOr<Image8> DecodeTexture(absl::string_view bytes, absl::string_view 
   Image8 img{w, h, {}};
   img.rgba.assign(pixels.get(), pixels.get() + size_t{4} * w * h);
   return img;
-}
-
-absl::Status WriteLightmapExr(const Lightmap& lm, const std::string& path) {
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) return absl::InternalError(absl::StrCat(path, ": cannot create EXR writer"));
-  OIIO::ImageSpec spec(lm.width, lm.height, 3, OIIO::TypeDesc::HALF);
-  spec.attribute("compression", "zip");
-  spec.attribute("oiio:ColorSpace", "Linear");
-  // OIIO stamps the write time into the EXR header (capDate); an empty DateTime keeps two
-  // writes of the same lightmap byte-identical, as design §4 (determinism) asks of the files.
-  spec.attribute("DateTime", "");
-  if (!out->open(path, spec)) {
-    return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
-  }
-  if (!out->write_image(OIIO::TypeDesc::HALF, lm.texels.data()) || !out->close()) {
-    return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
-  }
-  return absl::OkStatus();
-}
-
-absl::StatusOr<Lightmap> ReadLightmapExr(const std::string& path) {
-  auto in = OIIO::ImageInput::open(path);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": ", OIIO::geterror()));
-  const OIIO::ImageSpec& spec = in->spec();
-  if (spec.nchannels < 3) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": fewer than 3 channels"));
-  }
-  Lightmap lm{"", spec.width, spec.height, {}};
-  lm.texels.resize(size_t{3} * spec.width * spec.height);
-  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::HALF, lm.texels.data())) {
-    return absl::InternalError(absl::StrCat(path, ": ", in->geterror()));
-  }
-  return lm;
-}
-
-absl::Status WritePng(const std::string& path, int width, int height, int channels,
-                      const std::vector<uint8_t>& pixels) {
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) return absl::InternalError(absl::StrCat(path, ": cannot create PNG writer"));
-  OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::UINT8);
-  if (!out->open(path, spec) || !out->write_image(OIIO::TypeDesc::UINT8, pixels.data()) ||
-      !out->close()) {
-    return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
-  }
-  return absl::OkStatus();
 }
 
 }  // namespace cloudgi

@@ -9,7 +9,7 @@ cloudgi_test(client_test LABELS unit
 # the build tree by itself.
 cloudgi_test(client_integration_test LABELS integration TIMEOUT 900
   SOURCES cli_integration_test.cc
-  LIBS cloudgi_common nlohmann_json::nlohmann_json)
+  LIBS cloudgi_common cloudgi_image_files nlohmann_json::nlohmann_json)
 target_compile_definitions(client_integration_test PRIVATE
   CLOUDGI_BIN="$<TARGET_FILE:cloudgi>"
   CLOUDGI_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

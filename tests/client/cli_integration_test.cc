@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "common/image_files.h"
 #include "common/image_io.h"
 #include "common/lightmap.h"
 

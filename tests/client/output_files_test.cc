@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "common/image_files.h"
 #include "common/image_io.h"
 
 namespace cloudgi {

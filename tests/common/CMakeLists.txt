@@ -1,4 +1,5 @@
-cloudgi_test(common_test LABELS unit SOURCES blob_formats_test.cc LIBS cloudgi_common)
+cloudgi_test(common_test LABELS unit SOURCES blob_formats_test.cc LIBS cloudgi_common
+             cloudgi_image_files)
 
 # glTF import. The Khronos sample scenes live beside the repo (../shared/scenes/khronos) and are
 # not copied in; those tests skip when the folder is absent.

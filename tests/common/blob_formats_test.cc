@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "common/digest.h"
+#include "common/image_files.h"
 #include "common/image_io.h"
 #include "common/lightmap.h"
 #include "common/mesh_blob.h"

@@ -63,3 +63,25 @@ if(CLOUDGI_BUILD_TESTS)
                              BENCH_BINARY="$<TARGET_FILE:bench_tiles>")
   add_dependencies(bench_tiles_smoke_test bench_tiles)
 endif()
+
+# Incremental bakes through the client and an embedded server (issue 6): a 100-model level,
+# one crate moved; time, models re-baked and bytes each way.
+add_executable(bench_minpatch minpatch.cc)
+target_compile_definitions(bench_minpatch PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}"
+                           CLOUDGI_WORKER_PATH="$<TARGET_FILE:cloudgi-worker>")
+target_link_libraries(bench_minpatch PRIVATE cloudgi_client cloudgi_service cloudgi_bench_scene
+                      cloudgi_bench_runner cloudgi_warnings absl::strings absl::str_format
+                      nlohmann_json::nlohmann_json)
+add_dependencies(bench_minpatch cloudgi-worker)
+
+if(CLOUDGI_BUILD_TESTS)
+  # Smoke run (--quick: a 24-model level, 1 bounce, a few seconds on lavapipe): checks the JSON,
+  # that the edit re-baked fewer models than the level holds and that the repeat was cached,
+  # not the timings.
+  cloudgi_test(bench_minpatch_smoke_test LABELS integration
+               SOURCES minpatch_smoke_test.cc
+               LIBS cloudgi_bench_runner nlohmann_json::nlohmann_json)
+  target_compile_definitions(bench_minpatch_smoke_test PRIVATE
+                             BENCH_BINARY="$<TARGET_FILE:bench_minpatch>")
+  add_dependencies(bench_minpatch_smoke_test bench_minpatch)
+endif()

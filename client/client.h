@@ -30,6 +30,11 @@ namespace cloudgi {
 // grpc::Status -> absl::Status (the code numbers are the same), prefixed with `what`.
 absl::Status FromGrpc(const grpc::Status& s, absl::string_view what);
 
+// Wire byte counts below are protobuf sizes (ByteSizeLong: what the messages serialize to),
+// without gRPC's 5-byte message framing or HTTP/2 headers, so they measure the protocol's
+// payload the same way over any channel (the embedded server's in-process one included).
+using MessageBytes = std::map<std::string, int64_t>;  // by message type or event kind
+
 struct SyncResult {
   std::string revision;
   int upserts = 0;  // entities sent
@@ -37,6 +42,11 @@ struct SyncResult {
   int blobs_uploaded = 0;
   int64_t bytes_uploaded = 0;
   bool rebased = false;  // the saved state did not match the server: diffed against its head
+  // Every request message the sync sent (GetScene, FindMissingBlobs, WriteBlob chunks with
+  // their data, ScenePatch, retries included) and every response it received, in bytes.
+  int64_t request_bytes = 0;
+  int64_t response_bytes = 0;
+  MessageBytes request_bytes_by_message;  // by message type, e.g. "ScenePatch"
 };
 
 struct BakeResult {
@@ -47,6 +57,12 @@ struct BakeResult {
   v1::BakeStats stats;                        // as the server reports them
   std::string job_id;
   int reattaches = 0;  // WatchBake re-attaches after the stream broke
+  // Bytes of the BakeRequest and any WatchBakeRequest sent, and of every BakeEvent received
+  // over all streams (see MessageBytes); events by kind: "progress", "lightmap", "chunk",
+  // "warning", "done".
+  int64_t request_bytes = 0;
+  int64_t event_bytes = 0;
+  MessageBytes event_bytes_by_kind;
 };
 
 using ProgressFn = std::function<void(const ProgressUpdate&)>;
@@ -80,6 +96,14 @@ class LightmapCollector {
   const std::set<std::pair<std::string, std::string>>& warnings() const { return warnings_; }
   int64_t bytes_received() const { return bytes_received_; }  // chunk bytes, all streams
 
+  // Wire bytes of the bake's requests and events, all streams (see MessageBytes).
+  void CountRequest(const google::protobuf::Message& request);
+  void CountEvent(const v1::BakeEvent& ev);
+  void CountResponse(const google::protobuf::Message& response);  // other replies (ReadBlob)
+  int64_t request_bytes() const { return request_bytes_; }
+  int64_t event_bytes() const { return event_bytes_; }
+  const MessageBytes& event_bytes_by_kind() const { return event_bytes_by_kind_; }
+
  private:
   absl::Status OnReady(const v1::LightmapReady& ready);
   absl::Status OnChunk(const v1::LightmapChunk& chunk);
@@ -93,6 +117,9 @@ class LightmapCollector {
   std::optional<v1::Done> done_;
   std::set<std::pair<std::string, std::string>> warnings_;  // (entity, message)
   int64_t bytes_received_ = 0;
+  int64_t request_bytes_ = 0;
+  int64_t event_bytes_ = 0;
+  MessageBytes event_bytes_by_kind_;
 };
 
 // A scene revision as the server holds it.
@@ -125,6 +152,11 @@ class Client {
   // a job is never started twice. A watch that gets only progress and then the same status
   // has replayed the job's own end, which is returned. Sets `job_id`; returns the number of
   // re-attaches.
+  // ReadBlob of an unchanged lightmap the output folder lacks (BakeRequest.known_revision
+  // vouched for it), checked against its digest; bytes counted in `collector`.
+  absl::StatusOr<Lightmap> ReadLightmap(const v1::LightmapReady& ready,
+                                        LightmapCollector& collector);
+
   absl::StatusOr<int> StreamBake(const v1::BakeRequest& request, LightmapCollector& collector,
                                  const ProgressFn& progress, std::string& job_id);
 
@@ -133,12 +165,16 @@ class Client {
 
  private:
   using Base = SceneRevision;
+  // GetScene, counting its messages' bytes into `counted` when given.
+  absl::StatusOr<SceneRevision> FetchScene(const std::string& scene_id, const std::string& revision,
+                                           SyncResult* counted);
   // The head, or an empty Base for a scene the server does not have yet.
-  absl::StatusOr<Base> FetchHead(const std::string& scene_id);
+  absl::StatusOr<Base> FetchHead(const std::string& scene_id, SyncResult& counted);
   // Uploads every blob of `scene` the server lacks; returns (count, bytes).
   absl::StatusOr<std::pair<int, int64_t>> UploadMissing(const ImportedScene& scene,
-                                                        const std::vector<Digest>& blobs);
-  absl::Status WriteBlob(const Digest& digest, const std::string& bytes);
+                                                        const std::vector<Digest>& blobs,
+                                                        SyncResult& counted);
+  absl::Status WriteBlob(const Digest& digest, const std::string& bytes, SyncResult& counted);
 
   std::string identity_;
   std::unique_ptr<v1::BlobService::Stub> blobs_;

@@ -50,6 +50,7 @@ StreamEnd ReadStream(grpc::ClientContext& ctx, grpc::ClientReader<v1::BakeEvent>
   v1::BakeEvent event;
   while (end.local.ok() && reader.Read(&event)) {
     ++end.events;
+    collector.CountEvent(event);
     end.results = end.results || (!event.has_progress() && !event.has_warning());
     if (job_id.empty()) job_id = event.job_id();
     if (event.job_id() != job_id) {
@@ -86,10 +87,18 @@ class OutputFolder {
     for (const auto& [id, e] : existing_) known[id] = e.digest.hash;
     return known;
   }
+  // The revision whose bake the folder holds whole (every lightmap its manifest lists reads
+  // back with its digest), for BakeRequest.known_revision; empty otherwise.
+  std::string WholeRevision() const {
+    if (!old_.ok() || old_->revision.empty() || existing_.size() != old_->models.size()) return "";
+    return old_->revision;
+  }
+  // An unchanged lightmap the folder does not hold as the server has it: `fetch` reads it.
+  using FetchFn = std::function<absl::StatusOr<Lightmap>(const v1::LightmapReady&)>;
 
   // Writes the lightmaps that changed, the manifest, and removes files of models now gone.
   absl::Status Write(const std::string& scene_id, const std::string& revision,
-                     LightmapCollector& collector, BakeResult& result);
+                     LightmapCollector& collector, const FetchFn& fetch, BakeResult& result);
 
  private:
   absl::Status Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result);
@@ -115,8 +124,9 @@ absl::Status OutputFolder::Store(const v1::LightmapReady& ready, Lightmap lm, Ba
   }
   ManifestEntry& entry = result.manifest.models.emplace_back(
       ManifestEntry{id, file, lm.width, lm.height, ready.digest().hash()});
-  if (ready.reused()) {
-    entry.reused_from = ready.reused_from();
+  if (ready.reused()) {  // empty: reused from the bake's base revision
+    entry.reused_from =
+        ready.reused_from().empty() ? result.stats.base_revision() : ready.reused_from();
     entry.reuse_bound = ready.reuse_bound();
   }
   lm.model_id = id;
@@ -125,10 +135,21 @@ absl::Status OutputFolder::Store(const v1::LightmapReady& ready, Lightmap lm, Ba
 }
 
 absl::Status OutputFolder::Write(const std::string& scene_id, const std::string& revision,
-                                 LightmapCollector& collector, BakeResult& result) {
+                                 LightmapCollector& collector, const FetchFn& fetch,
+                                 BakeResult& result) {
+  result.stats = collector.done().stats();
   for (auto& [id, got] : collector.TakeReceived()) {  // by model id: the manifest's order
-    // An unchanged lightmap is the verified file `known` came from.
-    Lightmap lm = got.lightmap ? *std::move(got.lightmap) : existing_.at(id).lightmap;
+    // An unchanged lightmap is the verified file `known` came from, else (known_revision
+    // vouched for a copy the folder lacks) read from the server's store.
+    auto it = existing_.find(id);
+    Lightmap lm;
+    if (got.lightmap) {
+      lm = *std::move(got.lightmap);
+    } else if (it != existing_.end() && it->second.digest.hash == got.ready.digest().hash()) {
+      lm = it->second.lightmap;
+    } else {
+      ASSIGN_OR_RETURN(lm, fetch(got.ready));
+    }
     RETURN_IF_ERROR(Store(got.ready, std::move(lm), result));
   }
   Manifest& m = result.manifest;
@@ -165,6 +186,23 @@ std::map<std::string, std::string> LightmapCollector::Known() const {
   std::map<std::string, std::string> known = known_;
   for (const auto& [id, got] : received_) known[id] = got.ready.digest().hash();
   return known;
+}
+
+void LightmapCollector::CountRequest(const google::protobuf::Message& request) {
+  request_bytes_ += static_cast<int64_t>(request.ByteSizeLong());
+}
+
+void LightmapCollector::CountResponse(const google::protobuf::Message& response) {
+  event_bytes_ += static_cast<int64_t>(response.ByteSizeLong());
+}
+
+void LightmapCollector::CountEvent(const v1::BakeEvent& ev) {
+  const auto n = static_cast<int64_t>(ev.ByteSizeLong());
+  event_bytes_ += n;
+  // The oneof's field name ("progress", "lightmap", "chunk", ...): the event's kind.
+  const google::protobuf::FieldDescriptor* field =
+      v1::BakeEvent::descriptor()->FindFieldByNumber(static_cast<int>(ev.event_case()));
+  event_bytes_by_kind_[field != nullptr ? field->name() : "unset"] += n;
 }
 
 absl::Status LightmapCollector::OnEvent(const v1::BakeEvent& ev, const ProgressFn& progress) {
@@ -204,9 +242,10 @@ absl::Status LightmapCollector::OnReady(const v1::LightmapReady& ready) {
     if (got != received_.end() && got->second.ready.digest().hash() == hash) {
       return absl::OkStatus();  // received before a re-attach
     }
+    // With known_revision the server vouches for it: the revision's bake has this digest (a
+    // local copy that differs is fetched by the caller, Client::Bake).
     auto it = known_.find(id);
-    const bool held =
-        it != known_.end() ? it->second == hash : known_revision_ && ready.known_digest() == hash;
+    const bool held = (it != known_.end() && it->second == hash) || known_revision_;
     if (!held) {
       return absl::DataLossError(
           absl::StrCat("server reported model '", id, "' unchanged, but its digest is not ours"));
@@ -274,9 +313,14 @@ absl::Status LightmapCollector::CheckComplete() const {
 absl::StatusOr<int> Client::StreamBake(const v1::BakeRequest& request, LightmapCollector& collector,
                                        const ProgressFn& progress, std::string& job_id) {
   v1::BakeRequest req = request;
-  req.clear_known();
-  for (const auto& [id, hash] : collector.Known()) (*req.mutable_known())[id] = hash;
+  // With known_revision the server knows what the client holds: `known` stays as the caller
+  // gave it (WatchBake, which has no known_revision, sends everything).
+  if (req.known_revision().empty()) {
+    req.clear_known();
+    for (const auto& [id, hash] : collector.Known()) (*req.mutable_known())[id] = hash;
+  }
   job_id.clear();
+  collector.CountRequest(req);
   StreamEnd end;
   {
     grpc::ClientContext ctx;  // no deadline: a bake takes as long as it takes
@@ -295,6 +339,7 @@ absl::StatusOr<int> Client::StreamBake(const v1::BakeRequest& request, LightmapC
     v1::WatchBakeRequest watch;
     watch.set_job_id(job_id);
     for (const auto& [id, hash] : collector.Known()) (*watch.mutable_known())[id] = hash;
+    collector.CountRequest(watch);
     grpc::ClientContext ctx;
     std::unique_ptr<grpc::ClientReader<v1::BakeEvent>> reader = bakes_->WatchBake(&ctx, watch);
     const grpc::Status before = end.remote;
@@ -307,18 +352,59 @@ absl::StatusOr<int> Client::StreamBake(const v1::BakeRequest& request, LightmapC
   return reattaches;
 }
 
+absl::StatusOr<Lightmap> Client::ReadLightmap(const v1::LightmapReady& ready,
+                                              LightmapCollector& collector) {
+  grpc::ClientContext ctx;
+  v1::ReadBlobRequest req;
+  *req.mutable_digest() = ready.digest();
+  collector.CountRequest(req);
+  std::unique_ptr<grpc::ClientReader<v1::ReadBlobChunk>> reader = blobs_->ReadBlob(&ctx, req);
+  std::string bytes;
+  v1::ReadBlobChunk chunk;
+  while (reader->Read(&chunk)) {
+    collector.CountResponse(chunk);
+    bytes += chunk.data();
+  }
+  const std::string what = absl::StrCat("ReadBlob of model '", ready.model_id(), "' lightmap");
+  RETURN_IF_ERROR(FromGrpc(reader->Finish(), what));
+  if (DigestOf(bytes) != FromProto(ready.digest())) {
+    return absl::DataLossError(absl::StrCat(what, ": the bytes do not match the digest"));
+  }
+  return DecodeLightmap(bytes, ready.model_id());
+}
+
 absl::StatusOr<BakeResult> Client::Bake(const std::string& scene_id, const std::string& revision,
                                         const BakeSettings& settings, const ImportedScene& scene,
                                         const std::string& out_dir, const ProgressFn& progress) {
   OutputFolder out(scene, out_dir);
-  LightmapCollector collector(out.Models(), out.Known());
   v1::BakeRequest req;
   req.set_scene_id(scene_id);
   req.set_revision(revision);
   *req.mutable_settings() = ToProto(settings);
+  // A folder that holds one revision's bake whole names that revision instead of listing every
+  // lightmap (a few bytes instead of ~80 per model); a server without that bake (other settings,
+  // another store) answers NOT_FOUND, and the list goes instead.
+  req.set_known_revision(out.WholeRevision());
   BakeResult result;
-  ASSIGN_OR_RETURN(result.reattaches, StreamBake(req, collector, progress, result.job_id));
-  RETURN_IF_ERROR(out.Write(scene_id, revision, collector, result));
+  std::optional<LightmapCollector> collector;
+  for (;;) {
+    collector.emplace(out.Models(), out.Known(), !req.known_revision().empty());
+    absl::StatusOr<int> reattaches = StreamBake(req, *collector, progress, result.job_id);
+    if (absl::IsNotFound(reattaches.status()) && !req.known_revision().empty()) {
+      req.clear_known_revision();
+      continue;
+    }
+    RETURN_IF_ERROR(reattaches.status());
+    result.reattaches = *reattaches;
+    break;
+  }
+  const auto fetch = [&](const v1::LightmapReady& ready) {
+    return ReadLightmap(ready, *collector);
+  };
+  RETURN_IF_ERROR(out.Write(scene_id, revision, *collector, fetch, result));
+  result.request_bytes = collector->request_bytes();
+  result.event_bytes = collector->event_bytes();
+  result.event_bytes_by_kind = collector->event_bytes_by_kind();
   return result;
 }
 

@@ -20,6 +20,17 @@ void SetDeadline(grpc::ClientContext& ctx, std::chrono::seconds d) {
   ctx.set_deadline(std::chrono::system_clock::now() + d);
 }
 
+// The sync's wire bytes (SyncResult, MessageBytes).
+void CountSent(const google::protobuf::Message& m, SyncResult* counted) {
+  if (counted == nullptr) return;
+  const auto n = static_cast<int64_t>(m.ByteSizeLong());
+  counted->request_bytes += n;
+  counted->request_bytes_by_message[m.GetDescriptor()->name()] += n;
+}
+void CountReceived(const google::protobuf::Message& m, SyncResult* counted) {
+  if (counted != nullptr) counted->response_bytes += static_cast<int64_t>(m.ByteSizeLong());
+}
+
 // The scene's entities by key, plus the digest view of them that the state stores.
 struct CurrentScene {
   std::map<std::string, v1::Entity> entities;
@@ -82,16 +93,23 @@ std::set<std::string> SceneRevision::ModelIds() const {
 
 absl::StatusOr<SceneRevision> Client::GetScene(const std::string& scene_id,
                                                const std::string& revision) {
+  return FetchScene(scene_id, revision, nullptr);
+}
+
+absl::StatusOr<SceneRevision> Client::FetchScene(const std::string& scene_id,
+                                                 const std::string& revision, SyncResult* counted) {
   grpc::ClientContext ctx;
   SetDeadline(ctx, kUnaryDeadline);
   v1::GetSceneRequest req;
   req.set_scene_id(scene_id);
   req.set_revision(revision);
   v1::GetSceneResponse resp;
-  RETURN_IF_ERROR(FromGrpc(scenes_->GetScene(&ctx, req, &resp),
-                           revision.empty()
-                               ? absl::StrCat("GetScene '", scene_id, "'")
-                               : absl::StrCat("GetScene '", scene_id, "' revision ", revision)));
+  CountSent(req, counted);
+  const grpc::Status st = scenes_->GetScene(&ctx, req, &resp);
+  CountReceived(resp, counted);
+  RETURN_IF_ERROR(FromGrpc(
+      st, revision.empty() ? absl::StrCat("GetScene '", scene_id, "'")
+                           : absl::StrCat("GetScene '", scene_id, "' revision ", revision)));
   SceneRevision scene{resp.revision(), {}};
   for (const v1::EntityDigest& e : resp.entities()) {
     scene.entities[EntityKey(e.ref())] =
@@ -100,13 +118,14 @@ absl::StatusOr<SceneRevision> Client::GetScene(const std::string& scene_id,
   return scene;
 }
 
-absl::StatusOr<Client::Base> Client::FetchHead(const std::string& scene_id) {
-  absl::StatusOr<SceneRevision> head = GetScene(scene_id, "");
+absl::StatusOr<Client::Base> Client::FetchHead(const std::string& scene_id, SyncResult& counted) {
+  absl::StatusOr<SceneRevision> head = FetchScene(scene_id, "", &counted);
   if (absl::IsNotFound(head.status())) return Base{};  // a new scene
   return head;
 }
 
-absl::Status Client::WriteBlob(const Digest& digest, const std::string& bytes) {
+absl::Status Client::WriteBlob(const Digest& digest, const std::string& bytes,
+                               SyncResult& counted) {
   grpc::ClientContext ctx;
   SetDeadline(ctx, kUploadDeadline);
   v1::WriteBlobResponse resp;
@@ -120,20 +139,28 @@ absl::Status Client::WriteBlob(const Digest& digest, const std::string& bytes) {
     chunk.set_data(bytes.substr(offset, n));
     offset += n;
     chunk.set_finish(offset == bytes.size());
+    CountSent(chunk, &counted);
     if (!writer->Write(chunk)) break;  // the server ended the stream: Finish says why
   } while (offset < bytes.size());
   writer->WritesDone();
-  return FromGrpc(writer->Finish(), absl::StrCat("WriteBlob ", digest.ToString()));
+  const grpc::Status st = writer->Finish();
+  CountReceived(resp, &counted);
+  return FromGrpc(st, absl::StrCat("WriteBlob ", digest.ToString()));
 }
 
 absl::StatusOr<std::pair<int, int64_t>> Client::UploadMissing(const ImportedScene& scene,
-                                                              const std::vector<Digest>& blobs) {
+                                                              const std::vector<Digest>& blobs,
+                                                              SyncResult& counted) {
+  if (blobs.empty()) return std::pair<int, int64_t>(0, 0);
   grpc::ClientContext ctx;
   SetDeadline(ctx, kUnaryDeadline);
   v1::FindMissingBlobsRequest req;
   for (const Digest& d : blobs) *req.add_digests() = ToProto(d);
   v1::FindMissingBlobsResponse resp;
-  RETURN_IF_ERROR(FromGrpc(blobs_->FindMissingBlobs(&ctx, req, &resp), "FindMissingBlobs"));
+  CountSent(req, &counted);
+  const grpc::Status st = blobs_->FindMissingBlobs(&ctx, req, &resp);
+  CountReceived(resp, &counted);
+  RETURN_IF_ERROR(FromGrpc(st, "FindMissingBlobs"));
   std::pair<int, int64_t> sent{0, 0};
   for (const v1::Digest& pd : resp.missing()) {
     const Digest d = FromProto(pd);
@@ -142,7 +169,7 @@ absl::StatusOr<std::pair<int, int64_t>> Client::UploadMissing(const ImportedScen
       return absl::InternalError(
           absl::StrCat("the server asks for blob ", d.ToString(), ", which this scene lacks"));
     }
-    RETURN_IF_ERROR(WriteBlob(d, it->second));
+    RETURN_IF_ERROR(WriteBlob(d, it->second, counted));
     sent.first += 1;
     sent.second += d.size;
   }
@@ -163,17 +190,31 @@ absl::StatusOr<SyncResult> Client::Sync(const std::string& scene_id, const Impor
       !state->revision.empty()) {
     base = Base{state->revision, state->entities};
   } else {
-    ASSIGN_OR_RETURN(base, FetchHead(scene_id));
+    ASSIGN_OR_RETURN(base, FetchHead(scene_id, result));
     result.rebased = !base.revision.empty();
   }
-  ASSIGN_OR_RETURN(auto sent, UploadMissing(scene, cur.blobs));
+  // Only the blobs of entities that differ from the base can be new to the server: the base's
+  // entities had theirs when it accepted them (and ApplyPatch's FAILED_PRECONDITION below
+  // catches a store that lost some).
+  std::set<Digest> changed;
+  for (const auto& [key, entity] : cur.entities) {
+    auto it = base.entities.find(key);
+    if (it != base.entities.end() && it->second.digest == cur.digests.at(key).digest) continue;
+    for (const Digest& d : BlobsOf(entity)) {
+      if (!d.empty()) changed.insert(d);
+    }
+  }
+  ASSIGN_OR_RETURN(
+      auto sent, UploadMissing(scene, std::vector<Digest>(changed.begin(), changed.end()), result));
   bool reuploaded = false, refetched = false;
   for (;;) {
     const v1::ScenePatch patch = MakePatch(scene_id, base.revision, cur, base.entities);
     grpc::ClientContext ctx;
     SetDeadline(ctx, kUnaryDeadline);
     v1::ApplyPatchResponse resp;
+    CountSent(patch, &result);
     const grpc::Status st = scenes_->ApplyPatch(&ctx, patch, &resp);
+    CountReceived(resp, &result);
     const grpc::StatusCode code = st.error_code();
     if (st.ok()) {
       result.revision = resp.revision();
@@ -185,13 +226,13 @@ absl::StatusOr<SyncResult> Client::Sync(const std::string& scene_id, const Impor
       // Someone else moved the head, or the server never saw our base: re-base on its head.
       refetched = true;
       result.rebased = true;
-      ASSIGN_OR_RETURN(base, FetchHead(scene_id));
+      ASSIGN_OR_RETURN(base, FetchHead(scene_id, result));
       continue;
     }
     if (code == grpc::StatusCode::FAILED_PRECONDITION && !reuploaded) {
       // Blobs went missing between FindMissingBlobs and ApplyPatch: upload what it lacks now.
       reuploaded = true;
-      ASSIGN_OR_RETURN(auto more, UploadMissing(scene, cur.blobs));
+      ASSIGN_OR_RETURN(auto more, UploadMissing(scene, cur.blobs, result));
       sent.first += more.first;
       sent.second += more.second;
       continue;

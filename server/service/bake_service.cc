@@ -2,6 +2,7 @@
 
 #include <ctime>
 #include <random>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -37,19 +38,25 @@ class EventWriter {
     return absl::OkStatus();
   }
 
-  absl::Status SendLightmap(const v1::WorkerLightmap& lm, const std::string& known_digest) {
+  // `base_revision`: the bake's (BakeStats.base_revision); a lightmap reused from it leaves
+  // `reused_from` empty. An unchanged lightmap's notice is only its id, digest and reuse: the
+  // client has the rest (100 such notices must not outweigh a changed lightmap).
+  absl::Status SendLightmap(const v1::WorkerLightmap& lm, const std::string& known_digest,
+                            const std::string& base_revision) {
     const bool unchanged = !known_digest.empty() && known_digest == lm.digest().hash();
     v1::BakeEvent ev;
     v1::LightmapReady* ready = ev.mutable_lightmap();
     ready->set_model_id(lm.model_id());
     *ready->mutable_digest() = lm.digest();
-    ready->set_width(lm.width());
-    ready->set_height(lm.height());
-    ready->set_encoding(v1::LIGHTMAP_ENCODING_RGB_HALF);
     ready->set_unchanged(unchanged);
-    ready->set_known_digest(known_digest);
+    if (!unchanged) {
+      ready->set_width(lm.width());
+      ready->set_height(lm.height());
+      ready->set_encoding(v1::LIGHTMAP_ENCODING_RGB_HALF);
+      ready->set_known_digest(known_digest);
+    }
     ready->set_reused(lm.reused());
-    ready->set_reused_from(lm.reused_from());
+    if (lm.reused_from() != base_revision) ready->set_reused_from(lm.reused_from());
     ready->set_reuse_bound(lm.reuse_bound());
     RETURN_IF_ERROR(Send(std::move(ev)));
     if (unchanged) {
@@ -276,22 +283,39 @@ absl::Status BakeCore::Stream(const Job& job, const std::map<std::string, std::s
                               const BakeEventSink& sink) {
   EventWriter out(store_->cas(), job.id(), sink);
   uint64_t seen = 0;
+  // Progress goes out at most every kProgressInterval (a bake reports every model's stages; the
+  // client shows the latest): the first, a bake-level stage (setup, plan, shadows, tile, ...),
+  // a finished tile and the end at once, per-model and per-bounce updates once the interval has
+  // passed (the wait's timeout brings the latest out if nothing newer comes).
+  constexpr auto kProgressInterval = std::chrono::milliseconds(250);
+  std::optional<v1::Progress> sent;
+  auto sent_at = std::chrono::steady_clock::now();
+  bool pending = false;
   while (true) {
-    const Job::View v = job.WaitNewer(seen, std::chrono::milliseconds(200));
+    const Job::View v = job.WaitNewer(seen, std::chrono::milliseconds(100));
     if (sink.client_gone && sink.client_gone()) {
       return absl::CancelledError("bake stream: client went away");
     }
-    if (v.version == seen) continue;
+    if (v.version == seen && !pending) continue;
     seen = v.version;
+    const auto now = std::chrono::steady_clock::now();
+    static const std::set<std::string> kFrequent = {"gbuffer", "direct", "gutter",     "readback",
+                                                    "octree",  "gather", "interpolate"};
+    pending = !v.finished && sent && sent->tiles_done() == v.progress.tiles_done() &&
+              (kFrequent.count(v.progress.stage()) || v.progress.stage() == sent->stage()) &&
+              now - sent_at < kProgressInterval;
+    if (pending) continue;
     // Always at least one progress event, so every stream's first event names the job.
     v1::BakeEvent ev;
     *ev.mutable_progress() = v.progress;
     RETURN_IF_ERROR(out.Send(std::move(ev)));
+    sent = v.progress, sent_at = now;
     if (!v.finished) continue;
     if (!v.status.ok()) return v.status;
     for (const v1::WorkerLightmap& lm : v.result->lightmaps()) {
       auto it = known.find(lm.model_id());
-      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.end() ? it->second : std::string()));
+      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.end() ? it->second : std::string(),
+                                       v.result->base_revision()));
     }
     return out.SendDone(v);
   }

@@ -134,6 +134,7 @@ TEST(ReattachTest, BrokenStreamsReattachToTheSameJobAndWriteTheSameFiles) {
   const fs::path dir = testing::TempDir("cloudgi_reattach_test");
   const ImportedScene scene = testing::TwoQuads();
   // The reference: an unbroken bake on a server and store of its own.
+  int64_t ref_request_bytes = 0;
   {
     auto ref = testing::StartTestServer(ServerOptions{.store_dir = (dir / "ref_store").string(),
                                                       .worker_path = CLOUDGI_WORKER_PATH});
@@ -142,6 +143,8 @@ TEST(ReattachTest, BrokenStreamsReattachToTheSameJobAndWriteTheSameFiles) {
     absl::StatusOr<BakeResult> baked = SyncAndBake(client, scene, dir / "ref_out", nullptr);
     ASSERT_TRUE(baked.ok()) << baked.status();
     EXPECT_EQ(baked->reattaches, 0);
+    ref_request_bytes = baked->request_bytes;
+    EXPECT_GT(ref_request_bytes, 0);
   }
   // The worker counts its starts, so a second bake of the job would show.
   const fs::path worker =
@@ -173,6 +176,13 @@ TEST(ReattachTest, BrokenStreamsReattachToTheSameJobAndWriteTheSameFiles) {
   EXPECT_EQ(baked->stats.lightmaps_sent(), 1);
   EXPECT_GT(log.progress_after_first_cut, 0) << "progress continues after a re-attach";
   EXPECT_GT(updates, 1);
+  // The wire counts cover every stream: the WatchBake requests too, and the events by kind add
+  // up to all of them.
+  EXPECT_GT(baked->request_bytes, ref_request_bytes);
+  int64_t by_kind = 0;
+  for (const auto& [kind, bytes] : baked->event_bytes_by_kind) by_kind += bytes;
+  EXPECT_EQ(by_kind, baked->event_bytes);
+  EXPECT_GT(baked->event_bytes_by_kind["chunk"], 0);
 
   // The same files as the unbroken bake, byte for byte.
   EXPECT_EQ(Slurp(dir / "out" / "lightmaps.json"), Slurp(dir / "ref_out" / "lightmaps.json"));

@@ -1,6 +1,5 @@
 // Integration tests: blob and scene services and health over real gRPC on 127.0.0.1:0.
 #include <gmock/gmock.h>
-
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>

@@ -165,6 +165,40 @@ TEST_F(EmbeddedBakeTest, RerunWithoutChangesKeepsEveryFile) {
   EXPECT_NE(again.out.find("0 entities sent"), std::string::npos) << again.out;
 }
 
+// The output folder names the revision it holds (known_revision), but holds it at other
+// settings than the bake asked now: the server's bake of that revision at these settings has
+// other digests, so the client reads those lightmaps (ReadBlob) instead of keeping its files.
+// And a server without such a bake (NOT_FOUND) gets the folder's list instead.
+TEST_F(EmbeddedBakeTest, AFolderOfOtherSettingsGetsTheRightLightmaps) {
+  ASSERT_EQ(first_->exit_code, 0) << first_->err;
+  const std::string store = (*root_ / "store").string();
+  const fs::path at16 = *root_ / "at16", at16_again = *root_ / "at16_again";
+  const auto bake = [&](const fs::path& out, const char* resolution) {
+    return RunCloudgi({"bake", CornellBox().string(), "-o", out.string(), "--store", store,
+                       "--resolution", resolution},
+                      *root_);
+  };
+  RunResult r = bake(at16, "16");  // the revision at 16 texels: a new bake, no known_revision
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  fs::copy(*root_ / "out", at16_again, fs::copy_options::recursive);  // holds it at 32
+  r = bake(at16_again, "16");  // known_revision finds the 16-texel bake: digests differ, read
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  OutputCheck want, got;
+  CheckOutput(at16, 16, want);
+  CheckOutput(at16_again, 16, got);
+  EXPECT_EQ(got.digests, want.digests);
+  const fs::path fresh_store = *root_ / "other_store", copy = *root_ / "copy";
+  fs::copy(*root_ / "out", copy, fs::copy_options::recursive);
+  r = RunCloudgi({"bake", CornellBox().string(), "-o", copy.string(), "--store",
+                  fresh_store.string(), "--resolution", "32"},
+                 *root_);  // a store that never baked it: NOT_FOUND, then the list
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  OutputCheck a, b;
+  CheckOutput(*root_ / "out", 32, a);
+  CheckOutput(copy, 32, b);
+  EXPECT_EQ(a.digests, b.digests);
+}
+
 TEST_F(EmbeddedBakeTest, RemoteServerGivesTheSameLightmaps) {
   ASSERT_EQ(first_->exit_code, 0) << first_->err;
 #ifndef CLOUDGI_SERVER_BIN

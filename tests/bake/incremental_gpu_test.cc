@@ -12,9 +12,9 @@
 #include <string>
 #include <vector>
 
-#include "bench/city_scene.h"
 #include "server/bake/bake.h"
 #include "server/bake/lights.h"
+#include "tests/bake/level.h"
 
 namespace cloudgi {
 namespace {
@@ -29,13 +29,7 @@ BakeInput Level() {
   o.crates = 8;
   o.walls = 2;
   o.poles = 1;
-  o.texel_density = 4.0f;
-  o.supersample = 2;
-  absl::StatusOr<BakeInput> in = MakeCityScene(o);
-  EXPECT_TRUE(in.ok()) << in.status();
-  in->settings.bounces = 1;
-  in->scene.environment.sky_radiance = glm::vec3(300.0f, 350.0f, 420.0f);
-  return *in;
+  return SkyLitLevel(o, 1);
 }
 
 BakeOutput MustBake(const BakeInput& in) {

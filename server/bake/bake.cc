@@ -383,6 +383,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with
   // `far` (or the coarse cloud) standing for the world beyond each tile's margin.
   const double bounce = base ? InterreflectionFactor(base->record) : 1.0;
+  const double floor = base ? IrradianceFloor(base->record) : 0.0;
   const auto bake_tiles = [&](const std::vector<Tile>& round,
                               const CoarseCloud* far) -> absl::Status {
     const std::string far_digest = FarFieldDigest(input, far ? far->RawBytes() : "");
@@ -435,7 +436,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
               keep.edited[m] = &it->second;
             } else {
               keep.earlier[m] = &it->second;
-              keep.reference[m] = ReferenceIrradiance(base->record, it->second.mean_irradiance);
+              keep.reference[m] = std::max(it->second.mean_irradiance, floor);
             }
           }
           edits = EditSources(*base, now, here);

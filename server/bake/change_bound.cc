@@ -99,11 +99,11 @@ double InterreflectionFactor(const BakeRecord& record) {
   return 1.0 / (1.0 - std::min(0.9, area > 0 ? albedo / area : 0.0));
 }
 
-double ReferenceIrradiance(const BakeRecord& record, double mean) {
+double IrradianceFloor(const BakeRecord& record) {
   double scene = 0;
   for (const auto& [id, m] : record.models) scene += m.mean_irradiance;
   if (!record.models.empty()) scene /= static_cast<double>(record.models.size());
-  return std::max({mean, 0.01 * scene, 1e-6});
+  return std::max(0.01 * scene, 1e-6);
 }
 
 }  // namespace cloudgi

@@ -54,10 +54,10 @@ class ChangeBound {
 // What a change's light gains by bouncing on: 1 / (1 − ρ̄), ρ̄ the record's mean surfel albedo
 // (area-weighted, largest channel, at most 0.9).
 double InterreflectionFactor(const BakeRecord& record);
-// The irradiance (lux) a relative bound is taken of for a model with mean irradiance `mean`:
-// never below 1% of the record's mean over models, so an unlit corner is not re-baked for every
-// change anywhere.
-double ReferenceIrradiance(const BakeRecord& record, double mean);
+// The irradiance (lux) a relative bound is taken of is a model's mean irradiance, but never
+// below this floor, 1% of the record's mean over models: an unlit corner is not re-baked for
+// every change anywhere.
+double IrradianceFloor(const BakeRecord& record);
 
 }  // namespace cloudgi
 

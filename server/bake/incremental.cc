@@ -160,14 +160,14 @@ std::vector<Drift> IndirectChangeBound(const Scene& scene, const std::vector<Bou
                                        const BakeBase& base, const ReusePlan& plan,
                                        const BakeRecord& now, float threshold) {
   const ChangeBound change = EditSources(base, now, {});
-  const double bounce = InterreflectionFactor(base.record);
+  const double bounce = InterreflectionFactor(base.record), floor = IrradianceFloor(base.record);
   std::vector<Drift> out(scene.models.size());
   size_t i = 0;
   for (const auto& [id, model] : scene.models) {
     const size_t k = i++;
     if (plan.rebake[k]) continue;
     const RecordedModel& rec = base.record.models.at(id);  // PlanDirectReach re-bakes the rest
-    const double ref = ReferenceIrradiance(base.record, rec.mean_irradiance);
+    const double ref = std::max(rec.mean_irradiance, floor);
     // The whole box first (cheap); where that is over the threshold, each surfel (the light the
     // lightmap interpolates), with its own cosine and distance.
     const float box = static_cast<float>(bounce * change.AtBox(bounds[k]) / ref);

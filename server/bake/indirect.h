@@ -130,7 +130,7 @@ struct TileScope {
     std::map<size_t, const RecordedModel*> edited;
     const ChangeBound* edits = nullptr;  // EditSources of every change not in this tile
     double bounce = 1;                   // InterreflectionFactor
-    std::map<size_t, double> reference;  // ReferenceIrradiance per earlier model
+    std::map<size_t, double> reference;  // lux: mean irradiance, at least IrradianceFloor
     float threshold = 0;                 // settings.reuse_threshold
   };
   const Keep* keep = nullptr;

@@ -5,6 +5,7 @@ add_library(cloudgi_bake STATIC
   change_bound.cc
   chunks.cc
   shadow_maps.cc
+  surfels.cc
   sun_shadow.cc
   direct_light_pass.cc
   far_field.cc

@@ -81,20 +81,23 @@ absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job
 
 SceneChanges DiffRevisions(const std::vector<v1::Entity>& before, const Scene& before_scene,
                            const std::vector<v1::Entity>& after, const Scene& after_scene) {
-  std::map<std::string, std::pair<std::string, std::string>> bytes;  // key -> (before, after)
-  for (const v1::Entity& e : before) bytes[EntityKey(RefOf(e))].first = DeterministicBytes(e);
-  for (const v1::Entity& e : after) bytes[EntityKey(RefOf(e))].second = DeterministicBytes(e);
+  struct Versions {
+    v1::EntityRef ref;
+    std::string before, after;  // deterministic bytes; empty = absent
+  };
+  std::map<std::string, Versions> by_key;
+  for (const auto* list : {&before, &after}) {
+    for (const v1::Entity& e : *list) {
+      v1::EntityRef ref = RefOf(e);
+      Versions& v = by_key[EntityKey(ref)];
+      (list == &before ? v.before : v.after) = DeterministicBytes(e);
+      v.ref = std::move(ref);
+    }
+  }
   SceneChanges changes;
-  for (const auto& [key, pair] : bytes) {
-    if (pair.first == pair.second) continue;
-    const v1::EntityRef ref = [&] {
-      for (const auto* list : {&after, &before}) {
-        for (const v1::Entity& e : *list) {
-          if (EntityKey(RefOf(e)) == key) return RefOf(e);
-        }
-      }
-      return v1::EntityRef();
-    }();
+  for (const auto& [key, v] : by_key) {
+    if (v.before == v.after) continue;
+    const v1::EntityRef& ref = v.ref;
     switch (ref.kind()) {
       case v1::EntityRef::KIND_MODEL:
         changes.models.insert(ref.id());

@@ -250,6 +250,7 @@ class Runner {
       step.stage_s[stages[k].first] += Seconds(stages[k].second, end);
     }
     const v1::BakeStats& st = step.bake.stats;
+    if (!st.device().empty()) device_ = st.device();
     const std::string sync = step.synced ? absl::StrFormat("sync %.2f s, ", step.sync_s) : "";
     std::fprintf(stderr,
                  "bench_minpatch:   %s: %sbake %.2f s%s; %d re-baked, %d reused; "
@@ -263,13 +264,9 @@ class Runner {
   const std::string& vulkan_device() const { return device_; }
 
  private:
-  // Each change of stage, timed and on one stderr line (not one per model), and the device
-  // the worker baked on.
+  // Each change of stage, timed and on one stderr line (not one per model).
   void OnProgress(const ProgressUpdate& p,
                   std::vector<std::pair<std::string, Clock::time_point>>& stages) {
-    const std::string prefix = "Vulkan device: ";
-    if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
-      device_ = p.message.substr(prefix.size());
     if (p.stage == stages.back().first) return;
     stages.emplace_back(p.stage, Clock::now());
     std::fprintf(stderr, "bench_minpatch:     [%3d%%] %s\n", static_cast<int>(p.fraction * 100),
@@ -277,7 +274,7 @@ class Runner {
   }
 
   Client client_;
-  std::string device_;
+  std::string device_;  // the Vulkan device the worker baked on (BakeStats.device)
 };
 
 json StepJson(const Step& s) {

@@ -288,6 +288,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
 
   BakeOutput out;
+  out.device = ctx.device_name();
   out.plan.tiled = plan.tiled;
   out.plan.tile_size = plan.tile_size;
   out.plan.tile_margin = plan.tile_margin;

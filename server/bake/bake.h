@@ -67,6 +67,7 @@ struct BakeOutput {
   std::vector<Lightmap> lightmaps;
   std::vector<ReusedLightmap> reused;  // scene order
   std::string base_revision;           // incremental: the revision it started from
+  std::string device;                  // the Vulkan device it ran on
   BakeRecord record;                   // what the next incremental bake needs (every model)
   std::vector<BakeWarning> warnings;
   int64_t texels = 0;

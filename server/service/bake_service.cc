@@ -94,6 +94,7 @@ class EventWriter {
     stats->set_models_rebaked(v.result->models_rebaked());
     stats->set_models_reused(v.result->models_reused());
     stats->set_base_revision(v.result->base_revision());
+    stats->set_device(v.result->device());
     for (const v1::WorkerWarning& w : v.result->warnings()) {
       v1::Warning* out = ev.mutable_done()->add_warnings();
       out->set_entity_id(w.entity_id());

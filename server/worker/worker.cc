@@ -211,6 +211,7 @@ absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
   ASSIGN_OR_RETURN(const Digest record, cas->Put(EncodeBakeRecord(output.record)));
   *result.mutable_record() = ToProto(record);
   result.set_base_revision(output.base_revision);
+  result.set_device(output.device);
   result.set_models_rebaked(static_cast<int32_t>(output.lightmaps.size()));
   result.set_models_reused(static_cast<int32_t>(output.reused.size()));
   for (const BakeWarning& w : output.warnings) {

@@ -336,6 +336,7 @@ TEST_F(BakeServiceTest, AnEditRebakesIncrementallyFromTheParentRevisionsBake) {
   BakeRun second = Bake(Request(r1));
   ASSERT_TRUE(second.status.ok()) << second.status.error_message();
   EXPECT_EQ(second.done->stats().base_revision(), r0);
+  EXPECT_FALSE(second.done->stats().device().empty()) << "the stats name the Vulkan device";
   EXPECT_EQ(second.done->stats().models_rebaked(), 1);
   EXPECT_EQ(second.done->stats().models_reused(), 1);
   EXPECT_TRUE(second.ready["Quad"].reused());

@@ -52,8 +52,11 @@ StreamEnd ReadStream(grpc::ClientContext& ctx, grpc::ClientReader<v1::BakeEvent>
     ++end.events;
     collector.CountEvent(event);
     end.results = end.results || (!event.has_progress() && !event.has_warning());
+    // The first event names the job; later ones name it or leave it empty.
     if (job_id.empty()) job_id = event.job_id();
-    if (event.job_id() != job_id) {
+    if (job_id.empty()) {
+      end.local = absl::DataLossError("bake stream: its first event names no job");
+    } else if (!event.job_id().empty() && event.job_id() != job_id) {
       end.local = absl::DataLossError(absl::StrCat("bake stream: an event of job '", event.job_id(),
                                                    "' in job '", job_id, "'"));
     } else {

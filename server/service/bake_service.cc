@@ -33,7 +33,7 @@ class EventWriter {
       : cas_(cas), job_id_(job_id), sink_(sink) {}
 
   absl::Status Send(v1::BakeEvent ev) {
-    ev.set_job_id(job_id_);
+    if (first_) ev.set_job_id(job_id_), first_ = false;
     if (!sink_.write(ev)) return absl::CancelledError("bake stream: client went away");
     return absl::OkStatus();
   }
@@ -107,6 +107,7 @@ class EventWriter {
   const Cas& cas_;
   const std::string& job_id_;
   const BakeEventSink& sink_;
+  bool first_ = true;  // the stream's first event names the job
   int sent_ = 0, unchanged_ = 0;
   int64_t bytes_ = 0;
 };

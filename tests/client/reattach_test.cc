@@ -64,7 +64,7 @@ class CuttingInterceptor : public exp::Interceptor {
       // No message at the end of the stream.
       const auto* ev = static_cast<const v1::BakeEvent*>(methods->GetRecvMessage());
       std::lock_guard<std::mutex> lock(log_->mu);
-      if (ev != nullptr) log_->job_ids.insert(ev->job_id());
+      if (ev != nullptr && !ev->job_id().empty()) log_->job_ids.insert(ev->job_id());
       if (ev != nullptr && log_->Cut(stream_, *ev, readies_)) {
         cut_ = true;
         info_->client_context()->TryCancel();

@@ -30,11 +30,13 @@ struct BakeRun {
   std::optional<v1::Done> done;
 };
 
-BakeRun Collect(grpc::ClientReader<v1::BakeEvent>* reader) {
+// `from_start`: the reader has read nothing yet, so its first event must name the job.
+BakeRun Collect(grpc::ClientReader<v1::BakeEvent>* reader, bool from_start = true) {
   BakeRun run;
   v1::BakeEvent ev;
   while (reader->Read(&ev)) {
-    EXPECT_FALSE(ev.job_id().empty()) << "every event names its job";
+    EXPECT_EQ(ev.job_id().empty(), !from_start || !run.events.empty())
+        << "the first event names its job, the others leave it out";
     if (ev.has_lightmap()) run.ready[ev.lightmap().model_id()] = ev.lightmap();
     if (ev.has_chunk()) {
       std::string& b = run.bytes[ev.chunk().model_id()];
@@ -201,7 +203,7 @@ TEST_F(BakeServiceTest, CancelKillsTheWorkerAndEndsTheStreamCancelled) {
   v1::BakeEvent ev;
   std::string job_id;
   while (reader->Read(&ev)) {
-    job_id = ev.job_id();
+    if (job_id.empty()) job_id = ev.job_id();
     if (ev.has_progress() && ev.progress().stage() == "direct") break;
   }
   ASSERT_FALSE(job_id.empty());
@@ -211,7 +213,7 @@ TEST_F(BakeServiceTest, CancelKillsTheWorkerAndEndsTheStreamCancelled) {
   v1::CancelBakeResponse resp;
   ASSERT_TRUE(bake_->CancelBake(&cctx, cancel, &resp).ok());
   EXPECT_TRUE(resp.cancelled());
-  BakeRun rest = Collect(reader.get());
+  BakeRun rest = Collect(reader.get(), /*from_start=*/false);
   EXPECT_EQ(rest.status.error_code(), grpc::StatusCode::CANCELLED) << rest.status.error_message();
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(20));
   // Re-attaching to the cancelled job reports the same end.

@@ -31,8 +31,8 @@ float Cosine(const glm::vec3& n, const glm::vec3& towards) {
 
 }  // namespace
 
-size_t ChangeBound::Add(const glm::vec3& p0, const glm::vec3& n0, float phi0, const glm::vec3& p1,
-                        const glm::vec3& n1, float phi1) {
+size_t ChangeBound::Add(const glm::vec3& p0, const glm::vec3& n0, const glm::vec3& phi0,
+                        const glm::vec3& p1, const glm::vec3& n1, const glm::vec3& phi1) {
   if (phi0 == phi1 && p0 == p1 && n0 == n1) return SIZE_MAX;
   sources_.push_back({p0, n0, p1, n1, phi0, phi1});
   return sources_.size() - 1;
@@ -41,7 +41,7 @@ size_t ChangeBound::Add(const glm::vec3& p0, const glm::vec3& n0, float phi0, co
 void ChangeBound::AddModel(const RecordedModel* before, const RecordedModel* after, bool first) {
   const auto power = [first](const RecordedModel& m, size_t s) {
     const std::vector<glm::vec3>& b = first ? m.radiosity.front() : m.radiosity.back();
-    return m.hidden[s] ? 0.0f : m.surfels[s].area * MaxChannel(b[s]);
+    return m.hidden[s] ? glm::vec3(0.0f) : m.surfels[s].area * b[s];
   };
   if (before && before->radiosity.empty()) before = nullptr;
   if (after && after->radiosity.empty()) after = nullptr;
@@ -55,30 +55,38 @@ void ChangeBound::AddModel(const RecordedModel* before, const RecordedModel* aft
   for (const RecordedModel* m : {before, after}) {  // unpaired: Φ on one side only
     for (size_t s = 0; m && s < m->surfels.size(); ++s) {
       const Surfel& x = m->surfels[s];
-      Add(x.position, x.normal, power(*m, s), x.position, x.normal, 0.0f);
+      Add(x.position, x.normal, power(*m, s), x.position, x.normal, glm::vec3(0.0f));
     }
   }
 }
 
-double ChangeBound::Term(const Source& s, float d, float c) {
-  if (!(c > 0)) return 0.0;
+void ChangeBound::Sum::Add(const Source& s, float d, float c) {
+  if (!(c > 0)) return;
+  const double k = 1.0 / (kPi * d * d);
   const float moved = 4.0f * glm::length(s.p1 - s.p0) / d + glm::length(s.n1 - s.n0);
-  return (c * std::abs(s.phi1 - s.phi0) + std::max(s.phi0, s.phi1) * std::min(2 * c, moved)) /
-         (kPi * d * d);
+  unsigned_ += MaxChannel(glm::max(s.phi0, s.phi1)) * std::min(2 * c, moved) * k;
+  const glm::dvec3 delta = glm::dvec3(s.phi1 - s.phi0) * static_cast<double>(c) * k;
+  gain_ += glm::max(delta, glm::dvec3(0.0));
+  loss_ += glm::max(-delta, glm::dvec3(0.0));
+}
+
+double ChangeBound::Sum::Bound() const {
+  const glm::dvec3 worst = glm::max(gain_, loss_);
+  return unsigned_ + std::max(worst.r, std::max(worst.g, worst.b));
 }
 
 double ChangeBound::AtBox(const Bounds& box) const {
-  double e = 0;
+  Sum e;
   for (const Source& s : sources_) {
     const float d = std::min(DistanceToBox(s.p0, box), DistanceToBox(s.p1, box));
     if (!(d > 1e-3f)) return std::numeric_limits<double>::infinity();
-    e += Term(s, d, std::max(BoxCosine(s.p0, s.n0, box, d), BoxCosine(s.p1, s.n1, box, d)));
+    e.Add(s, d, std::max(BoxCosine(s.p0, s.n0, box, d), BoxCosine(s.p1, s.n1, box, d)));
   }
-  return e;
+  return e.Bound();
 }
 
 double ChangeBound::AtPoint(const glm::vec3& p, const glm::vec3& n, size_t skip) const {
-  double e = 0;
+  Sum e;
   for (size_t i = 0; i < sources_.size(); ++i) {
     if (i == skip) continue;
     const Source& s = sources_[i];
@@ -86,9 +94,9 @@ double ChangeBound::AtPoint(const glm::vec3& p, const glm::vec3& n, size_t skip)
     if (!(d > 1e-3f)) return std::numeric_limits<double>::infinity();
     const float source = std::max(Cosine(s.n0, p - s.p0), Cosine(s.n1, p - s.p1));
     const float receiver = std::max(Cosine(n, s.p0 - p), Cosine(n, s.p1 - p));
-    e += Term(s, d, source * receiver);
+    e.Add(s, d, source * receiver);
   }
-  return e;
+  return e.Bound();
 }
 
 double InterreflectionFactor(const BakeRecord& record) {

@@ -20,16 +20,19 @@ inline float MaxChannel(const glm::vec3& v) { return std::max(v.r, std::max(v.g,
 
 class ChangeBound {
  public:
-  // One surfel's change: from (p0, n0) with power Φ0 = A·B (lm) to (p1, n1) with Φ1. Its light
-  // at a receiver at distance d changes by at most
-  //   (c·|Φ1 − Φ0| + max(Φ0, Φ1) · min(2c, 4δ/d + |n1 − n0|)) / (π·d²),
-  // c the product of the largest source and receiver cosines of the two positions (0: behind),
-  // δ = |p1 − p0|: 1/d² changes by at most 2δ/d of itself, each cosine by δ/d, and the source
-  // cosine by the normal's turn; 2c is the old plus the new contribution. Visibility is taken
-  // as 1 (the shadow volumes of incremental.h hold the direct changes).
+  // One surfel's change: from (p0, n0) with power Φ0 = A·B (lm, per channel) to (p1, n1) with
+  // Φ1. Its light at a receiver at distance d changes by
+  //   c·(Φ1 − Φ0) / (π·d²)                       (signed, per channel: the change of power)
+  //   ± max(Φ0, Φ1) · min(2c, 4δ/d + |n1 − n0|) / (π·d²)     (either sign: the move)
+  // at most, c the product of the largest source and receiver cosines of the two positions (0:
+  // behind), δ = |p1 − p0|: 1/d² changes by at most 2δ/d of itself, each cosine by δ/d, and the
+  // source cosine by the normal's turn; 2c is the old plus the new contribution. Visibility is
+  // taken as an unknown in [0, 1] (the shadow volumes of incremental.h hold the direct
+  // changes), so the signed terms of many surfels cannot add up to more than the larger of
+  // their gains and their losses: a moved shadow's lit and darkened patches do not add.
   // Returns the change's index (for AtPoint's `skip`), or SIZE_MAX when nothing changed.
-  size_t Add(const glm::vec3& p0, const glm::vec3& n0, float phi0, const glm::vec3& p1,
-             const glm::vec3& n1, float phi1);
+  size_t Add(const glm::vec3& p0, const glm::vec3& n0, const glm::vec3& phi0, const glm::vec3& p1,
+             const glm::vec3& n1, const glm::vec3& phi1);
   // A model's change. `before`/`after` may be null (added, removed); surfels pair up by index
   // when both have as many (the same mesh and raster), else each side counts alone. `first`:
   // compare B₀ (emission + ρ·E_direct, what a moved shadow changes), else the last bounce's B.
@@ -45,9 +48,19 @@ class ChangeBound {
  private:
   struct Source {
     glm::vec3 p0, n0, p1, n1;
-    float phi0, phi1;
+    glm::vec3 phi0, phi1;
   };
-  static double Term(const Source& s, float d, float c);
+  // The changes' light at one receiver: |ΔE| ≤ max over channels of max(gains, losses), plus
+  // the terms of either sign.
+  class Sum {
+   public:
+    void Add(const Source& s, float d, float c);
+    double Bound() const;
+
+   private:
+    glm::dvec3 gain_{0.0}, loss_{0.0};
+    double unsigned_ = 0;
+  };
   std::vector<Source> sources_;
 };
 

@@ -248,15 +248,15 @@ KeptSurfels SplitKept(SurfelSet& set, const BakeInput& input, const TileScope::K
     const Surfel& x = set.surfels[i];
     if (!rec[i]) {
       if (edited[i])
-        bound.Add(x.position, x.normal, 0.0f, x.position, x.normal, x.area * MaxChannel(b0(i)));
+        bound.Add(x.position, x.normal, glm::vec3(0.0f), x.position, x.normal, x.area * b0(i));
       continue;
     }
     const RecordedModel& r = *rec[i];
     const size_t j = local[i];
     const std::vector<glm::vec3>& old = edited[i] ? r.radiosity.back() : r.radiosity[0];
     const glm::vec3 now = edited[i] ? b0(i) + r.radiosity.back()[j] - r.radiosity[0][j] : b0(i);
-    const float phi0 = r.hidden[j] ? 0.0f : r.surfels[j].area * MaxChannel(old[j]);
-    const float phi1 = r.hidden[j] ? 0.0f : x.area * MaxChannel(glm::max(now, glm::vec3(0.0f)));
+    const glm::vec3 phi0 = r.hidden[j] ? glm::vec3(0.0f) : r.surfels[j].area * old[j];
+    const glm::vec3 phi1 = r.hidden[j] ? glm::vec3(0.0f) : x.area * glm::max(now, glm::vec3(0.0f));
     own[i] =
         bound.Add(r.surfels[j].position, r.surfels[j].normal, phi0, x.position, x.normal, phi1);
   }

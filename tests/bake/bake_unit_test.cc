@@ -407,7 +407,7 @@ TEST(BakeRecordTest, RoundTripsAndRefusesDamage) {
 // most, and nothing reaches a receiver behind it or one it faces away from.
 TEST(ChangeBoundTest, AVanishingSurfelIsBoundedByItsInverseSquareLight) {
   ChangeBound b;
-  b.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0, 0, 0}, {0, 1, 0}, 0.0f);
+  b.Add({0, 0, 0}, {0, 1, 0}, glm::vec3(100.0f), {0, 0, 0}, {0, 1, 0}, glm::vec3(0.0f));
   const double d = 4.0;
   EXPECT_NEAR(b.AtPoint({0, 4, 0}, {0, -1, 0}), 100.0 / (3.14159265 * d * d), 1e-4);
   EXPECT_EQ(b.AtPoint({0, -4, 0}, {0, 1, 0}), 0.0) << "behind the surfel";
@@ -425,14 +425,33 @@ TEST(ChangeBoundTest, AVanishingSurfelIsBoundedByItsInverseSquareLight) {
 // A small move changes the light far away by about 4δ/d of it, capped at old plus new.
 TEST(ChangeBoundTest, AMovedSurfelCountsItsMoveNotItsWholeLight) {
   ChangeBound moved, gone;
-  moved.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0.1f, 0, 0}, {0, 1, 0}, 100.0f);
-  gone.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0, 0, 0}, {0, 1, 0}, 0.0f);
+  moved.Add({0, 0, 0}, {0, 1, 0}, glm::vec3(100.0f), {0.1f, 0, 0}, {0, 1, 0}, glm::vec3(100.0f));
+  gone.Add({0, 0, 0}, {0, 1, 0}, glm::vec3(100.0f), {0, 0, 0}, {0, 1, 0}, glm::vec3(0.0f));
   const glm::vec3 p(0, 10, 0), n(0, -1, 0);
   EXPECT_LT(moved.AtPoint(p, n), 0.05 * gone.AtPoint(p, n));
   EXPECT_GT(moved.AtPoint(p, n), 0.0);
   ChangeBound far;  // moved further than the distance: old + new at most
-  far.Add({0, 0, 0}, {0, 1, 0}, 100.0f, {0, 20, 0}, {0, 1, 0}, 100.0f);
+  far.Add({0, 0, 0}, {0, 1, 0}, glm::vec3(100.0f), {0, 20, 0}, {0, 1, 0}, glm::vec3(100.0f));
   EXPECT_LE(far.AtPoint({0, 10, 0.5f}, {0, 0, -1}), 2 * 100.0 / (3.14159265 * 10 * 10) + 1e-6);
+}
+
+// A moved shadow lights one patch and darkens another: with visibility unknown in [0, 1] the
+// two cannot add, so the bound is the larger of them, per channel, and a colour's shift counts
+// the channel that gained or lost the most.
+TEST(ChangeBoundTest, GainsAndLossesDoNotAdd) {
+  const glm::vec3 up(0, 1, 0), p(0, 10, 0), n(0, -1, 0);
+  ChangeBound lit, both;
+  lit.Add({1, 0, 0}, up, glm::vec3(0.0f), {1, 0, 0}, up, glm::vec3(100.0f));
+  both.Add({1, 0, 0}, up, glm::vec3(0.0f), {1, 0, 0}, up, glm::vec3(100.0f));
+  both.Add({-1, 0, 0}, up, glm::vec3(100.0f), {-1, 0, 0}, up, glm::vec3(0.0f));
+  EXPECT_NEAR(both.AtPoint(p, n), lit.AtPoint(p, n), 1e-9);
+  EXPECT_NEAR(both.AtBox({{-1, 9, -1}, {1, 11, 1}}), lit.AtBox({{-1, 9, -1}, {1, 11, 1}}), 1e-9);
+  ChangeBound shift, green;
+  shift.Add({0, 0, 0}, up, glm::vec3(100, 0, 0), {0, 0, 0}, up, glm::vec3(0, 60, 0));
+  green.Add({0, 0, 0}, up, glm::vec3(0.0f), {0, 0, 0}, up, glm::vec3(100, 0, 0));
+  // Red lost 100, green gained 60: 100 (as much as a red surfel of 100 appearing).
+  EXPECT_NEAR(shift.AtPoint(p, n), green.AtPoint(p, n), 1e-9);
+  EXPECT_NEAR(green.AtPoint(p, n), 100.0 / (3.14159265 * 100), 1e-4);
 }
 
 // Round 1 on plain boxes: the margin, the sun's shadow volume, a lamp's shadow cone and a changed

@@ -128,15 +128,26 @@ glm::vec3 IndirectLight::Interpolate(const glm::vec3& p, const glm::vec3& n, int
   return glm::vec3(sum / weights);
 }
 
+struct IndirectLight::AddPipeline {
+  gpu::DescriptorSetLayout layout;
+  gpu::ShaderModule shader;
+  gpu::ComputePipeline pipeline;
+};
+
 absl::Status IndirectLight::CreatePipeline(const gpu::Context& ctx) {
-  ASSIGN_OR_RETURN(layout_, gpu::DescriptorSetLayout::Create(
-                                ctx, {Binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                      Binding(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER)}));
   ASSIGN_OR_RETURN(
-      shader_, gpu::ShaderModule::Create(ctx, spv::kSpv_add_indirect_comp,
-                                         spv::kSpv_add_indirect_comp_words, "add_indirect.comp"));
-  ASSIGN_OR_RETURN(pipeline_,
-                   gpu::ComputePipeline::Create(ctx, shader_, {layout_.handle()}, sizeof(AddPush)));
+      add_, ctx.Cached<AddPipeline>("add indirect", [&]() -> absl::StatusOr<AddPipeline> {
+        AddPipeline p;
+        ASSIGN_OR_RETURN(p.layout, gpu::DescriptorSetLayout::Create(
+                                       ctx, {Binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
+                                             Binding(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER)}));
+        ASSIGN_OR_RETURN(p.shader, gpu::ShaderModule::Create(ctx, spv::kSpv_add_indirect_comp,
+                                                             spv::kSpv_add_indirect_comp_words,
+                                                             "add_indirect.comp"));
+        ASSIGN_OR_RETURN(p.pipeline, gpu::ComputePipeline::Create(
+                                         ctx, p.shader, {p.layout.handle()}, sizeof(AddPush)));
+        return p;
+      }));
   return absl::OkStatus();
 }
 
@@ -192,23 +203,23 @@ absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view wha
       gpu::DescriptorPool pool,
       gpu::DescriptorPool::Create(
           ctx, 1, {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 1}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}}));
-  ASSIGN_OR_RETURN(VkDescriptorSet set, pool.Allocate(layout_));
+  ASSIGN_OR_RETURN(VkDescriptorSet set, pool.Allocate(add_->layout));
   gpu::DescriptorWriter(set)
       .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, radiance.view(), VK_NULL_HANDLE,
                  VK_IMAGE_LAYOUT_GENERAL)
       .BindBuffer(1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, buffer.handle())
       .Update(ctx);
-  return ctx.Submit(absl::StrCat("indirect light of ", std::string(what)),
-                    [&](VkCommandBuffer cmd) {
-                      gpu::ComputeToComputeBarrier(cmd);  // after the direct pass's writes
-                      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
-                      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE,
-                                              pipeline_.layout(), 0, 1, &set, 0, nullptr);
-                      const AddPush push{static_cast<int32_t>(w), static_cast<int32_t>(h)};
-                      vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
-                                         sizeof(push), &push);
-                      vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
-                    });
+  return ctx.Submit(
+      absl::StrCat("indirect light of ", std::string(what)), [&](VkCommandBuffer cmd) {
+        gpu::ComputeToComputeBarrier(cmd);  // after the direct pass's writes
+        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, add_->pipeline.handle());
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, add_->pipeline.layout(), 0, 1,
+                                &set, 0, nullptr);
+        const AddPush push{static_cast<int32_t>(w), static_cast<int32_t>(h)};
+        vkCmdPushConstants(cmd, add_->pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+                           sizeof(push), &push);
+        vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
+      });
 }
 
 }  // namespace cloudgi

@@ -180,6 +180,7 @@ Context& Context::operator=(Context&& other) noexcept {
   command_pool_ = std::exchange(other.command_pool_, VK_NULL_HANDLE);
   properties_ = other.properties_;
   memory_ = other.memory_;
+  cache_ = std::move(other.cache_);
   return *this;
 }
 
@@ -188,6 +189,7 @@ Context::~Context() { Reset(); }
 void Context::Reset() {
   if (device_ != VK_NULL_HANDLE) {
     vkDeviceWaitIdle(device_);
+    cache_.clear();  // its objects borrow the device
     if (command_pool_ != VK_NULL_HANDLE) vkDestroyCommandPool(device_, command_pool_, nullptr);
     vkDestroyDevice(device_, nullptr);
   }

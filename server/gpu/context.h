@@ -8,6 +8,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -59,6 +61,22 @@ class Context {
   absl::Status Submit(absl::string_view what,
                       const std::function<void(VkCommandBuffer)>& record) const;
 
+  // The one T made for `key` in this context, made by `make()` (returning StatusOr<T>) on first
+  // use and destroyed before the device. For compiled pipelines: lavapipe compiles each with
+  // LLVM (~3 ms), and the octree build and the gather would otherwise compile theirs again for
+  // every tile and bounce (~100 pipelines, 0.3 s, in an incremental bake). Not thread-safe,
+  // like the command pool.
+  template <typename T, typename Make>
+  absl::StatusOr<const T*> Cached(const std::string& key, Make make) const {
+    auto it = cache_.find(key);
+    if (it == cache_.end()) {
+      absl::StatusOr<T> made = make();
+      if (!made.ok()) return made.status();
+      it = cache_.emplace(key, std::make_shared<T>(*std::move(made))).first;
+    }
+    return static_cast<const T*>(it->second.get());
+  }
+
  private:
   Context() = default;
   void Reset();
@@ -71,6 +89,7 @@ class Context {
   VkCommandPool command_pool_ = VK_NULL_HANDLE;
   VkPhysicalDeviceProperties properties_{};
   VkPhysicalDeviceMemoryProperties memory_{};
+  mutable std::map<std::string, std::shared_ptr<void>> cache_;  // Cached(); cleared by Reset()
 };
 
 }  // namespace cloudgi::gpu

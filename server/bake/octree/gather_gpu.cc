@@ -40,6 +40,17 @@ static_assert(sizeof(GpuFrame) == 64);
 
 struct Kernels {
   Kernel round, resolve;
+
+  static absl::StatusOr<Kernels> Create(const gpu::Context& ctx) {
+    Kernels k;
+    ASSIGN_OR_RETURN(
+        k.round, Kernel::Create(ctx, spv::kSpv_gather_round_comp, spv::kSpv_gather_round_comp_words,
+                                "gather_round.comp", 5, 12));
+    ASSIGN_OR_RETURN(k.resolve, Kernel::Create(ctx, spv::kSpv_gather_resolve_comp,
+                                               spv::kSpv_gather_resolve_comp_words,
+                                               "gather_resolve.comp", 3, 20));
+    return k;
+  }
 };
 
 // One thread's share of a batch: consecutive receivers [begin, end) whose cuts it writes into
@@ -211,13 +222,9 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx,
   std::vector<glm::vec3> out(receivers.size());
   if (back_fraction) back_fraction->assign(receivers.size(), 0.0f);
   if (receivers.empty()) return out;
-  Kernels k;
-  ASSIGN_OR_RETURN(
-      k.round, Kernel::Create(ctx, spv::kSpv_gather_round_comp, spv::kSpv_gather_round_comp_words,
-                              "gather_round.comp", 5, 12));
-  ASSIGN_OR_RETURN(
-      k.resolve, Kernel::Create(ctx, spv::kSpv_gather_resolve_comp,
-                                spv::kSpv_gather_resolve_comp_words, "gather_resolve.comp", 3, 20));
+  ASSIGN_OR_RETURN(const Kernels* kernels,
+                   ctx.Cached<Kernels>("gather", [&] { return Kernels::Create(ctx); }));
+  const Kernels& k = *kernels;
   ASSIGN_OR_RETURN(gpu::Buffer dirs, StorageBuffer(ctx, s.dirs.size() * sizeof(glm::vec4)));
   dirs.Upload(s.dirs.data(), s.dirs.size() * sizeof(glm::vec4));
   const std::vector<Surfel> sorted = gather::SortedSurfels(tree, surfels);

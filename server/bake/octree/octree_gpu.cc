@@ -125,7 +125,10 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
   RETURN_IF_ERROR(ValidateOctreeInput(surfels, bounds));
   const uint32_t n = static_cast<uint32_t>(surfels.size());
   if (n == 0) return AssembleLevels(bounds, std::vector<std::vector<OctreeNode>>(kOctreeLevels));
-  ASSIGN_OR_RETURN(octree::OctreeKernels k, octree::OctreeKernels::Create(ctx));
+  ASSIGN_OR_RETURN(const octree::OctreeKernels* kernels,
+                   ctx.Cached<octree::OctreeKernels>(
+                       "octree build", [&] { return octree::OctreeKernels::Create(ctx); }));
+  const octree::OctreeKernels& k = *kernels;
 
   std::vector<GpuSurfel> packed(n);
   for (uint32_t i = 0; i < n; ++i) {

@@ -1,6 +1,7 @@
 # The baker (design §4): plain structs in, lightmaps out; passes record commands on cloudgi_gpu.
 add_library(cloudgi_bake STATIC
   bake.cc
+  bake_model.cc
   bake_record.cc
   change_bound.cc
   chunks.cc

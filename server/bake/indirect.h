@@ -204,7 +204,7 @@ class IndirectLight {
   float eps2_ = 1e-6f;    // m², ε of the weight: (half a surfel spacing)²
   float spacing_ = 1.0f;  // m: sqrt(mean surfel area)
   std::unordered_map<int64_t, std::vector<uint32_t>> grid_;  // cell -> surfels, index order
-  struct AddPipeline;                  // the add_indirect kernel, once per context
+  struct AddPipeline;                 // the add_indirect kernel, once per context
   const AddPipeline* add_ = nullptr;  // owned by the context (gpu::Context::Cached)
 };
 

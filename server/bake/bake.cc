@@ -113,21 +113,26 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   // Point and spot shadow maps: untiled, once for the bake; tiled, per tile for the lights that
   // reach its models, so they are bounded by the tile (and kShadowTexelBudget holds per tile).
   std::set<std::string> unshadowed;
+  // `recycle`: maps rendered earlier in this bake, taken where planned alike.
   const auto render_shadows =
-      [&](const std::set<std::string>* only) -> absl::StatusOr<ShadowMapPass::Maps> {
+      [&](const std::set<std::string>* only,
+          ShadowMapPass::Maps* recycle) -> absl::StatusOr<ShadowMapPass::Maps> {
     ASSIGN_OR_RETURN(ShadowMapPass::Maps maps,
-                     passes.shadow.Render(ctx, input.scene, casters, extents, only));
+                     passes.shadow.Render(ctx, input.scene, casters, extents, only, recycle));
     unshadowed.insert(maps.over_budget.begin(), maps.over_budget.end());
     return maps;
   };
-  const IndirectLight::ShadowsFn shadows_for = [&](const std::vector<size_t>& models_of) {
+  const auto maps_for = [&](const std::vector<size_t>& models_of, ShadowMapPass::Maps* recycle) {
     const std::set<std::string> only = LightsReaching(input.scene, bounds, models_of);
-    return render_shadows(&only);
+    return render_shadows(&only, recycle);
+  };
+  const IndirectLight::ShadowsFn shadows_for = [&](const std::vector<size_t>& models_of) {
+    return maps_for(models_of, nullptr);
   };
   const bool scoped = plan.tiled || reuse;  // tiles with a far field, not one whole-scene cloud
   std::optional<ShadowMapPass::Maps> whole;
   if (!scoped) {
-    ASSIGN_OR_RETURN(whole, render_shadows(nullptr));
+    ASSIGN_OR_RETURN(whole, render_shadows(nullptr, nullptr));
   }
   // An incremental bake renders only the parts of the sun maps its re-baked models read.
   const auto bounds_of = [&](const std::vector<bool>& which) {
@@ -190,6 +195,8 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   size_t baked = 0;
   size_t to_bake = 0;
   for (const Tile& tile : tiles) to_bake += tile.owned.size();
+  // The last tile's point and spot maps, for the next tile (or round) to take where planned alike.
+  std::optional<ShadowMapPass::Maps> spare;
   // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with
   // `far` (or the coarse cloud) standing for the world beyond each tile's margin.
   const double bounce = base ? InterreflectionFactor(base->record) : 1.0;
@@ -225,7 +232,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       }
       std::optional<ShadowMapPass::Maps> tile_maps;
       if (!whole) {
-        ASSIGN_OR_RETURN(tile_maps, shadows_for(tile.nearby));
+        ASSIGN_OR_RETURN(tile_maps, maps_for(tile.nearby, spare ? &*spare : nullptr));
       }
       const ShadowMapPass::Maps& shadows = whole ? *whole : *tile_maps;
       std::optional<IndirectLight> light;
@@ -281,6 +288,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
           entry.reuse_bound = std::max<double>(entry.reuse_bound, d);
       }
       if (scoped) ++tiles_done;
+      if (tile_maps) spare = std::move(tile_maps);  // the next tile's lights are mostly these
     }
     recorded.clear();  // the surfels of nearby models no tile here owned
     return absl::OkStatus();

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 #include <utility>
 
@@ -263,6 +264,13 @@ VkRenderingAttachmentInfo Attachment(const gpu::Image& image, VkImageLayout layo
   return a;
 }
 
+// Two plans whose maps are the same texels (the casters' geometry being the bake's).
+bool SamePlan(const ShadowPlan& a, const ShadowPlan& b) {
+  return a.light_id == b.light_id && a.faces == b.faces && a.resolution == b.resolution &&
+         a.near_distance == b.near_distance && a.far_distance == b.far_distance &&
+         a.casters == b.casters && std::memcmp(&a.view, &b.view, sizeof(a.view)) == 0;
+}
+
 }  // namespace
 
 std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
@@ -282,12 +290,21 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ct
                                                           const Scene& scene,
                                                           const CasterGeometry& casters,
                                                           const std::vector<ModelExtent>& models,
-                                                          const std::set<std::string>* only) const {
+                                                          const std::set<std::string>* only,
+                                                          Maps* recycle) const {
   Maps out;
   std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget, only);
   for (ShadowPlan& plan : plans) {
     out.by_light[plan.light_id] = out.maps.size();
     out.maps.push_back({std::move(plan), gpu::Image()});
+  }
+  if (recycle) {  // take what matches, free the rest before rendering: one set of maps at a time
+    for (Map& map : out.maps) {
+      auto it = recycle->by_light.find(map.plan.light_id);
+      Map* old = it == recycle->by_light.end() ? nullptr : &recycle->maps[it->second];
+      if (old && SamePlan(old->plan, map.plan)) map.distance = std::move(old->distance);
+    }
+    *recycle = Maps();
   }
   const VkDeviceSize view_bytes = std::max<size_t>(1, out.maps.size()) * sizeof(GpuShadowView);
   ASSIGN_OR_RETURN(out.views,
@@ -297,6 +314,7 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ct
     Map& map = out.maps[i];
     const ShadowPlan& plan = map.plan;
     out.views.Upload(&plan.view, sizeof(GpuShadowView), i * sizeof(GpuShadowView));
+    if (map.distance.handle() != VK_NULL_HANDLE) continue;  // recycled
     const uint32_t res = static_cast<uint32_t>(plan.resolution);
     const uint32_t width = res * static_cast<uint32_t>(plan.faces);
     ASSIGN_OR_RETURN(map.distance, gpu::Image::Create(ctx, width, res, kDistanceFormat,

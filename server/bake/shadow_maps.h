@@ -152,10 +152,13 @@ class ShadowMapPass {
   // kShadowTexelBudget, every resolution is halved (not below kMinShadowResolution) until the
   // maps fit; lights that still do not fit (the last in scene order) stay unshadowed and are
   // listed in `over_budget`.
-  // With `only`: the maps of those lights (a tile's, server/bake/tiles.h).
+  // With `only`: the maps of those lights (a tile's, server/bake/tiles.h). With `recycle`: a
+  // map planned exactly as one of those is taken from it instead of rendered again (a map
+  // depends only on its plan and the casters, which are the bake's).
   absl::StatusOr<Maps> Render(const gpu::Context& ctx, const Scene& scene,
                               const CasterGeometry& casters, const std::vector<ModelExtent>& models,
-                              const std::set<std::string>* only = nullptr) const;
+                              const std::set<std::string>* only = nullptr,
+                              Maps* recycle = nullptr) const;
 
  private:
   gpu::DescriptorSetLayout layout_;  // binding 0: base colour texture (fragment)

@@ -13,6 +13,10 @@
 #include "absl/strings/str_cat.h"
 #include "common/lightmap.h"
 #include "server/bake/bake.h"
+#include "server/bake/gbuffer_pass.h"
+#include "server/bake/shadow_maps.h"
+#include "server/gpu/commands.h"
+#include "server/gpu/context.h"
 #include "tests/bake/test_scenes.h"
 
 namespace cloudgi {
@@ -275,6 +279,54 @@ TEST(ShadowTest, ManyLightsAccumulateDeterministically) {
   for (int i = 0; i < SpotScene::kRes * SpotScene::kRes; ++i) {
     const float got = all.At(i % SpotScene::kRes, i / SpotScene::kRes).r;
     EXPECT_NEAR(got, sum[i], 2e-3f * sum[i] + 1e-6f) << "texel " << i;  // half-float rounding
+  }
+}
+
+// Tiles hand their point and spot maps on (ShadowMapPass::Render's `recycle`): a map planned
+// alike is taken, texel for texel what rendering it again gives, and the rest are freed.
+TEST(ShadowTest, RecycledMapsAreTheMapsRenderedAgain) {
+  BakeInput in = BoxScene(/*with_ceiling=*/false);
+  for (const char* id : {"bulb2", "bulb3"}) {
+    Light& l = AddLight(in, id, LightType::kPoint);
+    l.position = {id[4] == '2' ? -0.3f : 0.3f, 2.0f, 0.3f};
+    l.intensity = 50.0f;
+  }
+  absl::StatusOr<gpu::Context> ctx = gpu::Context::Create();
+  ASSERT_TRUE(ctx.ok()) << ctx.status();
+  absl::StatusOr<ShadowMapPass> pass = ShadowMapPass::Create(*ctx);
+  absl::StatusOr<TextureCache> textures = TextureCache::Create(*ctx);
+  ASSERT_TRUE(pass.ok() && textures.ok());
+  std::vector<ModelExtent> extents;
+  for (const auto& [id, model] : in.scene.models) {
+    extents.push_back(
+        {&model, WorldBounds(in.meshes.at(model.mesh.hash).positions, model.world), 64.0});
+  }
+  absl::StatusOr<CasterGeometry> casters =
+      pass->BuildCasters(*ctx, in.scene, in.meshes, in.textures, *textures, extents);
+  ASSERT_TRUE(casters.ok()) << casters.status();
+  const std::set<std::string> first{"bulb", "bulb2"}, next{"bulb2", "bulb3"};
+  auto earlier = pass->Render(*ctx, in.scene, *casters, extents, &first);
+  ASSERT_TRUE(earlier.ok()) << earlier.status();
+  const VkImage taken = earlier->maps[earlier->by_light.at("bulb2")].distance.handle();
+  auto recycled = pass->Render(*ctx, in.scene, *casters, extents, &next, &*earlier);
+  auto fresh = pass->Render(*ctx, in.scene, *casters, extents, &next);
+  ASSERT_TRUE(recycled.ok() && fresh.ok());
+  EXPECT_TRUE(earlier->maps.empty()) << "what was not taken is freed";
+  EXPECT_EQ(recycled->maps[recycled->by_light.at("bulb2")].distance.handle(), taken);
+  ASSERT_EQ(recycled->maps.size(), 2u);
+  ASSERT_EQ(fresh->maps.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const gpu::Image& a = recycled->maps[i].distance;
+    const gpu::Image& b = fresh->maps[i].distance;
+    ASSERT_EQ(a.width(), b.width());
+    std::vector<float> ta(size_t{a.width()} * a.height()), tb(ta.size());
+    for (auto [image, texels] : {std::pair{&a, &ta}, std::pair{&b, &tb}}) {
+      ASSERT_TRUE(gpu::DownloadImage(*ctx, *image, VK_IMAGE_LAYOUT_GENERAL,
+                                     VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
+                                     texels->data(), texels->size() * sizeof(float))
+                      .ok());
+    }
+    EXPECT_EQ(ta, tb) << recycled->maps[i].plan.light_id;
   }
 }
 

@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
 #include "client/file_names.h"
+#include "common/digest.h"
 #include "common/status_macros.h"
 #include "server/service/convert.h"
 
@@ -230,8 +231,25 @@ absl::Status LightmapCollector::OnEvent(const v1::BakeEvent& ev, const ProgressF
   return absl::OkStatus();
 }
 
-absl::Status LightmapCollector::OnReady(const v1::LightmapReady& ready) {
-  const std::string& id = ready.model_id();
+absl::Status LightmapCollector::OnReady(const v1::LightmapReady& notice) {
+  const std::string& id = notice.model_id();
+  // An unchanged notice without a digest means the one we stated for the model: what we
+  // received of it before a re-attach, else what we held.
+  v1::LightmapReady filled;
+  if (notice.unchanged() && notice.digest().hash().empty()) {
+    auto got = received_.find(id);
+    auto held = known_.find(id);
+    const std::string* stated = got != received_.end() ? &got->second.ready.digest().hash()
+                                : held != known_.end() ? &held->second
+                                                       : nullptr;
+    if (stated == nullptr) {
+      return absl::DataLossError(absl::StrCat("server reported model '", id,
+                                              "' unchanged without its digest, but we hold none"));
+    }
+    filled = notice;
+    filled.mutable_digest()->set_hash(*stated);
+  }
+  const v1::LightmapReady& ready = filled.has_digest() ? filled : notice;
   if (pending_) {
     return absl::DataLossError(absl::StrCat("lightmap for model '", pending_->model_id(),
                                             "' ended before its last chunk"));
@@ -388,6 +406,8 @@ absl::StatusOr<BakeResult> Client::Bake(const std::string& scene_id, const std::
   // lightmap (a few bytes instead of ~80 per model); a server without that bake (other settings,
   // another store) answers NOT_FOUND, and the list goes instead.
   req.set_known_revision(out.WholeRevision());
+  // Proof that the folder holds that bake exactly: then unchanged notices need no digest.
+  if (!req.known_revision().empty()) req.set_known_fingerprint(LightmapSetFingerprint(out.Known()));
   BakeResult result;
   std::optional<LightmapCollector> collector;
   for (;;) {
@@ -395,6 +415,7 @@ absl::StatusOr<BakeResult> Client::Bake(const std::string& scene_id, const std::
     absl::StatusOr<int> reattaches = StreamBake(req, *collector, progress, result.job_id);
     if (absl::IsNotFound(reattaches.status()) && !req.known_revision().empty()) {
       req.clear_known_revision();
+      req.clear_known_fingerprint();
       continue;
     }
     RETURN_IF_ERROR(reattaches.status());

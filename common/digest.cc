@@ -2,8 +2,8 @@
 
 #include <openssl/evp.h>
 
-#include "common/check.h"
 #include "absl/strings/str_cat.h"
+#include "common/check.h"
 
 namespace cloudgi {
 
@@ -44,6 +44,12 @@ std::string Sha256Hex(absl::string_view bytes) {
 
 Digest DigestOf(absl::string_view bytes) {
   return Digest{Sha256Hex(bytes), static_cast<int64_t>(bytes.size())};
+}
+
+std::string LightmapSetFingerprint(const std::map<std::string, std::string>& model_digests) {
+  Sha256 h;
+  for (const auto& [id, digest] : model_digests) h.Update(absl::StrCat(id, " ", digest, "\n"));
+  return h.FinishHex();
 }
 
 bool IsValidHash(absl::string_view hash) {

@@ -3,8 +3,10 @@
 #define CLOUDGI_COMMON_DIGEST_H_
 
 #include <cstdint>
+#include <map>
 #include <span>
 #include <string>
+
 #include "absl/strings/string_view.h"
 
 namespace cloudgi {
@@ -39,6 +41,10 @@ std::string Sha256Hex(absl::string_view bytes);
 Digest DigestOf(absl::string_view bytes);
 // True for 64 lowercase hex characters (what a digest hash must look like on the wire).
 bool IsValidHash(absl::string_view hash);
+
+// A set of lightmaps as one hash (BakeRequest.known_fingerprint): SHA-256 hex of
+// "<model id> <digest hash>\n" per entry, in model id order.
+std::string LightmapSetFingerprint(const std::map<std::string, std::string>& model_digests);
 
 }  // namespace cloudgi
 

@@ -39,15 +39,16 @@ class EventWriter {
   }
 
   // `base_revision`: the bake's (BakeStats.base_revision); a lightmap reused from it leaves
-  // `reused_from` empty. An unchanged lightmap's notice is only its id, digest and reuse: the
-  // client has the rest (100 such notices must not outweigh a changed lightmap).
+  // `reused_from` empty. An unchanged lightmap's notice is only its id, its reuse and (unless
+  // the client `stated` the digest it holds) its digest: the client has the rest (100 such
+  // notices must not outweigh a changed lightmap).
   absl::Status SendLightmap(const v1::WorkerLightmap& lm, const std::string& known_digest,
-                            const std::string& base_revision) {
+                            bool stated, const std::string& base_revision) {
     const bool unchanged = !known_digest.empty() && known_digest == lm.digest().hash();
     v1::BakeEvent ev;
     v1::LightmapReady* ready = ev.mutable_lightmap();
     ready->set_model_id(lm.model_id());
-    *ready->mutable_digest() = lm.digest();
+    if (!unchanged || !stated) *ready->mutable_digest() = lm.digest();
     ready->set_unchanged(unchanged);
     if (!unchanged) {
       ready->set_width(lm.width());
@@ -173,8 +174,8 @@ std::optional<v1::WorkerBase> BakeCore::FindBase(const std::string& scene_id,
   return std::nullopt;
 }
 
-absl::StatusOr<std::map<std::string, std::string>> BakeCore::Known(const v1::BakeRequest& req) {
-  std::map<std::string, std::string> known(req.known().begin(), req.known().end());
+absl::StatusOr<KnownLightmaps> BakeCore::Known(const v1::BakeRequest& req) {
+  KnownLightmaps known{{req.known().begin(), req.known().end()}, {}};
   if (req.known_revision().empty()) return known;
   ASSIGN_OR_RETURN(const BakeSettings settings, Resolve(req.settings()));
   std::optional<v1::WorkerResult> result = ResultOf(req.known_revision(), settings);
@@ -183,8 +184,14 @@ absl::StatusOr<std::map<std::string, std::string>> BakeCore::Known(const v1::Bak
                                             "' of scene '", req.scene_id(),
                                             "' has no finished bake with these settings"));
   }
+  std::map<std::string, std::string> of_revision;
   for (const v1::WorkerLightmap& lm : result->lightmaps()) {
-    known.emplace(lm.model_id(), lm.digest().hash());  // the request's own entries win
+    of_revision[lm.model_id()] = lm.digest().hash();
+  }
+  const bool proven = req.known_fingerprint() == LightmapSetFingerprint(of_revision);
+  for (const auto& [id, digest] : of_revision) {
+    // The request's own entries win.
+    if (known.digests.emplace(id, digest).second && !proven) known.unstated.insert(id);
   }
   return known;
 }
@@ -281,7 +288,7 @@ absl::StatusOr<bool> BakeCore::Cancel(const std::string& job_id) {
   return job->RequestCancel();
 }
 
-absl::Status BakeCore::Stream(const Job& job, const std::map<std::string, std::string>& known,
+absl::Status BakeCore::Stream(const Job& job, const KnownLightmaps& known,
                               const BakeEventSink& sink) {
   EventWriter out(store_->cas(), job.id(), sink);
   uint64_t seen = 0;
@@ -315,8 +322,9 @@ absl::Status BakeCore::Stream(const Job& job, const std::map<std::string, std::s
     if (!v.finished) continue;
     if (!v.status.ok()) return v.status;
     for (const v1::WorkerLightmap& lm : v.result->lightmaps()) {
-      auto it = known.find(lm.model_id());
-      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.end() ? it->second : std::string(),
+      auto it = known.digests.find(lm.model_id());
+      RETURN_IF_ERROR(out.SendLightmap(lm, it != known.digests.end() ? it->second : std::string(),
+                                       !known.unstated.count(lm.model_id()),
                                        v.result->base_revision()));
     }
     return out.SendDone(v);
@@ -334,7 +342,7 @@ BakeEventSink SinkFor(grpc::ServerContext* ctx, grpc::ServerWriter<v1::BakeEvent
 
 grpc::Status BakeServiceImpl::StartBake(grpc::ServerContext* ctx, const v1::BakeRequest* req,
                                         grpc::ServerWriter<v1::BakeEvent>* writer) {
-  absl::StatusOr<std::map<std::string, std::string>> known = core_->Known(*req);
+  absl::StatusOr<KnownLightmaps> known = core_->Known(*req);
   if (!known.ok()) return ToGrpcStatus(known.status());
   absl::StatusOr<std::shared_ptr<Job>> job = core_->Start(*req);
   if (!job.ok()) return ToGrpcStatus(job.status());
@@ -345,7 +353,7 @@ grpc::Status BakeServiceImpl::WatchBake(grpc::ServerContext* ctx, const v1::Watc
                                         grpc::ServerWriter<v1::BakeEvent>* writer) {
   absl::StatusOr<std::shared_ptr<Job>> job = core_->Find(req->job_id());
   if (!job.ok()) return ToGrpcStatus(job.status());
-  const std::map<std::string, std::string> known(req->known().begin(), req->known().end());
+  const KnownLightmaps known{{req->known().begin(), req->known().end()}, {}};
   return ToGrpcStatus(core_->Stream(**job, known, SinkFor(ctx, writer)));
 }
 

@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -34,6 +35,15 @@ std::string ActionKey(const std::string& revision, const BakeSettings& settings)
 // How far back through a revision's parents a bake looks for an earlier bake to start from.
 inline constexpr int kMaxBaseDepth = 64;
 
+// What a client holds: model id -> lightmap digest hash. `stated`: the client itself gave these
+// digests (its `known`, or a known_revision whose fingerprint it matched), so an unchanged
+// lightmap's notice can leave its digest out; false when the digests came from naming a revision
+// alone (the client's copy may differ and must see the server's digest).
+struct KnownLightmaps {
+  std::map<std::string, std::string> digests;
+  std::set<std::string> unstated;  // ids whose digest came from known_revision unproven
+};
+
 class BakeCore {
  public:
   BakeCore(Store* store, SceneCore* scenes, JobRunner* runner)
@@ -49,14 +59,13 @@ class BakeCore {
 
   // The request's `known` with the lightmaps of `known_revision`'s bake added (NOT_FOUND when
   // that revision has no finished bake with the request's settings).
-  absl::StatusOr<std::map<std::string, std::string>> Known(const v1::BakeRequest& req);
+  absl::StatusOr<KnownLightmaps> Known(const v1::BakeRequest& req);
 
   // Sends the latest progress, then (once finished OK) per model LightmapReady and its bytes
   // as LightmapChunks unless `known` already holds its digest, then Done. Returns the job's
   // final status (CANCELLED after CancelBake), or CANCELLED when the client goes away: the job
   // itself keeps running either way.
-  absl::Status Stream(const Job& job, const std::map<std::string, std::string>& known,
-                      const BakeEventSink& sink);
+  absl::Status Stream(const Job& job, const KnownLightmaps& known, const BakeEventSink& sink);
 
  private:
   std::optional<v1::WorkerResult> CachedResult(const std::string& action_key);

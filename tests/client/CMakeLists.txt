@@ -2,7 +2,7 @@
 # `cloudgi` binary (embedded mode) and `cloudgi-server` (remote mode).
 cloudgi_test(client_test LABELS unit
   SOURCES cli_test.cc file_names_test.cc minpatch_test.cc output_files_test.cc preview_test.cc
-          progress_test.cc sync_state_test.cc
+          progress_test.cc sync_state_test.cc collector_test.cc
   LIBS cloudgi_client cloudgi_common nlohmann_json::nlohmann_json)
 
 # The integration tests drive the real binaries; the embedded server finds cloudgi-worker in

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "cloudgi/v1/bake.grpc.pb.h"
+#include "common/digest.h"
 #include "common/lightmap.h"
 #include "tests/service/service_test_util.h"
 
@@ -374,6 +375,23 @@ TEST_F(BakeServiceTest, AnEditRebakesIncrementallyFromTheParentRevisionsBake) {
   EXPECT_EQ(delta.done->stats().lightmaps_sent(), 1);
   EXPECT_EQ(delta.done->stats().bytes_sent(), static_cast<int64_t>(second.bytes["Far"].size()))
       << "only the changed lightmap's bytes are streamed";
+  // With the fingerprint of r0's lightmaps the client proves it holds them: the unchanged notice
+  // leaves the digest out (and so do notices of digests the request lists itself).
+  known.set_known_fingerprint(
+      LightmapSetFingerprint({{"Quad", first.ready["Quad"].digest().hash()},
+                              {"Far", first.ready["Far"].digest().hash()}}));
+  BakeRun proven = Bake(known);
+  ASSERT_TRUE(proven.status.ok()) << proven.status.error_message();
+  EXPECT_TRUE(proven.ready["Quad"].unchanged());
+  EXPECT_FALSE(proven.ready["Quad"].has_digest());
+  EXPECT_EQ(proven.ready["Far"].digest().hash(), second.ready["Far"].digest().hash());
+  known.set_known_fingerprint(std::string(64, 'b'));
+  EXPECT_TRUE(Bake(known).ready["Quad"].has_digest()) << "a wrong fingerprint proves nothing";
+  v1::BakeRequest listed = Request(r1);
+  (*listed.mutable_known())["Quad"] = first.ready["Quad"].digest().hash();
+  BakeRun by_list = Bake(listed);
+  EXPECT_TRUE(by_list.ready["Quad"].unchanged());
+  EXPECT_FALSE(by_list.ready["Quad"].has_digest());
   known.set_known_revision(std::string(64, 'a'));
   EXPECT_EQ(Bake(known).status.error_code(), grpc::StatusCode::NOT_FOUND);
 }

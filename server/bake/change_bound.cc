@@ -60,12 +60,25 @@ void ChangeBound::AddModel(const RecordedModel* before, const RecordedModel* aft
   }
 }
 
-void ChangeBound::Sum::Add(const Source& s, float d, float c) {
+void ChangeBound::Sum::Add(const Source& s, float d0, float c0, float d1, float c1) {
+  // As a change of one surfel: its power's change, signed, plus its move, of either sign.
+  const float d = std::min(d0, d1), c = std::max(c0, c1);
   if (!(c > 0)) return;
   const double k = 1.0 / (kPi * d * d);
   const float moved = 4.0f * glm::length(s.p1 - s.p0) / d + glm::length(s.n1 - s.n0);
-  unsigned_ += MaxChannel(glm::max(s.phi0, s.phi1)) * std::min(2 * c, moved) * k;
+  const double either = MaxChannel(glm::max(s.phi0, s.phi1)) * std::min(2 * c, moved) * k;
   const glm::dvec3 delta = glm::dvec3(s.phi1 - s.phi0) * static_cast<double>(c) * k;
+  // As the old surfel gone (a loss) and the new one come (a gain), each at its own distance and
+  // cosine: tighter once the move is not small against the distance.
+  const glm::dvec3 gone = glm::dvec3(s.phi0) * static_cast<double>(c0 / (kPi * d0 * d0));
+  const glm::dvec3 come = glm::dvec3(s.phi1) * static_cast<double>(c1 / (kPi * d1 * d1));
+  const auto mass = [](const glm::dvec3& v) { return v.r + v.g + v.b; };
+  if (mass(gone) + mass(come) < mass(glm::abs(delta)) + 6 * either) {
+    loss_ += gone;
+    gain_ += come;
+    return;
+  }
+  unsigned_ += either;
   gain_ += glm::max(delta, glm::dvec3(0.0));
   loss_ += glm::max(-delta, glm::dvec3(0.0));
 }
@@ -78,9 +91,9 @@ double ChangeBound::Sum::Bound() const {
 double ChangeBound::AtBox(const Bounds& box) const {
   Sum e;
   for (const Source& s : sources_) {
-    const float d = std::min(DistanceToBox(s.p0, box), DistanceToBox(s.p1, box));
-    if (!(d > 1e-3f)) return std::numeric_limits<double>::infinity();
-    e.Add(s, d, std::max(BoxCosine(s.p0, s.n0, box, d), BoxCosine(s.p1, s.n1, box, d)));
+    const float d0 = DistanceToBox(s.p0, box), d1 = DistanceToBox(s.p1, box);
+    if (!(std::min(d0, d1) > 1e-3f)) return std::numeric_limits<double>::infinity();
+    e.Add(s, d0, BoxCosine(s.p0, s.n0, box, d0), d1, BoxCosine(s.p1, s.n1, box, d1));
   }
   return e.Bound();
 }
@@ -90,11 +103,10 @@ double ChangeBound::AtPoint(const glm::vec3& p, const glm::vec3& n, size_t skip)
   for (size_t i = 0; i < sources_.size(); ++i) {
     if (i == skip) continue;
     const Source& s = sources_[i];
-    const float d = std::min(glm::length(p - s.p0), glm::length(p - s.p1));
-    if (!(d > 1e-3f)) return std::numeric_limits<double>::infinity();
-    const float source = std::max(Cosine(s.n0, p - s.p0), Cosine(s.n1, p - s.p1));
-    const float receiver = std::max(Cosine(n, s.p0 - p), Cosine(n, s.p1 - p));
-    e.Add(s, d, source * receiver);
+    const float d0 = glm::length(p - s.p0), d1 = glm::length(p - s.p1);
+    if (!(std::min(d0, d1) > 1e-3f)) return std::numeric_limits<double>::infinity();
+    e.Add(s, d0, Cosine(s.n0, p - s.p0) * Cosine(n, s.p0 - p), d1,
+          Cosine(s.n1, p - s.p1) * Cosine(n, s.p1 - p));
   }
   return e.Bound();
 }

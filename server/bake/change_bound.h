@@ -54,7 +54,10 @@ class ChangeBound {
   // the terms of either sign.
   class Sum {
    public:
-    void Add(const Source& s, float d, float c);
+    // d0, c0 and d1, c1: the distance and the cosine bound (source × receiver) of the old and
+    // the new position. Takes the tighter of the change as a move and as a removal plus an
+    // addition (by their summed magnitude: either is a bound).
+    void Add(const Source& s, float d0, float c0, float d1, float c1);
     double Bound() const;
 
    private:

@@ -454,6 +454,17 @@ TEST(ChangeBoundTest, GainsAndLossesDoNotAdd) {
   EXPECT_NEAR(green.AtPoint(p, n), 100.0 / (3.14159265 * 100), 1e-4);
 }
 
+// A surfel moved far, seen from near its new place: the light that came is the change, not
+// the old plus the new as a move of either sign would count it.
+TEST(ChangeBoundTest, AFarMoveIsTheOldGoneAndTheNewCome) {
+  ChangeBound b;
+  const glm::vec3 up(0, 1, 0);
+  b.Add({0, 0, 0}, up, glm::vec3(100.0f), {20, 0, 0}, up, glm::vec3(100.0f));
+  const double come = 100.0 / (3.14159265 * 25);  // 5 m straight above the new place
+  const double gone = 100.0 * std::pow(5.0 / std::sqrt(425.0), 2) / (3.14159265 * 425);
+  EXPECT_NEAR(b.AtPoint({20, 5, 0}, {0, -1, 0}), std::max(come, gone), 1e-4);
+}
+
 // Round 1 on plain boxes: the margin, the sun's shadow volume, a lamp's shadow cone and a changed
 // light's range each re-bake what they should and nothing else.
 TEST(PlanDirectReachTest, MarginShadowVolumesAndLightRanges) {

@@ -123,13 +123,19 @@ SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& 
   for (const ModelExtent& m : models) {
     glm::vec3 corners[8];
     Corners(m.bounds, corners);
+    glm::dvec3 mlo(inf), mhi(-inf);
     for (const glm::vec3& c : corners) {
       const glm::dvec3 q(glm::dot(plan.right, c), glm::dot(plan.up, c), glm::dot(plan.forward, c));
-      lo = glm::min(lo, q);
-      hi = glm::max(hi, q);
+      mlo = glm::min(mlo, q);
+      mhi = glm::max(mhi, q);
     }
+    lo = glm::min(lo, mlo);
+    hi = glm::max(hi, mhi);
     density = std::max(density, m.density);
-    if (m.model->casts_shadows) plan.casters.push_back(m.model->id);
+    if (m.model->casts_shadows) {
+      plan.casters.push_back(m.model->id);
+      plan.footprints.push_back({mlo.x, mlo.y, mhi.x, mhi.y});
+    }
   }
   if (plan.casters.empty()) return plan;
   const glm::dvec3 extent = hi - lo;
@@ -275,8 +281,18 @@ absl::Status SunShadowPass::RenderRect(const gpu::Context& ctx, const ShadowMapP
   const std::vector<ShadowFace> faces = {{TileViewProj(plan, x0, y0, w, h), 0, 0, uw, uh}};
   const std::string what =
       absl::StrCat("sun shadow tile ", x0, ",", y0, " of light '", plan.light_id, "'");
+  // Only the casters over this tile (a texel of slack): the others fall outside its viewport.
+  const double left = plan.origin.x + (x0 - 1) * plan.texel;
+  const double top = plan.origin.y + (y0 - 1) * plan.texel;
+  const double right = plan.origin.x + (x0 + w + 1) * plan.texel;
+  const double bottom = plan.origin.y + (y0 + h + 1) * plan.texel;
+  std::vector<std::string> over;
+  for (size_t i = 0; i < plan.casters.size(); ++i) {
+    const glm::dvec4& f = plan.footprints[i];
+    if (f.z >= left && f.x <= right && f.w >= top && f.y <= bottom) over.push_back(plan.casters[i]);
+  }
   RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {
-    shadow.RecordFaces(cmd, faces, metric, casters, plan.casters, distance, depth);
+    shadow.RecordFaces(cmd, faces, metric, casters, over, distance, depth);
   }));
   std::vector<float> texels(static_cast<size_t>(w) * h);
   RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
@@ -326,12 +342,32 @@ absl::Status SunShadowPass::RenderRegions(const gpu::Context& ctx, const ShadowM
       }
     }
   }
-  for (size_t i = 0; i < wanted.size(); ++i) {
-    if (!wanted[i] || map.rendered[i]) continue;
-    const int x0 = static_cast<int>(i % bw) * b, y0 = static_cast<int>(i / bw) * b;
-    RETURN_IF_ERROR(RenderRect(ctx, shadow, casters, map, x0, y0, std::min(b, p.width - x0),
-                               std::min(b, p.height - y0)));
-    map.rendered[i] = true;
+  // The blocks to render, merged into rectangles of up to SunTileSize() a side (one render each
+  // instead of one per block): runs along each row of blocks, then runs of rows alike.
+  const int bh = static_cast<int>(map.rendered.size()) / bw, most = std::max(1, SunTileSize() / b);
+  const auto todo = [&](int bx, int by) {
+    const size_t i = static_cast<size_t>(by) * bw + bx;
+    return wanted[i] && !map.rendered[i];
+  };
+  for (int by = 0; by < bh; ++by) {
+    for (int bx = 0; bx < bw; ++bx) {
+      if (!todo(bx, by)) continue;
+      int w = 1, h = 1;
+      while (bx + w < bw && w < most && todo(bx + w, by)) ++w;
+      const auto row_alike = [&](int y) {
+        for (int x = bx; x < bx + w; ++x) {
+          if (!todo(x, y)) return false;
+        }
+        return (bx == 0 || !todo(bx - 1, y)) && (bx + w == bw || !todo(bx + w, y));
+      };
+      while (by + h < bh && h < most && row_alike(by + h)) ++h;
+      const int x0 = bx * b, y0 = by * b;
+      RETURN_IF_ERROR(RenderRect(ctx, shadow, casters, map, x0, y0, std::min(w * b, p.width - x0),
+                                 std::min(h * b, p.height - y0)));
+      for (int y = by; y < by + h; ++y) {
+        for (int x = bx; x < bx + w; ++x) map.rendered[static_cast<size_t>(y) * bw + x] = true;
+      }
+    }
   }
   return absl::OkStatus();
 }

@@ -56,6 +56,9 @@ struct SunShadowPlan {
   int width = 0, height = 0;  // texels; 0 = no map (no caster)
   float source_radius = 0;    // half the angular diameter (rad)
   std::vector<std::string> casters;  // model ids, scene order
+  // Per caster, its bounds' footprint along (right, up): lo.x, lo.y, hi.x, hi.y (metres). A
+  // tile of the map draws only the casters whose footprint meets it.
+  std::vector<glm::dvec4> footprints;
 
   int64_t Bytes() const { return int64_t{width} * height * int64_t{sizeof(float)}; }
   bool Reduced() const { return texel > wanted_texel * 1.0001; }

@@ -12,7 +12,12 @@ namespace {
 constexpr float kPi = std::numbers::pi_v<float>;
 // |mean normal| from which a node counts as a flat patch (its normals within ~25° of the mean).
 constexpr float kCoherentNormal = 0.9f;
+// A mixed-normal node within max_solid_angle but above this fraction of it aggregates only when
+// it is seen from outside a closed surface (ClassifyNode).
 constexpr float kIncoherentShrink = 0.125f;
+// Back-facing over front-facing projected area from which a node counts as seen from outside a
+// closed surface (1 for a closed convex one; 0 for an open shell seen from its open side).
+constexpr float kClosedBackFraction = 0.8f;
 
 bool Coherent(const OctreeNode& node) {
   return glm::dot(node.mean_normal, node.mean_normal) >= kCoherentNormal * kCoherentNormal;
@@ -197,10 +202,26 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s) 
   const float r2 = radius * radius;
   const float d2 = glm::dot(c, c);
   if (d2 <= r2) return NodeAction::kDescend;
+  if (kPi * r2 < s.max_solid_angle * kIncoherentShrink * d2) return NodeAction::kAggregate;
+  if (kPi * r2 >= s.max_solid_angle * d2) return NodeAction::kDescend;
+  if (Coherent(node)) return NodeAction::kAggregate;
   // Nodes whose normals spread (edges, corners, clutter) become disks facing the receiver, whose
-  // silhouette is only roughly their true one: they must be kIncoherentShrink times smaller.
-  const float limit = Coherent(node) ? s.max_solid_angle : s.max_solid_angle * kIncoherentShrink;
-  return kPi * r2 < limit * d2 ? NodeAction::kAggregate : NodeAction::kDescend;
+  // outline is only roughly their silhouette: rays near the rim see what lies behind the node.
+  // Seen from the open side of a shell (a room's corner from inside: nearly no back faces),
+  // behind it is what the shell hides (the sky outside), which must never show: such nodes must
+  // be kIncoherentShrink times smaller. Seen from outside a closed surface (a building from the
+  // next street: back faces project under the front ones, A_back ≈ A_front), behind it is the
+  // scene the receiver sees around it anyway: a small rim error, no leak, so it takes the full
+  // limit. Holding every node with a building to the smaller limit sent the cut down to single
+  // surfels out to hundreds of metres, so it grew with the world's area (docs/tiles.md).
+  const glm::vec3 d = glm::normalize(f.origin - node.mean_position);  // as AggregateElement's
+  const std::array<float, kShCoeffs> y = ShEval2(d);
+  float projected = 0.0f;
+  for (int k = 0; k < kShCoeffs; ++k) projected += node.sh_area[k] * y[k];
+  const float toward = node.area * glm::dot(node.mean_normal, d);  // A_front − A_back, m²
+  const float front = 0.5f * projected + 0.5f * toward, back = 0.5f * projected - 0.5f * toward;
+  return projected > 0.0f && back >= kClosedBackFraction * front ? NodeAction::kAggregate
+                                                                 : NodeAction::kDescend;
 }
 
 bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, Element* e) {
@@ -220,16 +241,21 @@ bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, El
   // the cos part exactly from Σ A n = area · mean_normal. Power uses the same clamped cosine, so
   // a node of uniform radiosity B shows exactly B/π whatever the SH truncation.
   const float front = 0.5f * area + 0.5f * node.area * glm::dot(node.mean_normal, d);
+  // The disk's area, m²: for a node of spread normals, which faces the receiver, its silhouette
+  // max(front, back): exact for a flat patch seen from either side and for a closed convex
+  // surface, whose back faces project under its front ones (the projected area, front + back,
+  // counts those twice). Its radiance spreads the front power over it.
+  const float shown = Coherent(node) ? front : std::max(front, area - front);
   e->rel = rel;
   if (Coherent(node)) {  // a nearly flat patch: a disk in its plane, of its area
     e->normal = glm::normalize(node.mean_normal);
     e->r2 = s.disk_factor * s.disk_factor * node.area / kPi;
-  } else {  // a disk facing the receiver, of the SH projected area
+  } else {
     e->normal = d;
-    e->r2 = s.disk_factor * s.disk_factor * area / kPi;
+    e->r2 = s.disk_factor * s.disk_factor * shown / kPi;
   }
   e->plane = glm::dot(e->rel, e->normal);
-  e->radiance = front > 1e-6f * node.area ? glm::max(power, glm::vec3(0.0f)) / (kPi * front)
+  e->radiance = front > 1e-6f * node.area ? glm::max(power, glm::vec3(0.0f)) / (kPi * shown)
                                           : glm::vec3(0.0f);
   return true;
 }

@@ -287,8 +287,9 @@ absl::Status SunShadowPass::RenderRect(const gpu::Context& ctx, const ShadowMapP
   const double right = plan.origin.x + (x0 + w + 1) * plan.texel;
   const double bottom = plan.origin.y + (y0 + h + 1) * plan.texel;
   std::vector<std::string> over;
+  const bool known = plan.footprints.size() == plan.casters.size();  // else draw them all
   for (size_t i = 0; i < plan.casters.size(); ++i) {
-    const glm::dvec4& f = plan.footprints[i];
+    const glm::dvec4& f = known ? plan.footprints[i] : glm::dvec4(left, top, right, bottom);
     if (f.z >= left && f.x <= right && f.w >= top && f.y <= bottom) over.push_back(plan.casters[i]);
   }
   RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {

@@ -25,6 +25,6 @@ add_library(cloudgi_bake STATIC
 )
 target_include_directories(cloudgi_bake PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bake
-  PUBLIC cloudgi_common absl::status absl::statusor glm::glm
+  PUBLIC cloudgi_common cloudgi_derived_cache absl::status absl::statusor glm::glm
   PRIVATE cloudgi_gpu cloudgi_shaders cloudgi_octree cloudgi_warnings absl::strings absl::str_format)
 add_subdirectory(octree)

@@ -34,7 +34,8 @@
 
 namespace cloudgi {
 
-absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& report_progress) {
+absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& report_progress,
+                                WarmDevice* device) {
   RETURN_IF_ERROR(ValidateBakeInput(input));
   RETURN_IF_ERROR(RefuseOverlappingUvs(input));  // all models, before any GPU work
   // The plan and its memory estimate, also before any GPU work (memory_plan.h).
@@ -75,7 +76,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       report_progress(stamped);
     };
   }
-  ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
+  std::optional<gpu::Context> own_ctx;
+  if (!device) {
+    ASSIGN_OR_RETURN(own_ctx, gpu::Context::Create());
+  }
+  gpu::Context& ctx = device ? device->state().ctx : *own_ctx;
   if (progress) {
     progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
     progress({"plan", 0.0,
@@ -94,7 +99,12 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                       : absl::StrCat("full bake: ", full_reason)});
     }
   }
-  ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
+  std::optional<Passes> own_passes;
+  if (!device) {
+    ASSIGN_OR_RETURN(own_passes, CreatePasses(ctx));
+  }
+  Passes& passes = device ? device->state().passes : *own_passes;
+  passes.textures.Clear();  // a warm device's passes hold the last bake's textures
 
   BakeOutput out;
   out.device = ctx.device_name();
@@ -107,9 +117,10 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   out.plan.estimated_peak = plan.memory.Peak();
   out.plan.estimate = plan.memory.Describe();
   // Every shadow map (point, spot, sun) draws from the same caster geometry.
-  ASSIGN_OR_RETURN(const CasterGeometry casters,
+  ASSIGN_OR_RETURN(CasterGeometry casters,
                    passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
                                               passes.textures, extents));
+  casters.derived = input.derived;
   // Point and spot shadow maps: untiled, once for the bake; tiled, per tile for the lights that
   // reach its models, so they are bounded by the tile (and kShadowTexelBudget holds per tile).
   std::set<std::string> unshadowed;

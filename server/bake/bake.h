@@ -6,6 +6,7 @@
 #include <functional>
 #include <glm/glm.hpp>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "common/mesh_blob.h"
 #include "common/scene.h"
 #include "server/bake/bake_record.h"
+#include "server/store/derived_cache.h"
 
 namespace cloudgi {
 
@@ -26,6 +28,9 @@ struct BakeInput {
   // An earlier bake of the same scene and settings (server/bake/incremental.h): the bake
   // re-bakes only what the changes since it reach, unless settings.exact. Not owned.
   const BakeBase* base = nullptr;
+  // Shadow maps rendered by earlier bakes (server/store/derived_cache.h), by the digest of what
+  // they depend on: taken instead of rendering, and stored when rendered. Null: none. Not owned.
+  const DerivedCache* derived = nullptr;
 };
 
 struct BakeWarning {
@@ -84,10 +89,31 @@ struct BakeProgress {
 };
 using BakeProgressFn = std::function<void(const BakeProgress&)>;
 
-// Bakes every model of `input.scene`. Returns INVALID_ARGUMENT naming the entity for bad scene
-// data, UNAVAILABLE when no Vulkan device can be opened. Deterministic: the same input gives
-// bit-identical lightmaps.
-absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress);
+// A Vulkan device with every pipeline a bake uses compiled, made before a job is known (the
+// standby worker, server/worker/worker.h). Open() creates the device and the passes, then runs
+// a small warm-up bake (dropped) so that the kernels compiled on first use are ready too: a
+// bake given one skips the ~0.25 s of set-up that lavapipe spends per process. It carries no
+// scene data from one bake to the next; one bake at a time.
+class WarmDevice {
+ public:
+  struct State;  // server/bake/bake_model.h
+  static absl::StatusOr<WarmDevice> Open();
+  WarmDevice(WarmDevice&& other) noexcept;
+  WarmDevice& operator=(WarmDevice&& other) noexcept;
+  ~WarmDevice();
+  State& state() const { return *state_; }
+
+ private:
+  explicit WarmDevice(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+// Bakes every model of `input.scene`, on `device` when given (else on a device of its own).
+// Returns INVALID_ARGUMENT naming the entity for bad scene data, UNAVAILABLE when no Vulkan
+// device can be opened. Deterministic: the same input gives bit-identical lightmaps, warm
+// device or not.
+absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& progress,
+                                WarmDevice* device = nullptr);
 
 // Lightmap side length for a model (square lightmaps). The one place the rule lives:
 //   settings.resolution > 0            -> resolution

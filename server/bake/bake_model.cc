@@ -159,6 +159,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(
   for (const auto& [id, light] : input.scene.lights) {
     SunShadowPlan plan = PlanSunShadow(light, extents, budget);
     if (plan.width <= 0) continue;
+
     if (plan.Reduced()) {
       warnings->push_back(
           {id, absl::StrCat(
@@ -170,6 +171,7 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(
     plans.push_back(std::move(plan));
   }
   std::vector<SunShadowMap> maps;
+
   if (plans.empty()) return maps;
   for (const SunShadowPlan& plan : plans) {
     ASSIGN_OR_RETURN(SunShadowMap map,
@@ -177,6 +179,67 @@ absl::StatusOr<std::vector<SunShadowMap>> RenderSuns(
     maps.push_back(std::move(map));
   }
   return maps;
+}
+
+}  // namespace cloudgi
+
+namespace cloudgi {
+
+BakeInput WarmUpInput() {
+  BakeInput in;
+  // A 4 m ground quad (y = 0, normal +y) and a 2 m wall standing on it (x = 0, normal +x);
+  // TEXCOORD_1 spans [0,1]^2 on each.
+  const auto add = [&in](const std::string& id, const std::vector<glm::vec3>& corners,
+                         const glm::vec3& normal) {
+    MeshData mesh;
+    mesh.positions = corners;
+    mesh.normals.assign(4, normal);
+    mesh.uv1 = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    mesh.indices = {0, 2, 1, 0, 3, 2};
+    mesh.primitives = {{0, 6}};
+    const Digest digest = DigestOf(EncodeMesh(mesh));
+    in.meshes[digest.hash] = std::move(mesh);
+    Model& m = in.scene.models[id];
+    m.id = id;
+    m.name = id;
+    m.mesh = digest;
+    m.material_ids = {""};
+  };
+  add("warm-up/ground", {{-2, 0, -2}, {2, 0, -2}, {2, 0, 2}, {-2, 0, 2}}, {0, 1, 0});
+  add("warm-up/wall", {{0, 0, -1}, {0, 0, 1}, {0, 2, 1}, {0, 2, -1}}, {1, 0, 0});
+  Light& lamp = in.scene.lights["warm-up/lamp"];
+  lamp.id = "warm-up/lamp";
+  lamp.type = LightType::kPoint;
+  lamp.intensity = 10;
+  lamp.range = 10;
+  lamp.position = {1, 1.5f, 0};
+  Light& sun = in.scene.lights["warm-up/sun"];
+  sun.id = "warm-up/sun";
+  sun.type = LightType::kDirectional;
+  sun.intensity = 1000;
+  sun.direction = glm::normalize(glm::vec3(-1, -2, -0.5f));
+  sun.source_size = 0.0093f;
+  in.scene.environment.sky_radiance = glm::vec3(100);
+  in.settings.resolution = 16;
+  in.settings.bounces = 1;
+  return in;
+}
+
+}  // namespace cloudgi
+
+namespace cloudgi {
+
+WarmDevice::WarmDevice(std::unique_ptr<State> state) : state_(std::move(state)) {}
+WarmDevice::WarmDevice(WarmDevice&& other) noexcept = default;
+WarmDevice& WarmDevice::operator=(WarmDevice&& other) noexcept = default;
+WarmDevice::~WarmDevice() = default;
+
+absl::StatusOr<WarmDevice> WarmDevice::Open() {
+  ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
+  ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
+  WarmDevice device(std::make_unique<State>(State{std::move(ctx), std::move(passes)}));
+  RETURN_IF_ERROR(Bake(WarmUpInput(), nullptr, &device).status());
+  return device;
 }
 
 }  // namespace cloudgi

@@ -34,6 +34,15 @@ struct Passes {
 
 absl::StatusOr<Passes> CreatePasses(const gpu::Context& ctx);
 
+struct WarmDevice::State {
+  gpu::Context ctx;
+  Passes passes;
+};
+
+// The warm-up bake's scene: a ground and a wall lit by a shadowed point light, a shadowed sun
+// and a sky, one bounce, so that every pass and kernel of a bake runs once.
+BakeInput WarmUpInput();
+
 // Shadow map texels per lightmap texel (per axis): the supersample factor, but at most 2. A map
 // finer than twice the texel grid buys nothing after the down-sample (the interleaved PCF taps
 // of a texel's 4x4 samples filter it anyway) and would cost 4x the memory and raster time.

@@ -46,6 +46,8 @@ class TextureCache {
   absl::StatusOr<const gpu::Image*> Get(const gpu::Context& ctx, const std::string& hash,
                                         const std::map<std::string, Image8>& textures);
   VkSampler sampler() const { return sampler_.handle(); }
+  // Frees the uploaded textures (a warm device's next bake brings its own).
+  void Clear() { images_.clear(); }
 
  private:
   gpu::Sampler sampler_;

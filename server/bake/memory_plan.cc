@@ -128,8 +128,10 @@ class Planner {
       if (light.type != LightType::kDirectional || !light.casts_shadows) continue;
       const SunShadowPlan p = PlanSunShadow(light, extents_, cache_bytes / suns);
       cost.cache += p.Bytes();
-      cost.render = std::max(cost.render, int64_t{8} * std::min(p.width, SunTileSize()) *
-                                              std::min(p.height, SunTileSize()));
+      // One batch of blocks: R32F + D32 images and the staging buffer, 12 bytes a texel.
+      const int64_t b = SunBlockSize();
+      const int64_t blocks = ((p.width + b - 1) / b) * ((p.height + b - 1) / b);
+      cost.render = std::max(cost.render, 12 * std::min<int64_t>(blocks, kSunBlockBatch) * b * b);
     }
     return cost;
   }

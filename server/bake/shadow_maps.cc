@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "cloudgi_shaders.h"
 #include "common/status_macros.h"
+#include "server/bake/canon.h"
 #include "server/gpu/commands.h"
 
 namespace cloudgi {
@@ -217,6 +218,7 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
     if (!m.model->casts_shadows) continue;
     const MeshData& mesh = meshes.at(m.model->mesh.hash);
     std::vector<CasterDraw>& draws = g.draws[m.model->id];
+    g.keys[m.model->id] = CasterKey(*m.model, scene);
     // Opaque primitives first, as one draw.
     CasterDraw opaque;
     opaque.first = static_cast<uint32_t>(corners.size());

@@ -23,6 +23,7 @@
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 #include "server/gpu/resources.h"
+#include "server/store/derived_cache.h"
 
 namespace cloudgi {
 
@@ -98,6 +99,11 @@ struct CasterGeometry {
   gpu::Buffer vertices;                                  // CasterVertex per corner
   gpu::DescriptorPool pool;                              // owns the draws' sets
   std::map<std::string, std::vector<CasterDraw>> draws;  // model id -> its draws
+  // Model id -> CasterKey (canon.h): what its shadow depends on.
+  std::map<std::string, std::string> keys;
+  // Where sun map blocks drawn from these casters are kept across bakes (sun_shadow.h,
+  // server/store/derived_cache.h). Null: none. Not owned.
+  const DerivedCache* derived = nullptr;
 };
 
 // One viewport of a shadow render: its rectangle in the target and its world -> clip matrix.

@@ -9,12 +9,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "cloudgi_shaders.h"
 #include "common/check.h"
 #include "common/status_macros.h"
+#include "server/bake/canon.h"
 #include "server/bake/direct_light_pass.h"
 #include "server/gpu/commands.h"
 
@@ -105,6 +107,7 @@ std::vector<Chunk> ChunksFor(const SunShadowPlan& p, const Bounds& bounds) {
 
 void SetSunTileSizeForTesting(int texels) { g_tile_override = std::max(0, texels); }
 int SunTileSize() { return g_tile_override > 0 ? g_tile_override : kSunTileSize; }
+int SunBlockSize() { return std::min(kSunRegionBlock, SunTileSize()); }
 
 SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
                             int64_t cache_bytes) {
@@ -184,11 +187,13 @@ absl::StatusOr<DepthStore> DepthStore::Create(int width, int height, bool on_dis
   DepthStore d;
   d.width_ = width;
   d.height_ = height;
-  const size_t texels = static_cast<size_t>(width) * static_cast<size_t>(height);
+  d.blocks_x_ = (width + kBlock - 1) / kBlock;
+  const size_t blocks = static_cast<size_t>(d.blocks_x_) * ((height + kBlock - 1) / kBlock);
   if (!on_disk) {
-    d.memory_.assign(texels, kNothing);
+    d.memory_.resize(blocks);
     return d;
   }
+  d.on_file_.assign(blocks, false);
   const char* env = std::getenv("TMPDIR");
   std::string path = absl::StrCat(env && *env ? env : "/tmp", "/cloudgi-sun-XXXXXX");
   d.fd_ = mkstemp(path.data());
@@ -197,22 +202,17 @@ absl::StatusOr<DepthStore> DepthStore::Create(int width, int height, bool on_dis
         "sun shadow cache: cannot create a temporary file in ", path, ": ", std::strerror(errno)));
   }
   unlink(path.c_str());  // gone when closed, whatever happens to the bake
-  const std::vector<float> row(static_cast<size_t>(width), kNothing);
-  for (int y = 0; y < height; ++y) RETURN_IF_ERROR(d.Write(0, y, width, 1, row.data()));
   return d;
 }
 
-DepthStore::DepthStore(DepthStore&& other) noexcept
-    : width_(other.width_),
-      height_(other.height_),
-      memory_(std::move(other.memory_)),
-      fd_(std::exchange(other.fd_, -1)) {}
+DepthStore::DepthStore(DepthStore&& other) noexcept { *this = std::move(other); }
 
 DepthStore& DepthStore::operator=(DepthStore&& other) noexcept {
   if (this != &other) {
     if (fd_ >= 0) close(fd_);
-    width_ = other.width_, height_ = other.height_;
+    width_ = other.width_, height_ = other.height_, blocks_x_ = other.blocks_x_;
     memory_ = std::move(other.memory_);
+    on_file_ = std::move(other.on_file_);
     fd_ = std::exchange(other.fd_, -1);
   }
   return *this;
@@ -222,84 +222,213 @@ DepthStore::~DepthStore() {
   if (fd_ >= 0) close(fd_);
 }
 
-absl::Status DepthStore::Write(int x, int y, int w, int h, const float* data) {
-  CHECK(x >= 0 && y >= 0 && x + w <= width_ && y + h <= height_);
-  for (int j = 0; j < h; ++j) {
-    const size_t at = static_cast<size_t>(y + j) * width_ + x;
-    const float* row = data + static_cast<size_t>(j) * w;
-    if (fd_ < 0) {
-      std::copy_n(row, w, &memory_[at]);
-      continue;
+int64_t DepthStore::BytesHeld() const {
+  int64_t n = 0;
+  for (const std::vector<float>& b : memory_) n += static_cast<int64_t>(b.size() * sizeof(float));
+  for (const bool b : on_file_) n += b ? static_cast<int64_t>(kBlockFloats * sizeof(float)) : 0;
+  return n;
+}
+
+template <typename Fn>
+absl::Status DepthStore::ForBlocks(int x, int y, int w, int h, Fn fn) const {
+  CHECK(x >= 0 && y >= 0 && w >= 0 && h >= 0 && x + w <= width_ && y + h <= height_);
+  for (int by = y / kBlock; by * kBlock < y + h; ++by) {
+    for (int bx = x / kBlock; bx * kBlock < x + w; ++bx) {
+      const int x0 = std::max(x, bx * kBlock), x1 = std::min(x + w, (bx + 1) * kBlock);
+      const int y0 = std::max(y, by * kBlock), y1 = std::min(y + h, (by + 1) * kBlock);
+      RETURN_IF_ERROR(fn(static_cast<size_t>(by) * blocks_x_ + bx, x0 - bx * kBlock,
+                         y0 - by * kBlock, x1 - x0, y1 - y0));
     }
-    const size_t bytes = static_cast<size_t>(w) * sizeof(float);
-    if (pwrite(fd_, row, bytes, static_cast<off_t>(at * sizeof(float))) !=
-        static_cast<ssize_t>(bytes)) {
+  }
+  return absl::OkStatus();
+}
+
+absl::Status DepthStore::Write(int x, int y, int w, int h, const float* data) {
+  std::vector<float> scratch;
+  return ForBlocks(x, y, w, h, [&](size_t block, int bx, int by, int bw, int bh) -> absl::Status {
+    // This block's part of the rectangle starts at map texel (x0, y0).
+    const int x0 = bx + static_cast<int>(block % blocks_x_) * kBlock;
+    const int y0 = by + static_cast<int>(block / blocks_x_) * kBlock;
+    const float* from = data + static_cast<size_t>(y0 - y) * w + (x0 - x);
+    if (fd_ < 0) {
+      std::vector<float>& b = memory_[block];
+      if (b.empty()) b.assign(kBlockFloats, kNothing);
+      for (int j = 0; j < bh; ++j) {
+        std::copy_n(from + static_cast<size_t>(j) * w, bw,
+                    &b[static_cast<size_t>(by + j) * kBlock + bx]);
+      }
+      return absl::OkStatus();
+    }
+    // On disk: the block's rows [by, by + bh) in one read-modify-write, or the whole block the
+    // first time (its untouched texels then read "nothing").
+    const bool fresh = !on_file_[block];
+    const int r0 = fresh ? 0 : by, r1 = fresh ? kBlock : by + bh;
+    scratch.assign(static_cast<size_t>(r1 - r0) * kBlock, kNothing);
+    const size_t bytes = scratch.size() * sizeof(float);
+    const off_t at = static_cast<off_t>((block * kBlockFloats + size_t(r0) * kBlock) * 4);
+    if (!fresh && bw < kBlock &&
+        pread(fd_, scratch.data(), bytes, at) != static_cast<ssize_t>(bytes)) {
+      return absl::InternalError(absl::StrCat(
+          "sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
+    }
+    for (int j = 0; j < bh; ++j) {
+      std::copy_n(from + static_cast<size_t>(j) * w, bw,
+                  &scratch[static_cast<size_t>(by + j - r0) * kBlock + bx]);
+    }
+    if (pwrite(fd_, scratch.data(), bytes, at) != static_cast<ssize_t>(bytes)) {
       return absl::ResourceExhaustedError(
           absl::StrCat("sun shadow cache: writing the temporary file failed (disk full?): ",
                        std::strerror(errno)));
     }
-  }
-  return absl::OkStatus();
+    on_file_[block] = true;
+    return absl::OkStatus();
+  });
 }
 
 absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
-  CHECK(x >= 0 && y >= 0 && x + w <= width_ && y + h <= height_);
-  for (int j = 0; j < h; ++j) {
-    const size_t at = static_cast<size_t>(y + j) * width_ + x;
-    float* row = data + static_cast<size_t>(j) * w;
+  std::vector<float> scratch;
+  return ForBlocks(x, y, w, h, [&](size_t block, int bx, int by, int bw, int bh) -> absl::Status {
+    const int x0 = bx + static_cast<int>(block % blocks_x_) * kBlock;
+    const int y0 = by + static_cast<int>(block / blocks_x_) * kBlock;
+    float* to = data + static_cast<size_t>(y0 - y) * w + (x0 - x);
+    const float* rows = nullptr;  // the block's row `by` on, stride kBlock; null = nothing
     if (fd_ < 0) {
-      std::copy_n(&memory_[at], w, row);
-      continue;
+      if (!memory_[block].empty()) rows = &memory_[block][static_cast<size_t>(by) * kBlock];
+    } else if (on_file_[block]) {
+      scratch.resize(static_cast<size_t>(bh) * kBlock);
+      const size_t bytes = scratch.size() * sizeof(float);
+      const off_t at = static_cast<off_t>((block * kBlockFloats + size_t(by) * kBlock) * 4);
+      if (pread(fd_, scratch.data(), bytes, at) != static_cast<ssize_t>(bytes)) {
+        return absl::InternalError(absl::StrCat(
+            "sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
+      }
+      rows = scratch.data();
     }
-    const size_t bytes = static_cast<size_t>(w) * sizeof(float);
-    if (pread(fd_, row, bytes, static_cast<off_t>(at * sizeof(float))) !=
-        static_cast<ssize_t>(bytes)) {
-      return absl::InternalError(absl::StrCat(
-          "sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
+    for (int j = 0; j < bh; ++j) {
+      float* out = to + static_cast<size_t>(j) * w;
+      if (rows) {
+        std::copy_n(rows + static_cast<size_t>(j) * kBlock + bx, bw, out);
+      } else {
+        std::fill_n(out, bw, kNothing);
+      }
     }
-  }
-  return absl::OkStatus();
+    return absl::OkStatus();
+  });
 }
 
-absl::Status SunShadowPass::RenderRect(const gpu::Context& ctx, const ShadowMapPass& shadow,
-                                       const CasterGeometry& casters, SunShadowMap& map, int x0,
-                                       int y0, int w, int h) const {
+std::vector<std::string> SunShadowPass::BlockCasters(const SunShadowPlan& plan, int x0, int y0,
+                                                     int w, int h) {
+  // A texel of slack: a caster touching the block's edge may cover its border texels.
+  const double left = plan.origin.x + (x0 - 1) * plan.texel;
+  const double top = plan.origin.y + (y0 - 1) * plan.texel;
+  const double right = plan.origin.x + (x0 + w + 1) * plan.texel;
+  const double bottom = plan.origin.y + (y0 + h + 1) * plan.texel;
+  const bool known = plan.footprints.size() == plan.casters.size();  // else all of them
+  std::vector<std::string> over;
+  for (size_t i = 0; i < plan.casters.size(); ++i) {
+    const glm::dvec4& f = known ? plan.footprints[i] : glm::dvec4(left, top, right, bottom);
+    if (f.z >= left && f.x <= right && f.w >= top && f.y <= bottom) over.push_back(plan.casters[i]);
+  }
+  return over;
+}
+
+absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                                         const CasterGeometry& casters, SunShadowMap& map,
+                                         const std::vector<int>& blocks) const {
   const SunShadowPlan& plan = map.plan;
+  const int b = SunBlockSize(), bw = (plan.width + b - 1) / b;
+  const DerivedCache* derived = casters.derived;
+  const auto key_of = [&casters](const std::string& id) {
+    const auto it = casters.keys.find(id);
+    return it == casters.keys.end() ? std::string() : it->second;
+  };
+
+  struct Block {
+    int x0, y0, w, h;
+    std::vector<std::string> over;
+    std::string key;
+  };
+  std::vector<Block> todo;
+  for (const int index : blocks) {
+    Block k{(index % bw) * b, (index / bw) * b, 0, 0, {}, {}};
+    k.w = std::min(b, plan.width - k.x0), k.h = std::min(b, plan.height - k.y0);
+    k.over = BlockCasters(plan, k.x0, k.y0, k.w, k.h);
+    if (derived) {
+      Canon c;
+      c.Str("cloudgi-sun-block-v1");
+      c.Vec(plan.forward), c.Vec(plan.right), c.Vec(plan.up);
+      c.Double(plan.origin.x), c.Double(plan.origin.y), c.Double(plan.texel);
+      c.Double(plan.depth_origin), c.Double(plan.depth_range);
+      c.Int(k.x0), c.Int(k.y0), c.Int(k.w), c.Int(k.h);
+      c.Int(static_cast<int64_t>(k.over.size()));
+      for (const std::string& id : k.over) c.Str(key_of(id));
+      k.key = c.Finish();
+      const size_t bytes = static_cast<size_t>(k.w) * k.h * sizeof(float);
+
+      if (std::optional<std::string> hit = derived->Get(k.key); hit && hit->size() == bytes) {
+        RETURN_IF_ERROR(
+            map.depth.Write(k.x0, k.y0, k.w, k.h, reinterpret_cast<const float*>(hit->data())));
+        continue;
+      }
+    }
+    todo.push_back(std::move(k));
+  }
   ShadowMetric metric;
   metric.origin = glm::vec3(glm::dvec3(plan.forward) * plan.depth_origin);
   metric.far_distance = static_cast<float>(plan.depth_range);
   metric.planar = true;
   metric.sun_direction = plan.forward;
-  const uint32_t uw = static_cast<uint32_t>(w), uh = static_cast<uint32_t>(h);
-  ASSIGN_OR_RETURN(
-      const gpu::Image distance,
-      gpu::Image::Create(ctx, uw, uh, VK_FORMAT_R32_SFLOAT,
-                         VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
-  ASSIGN_OR_RETURN(const gpu::Image depth,
-                   gpu::Image::Create(ctx, uw, uh, VK_FORMAT_D32_SFLOAT,
-                                      VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
-  const std::vector<ShadowFace> faces = {{TileViewProj(plan, x0, y0, w, h), 0, 0, uw, uh}};
-  const std::string what =
-      absl::StrCat("sun shadow tile ", x0, ",", y0, " of light '", plan.light_id, "'");
-  // Only the casters over this tile (a texel of slack): the others fall outside its viewport.
-  const double left = plan.origin.x + (x0 - 1) * plan.texel;
-  const double top = plan.origin.y + (y0 - 1) * plan.texel;
-  const double right = plan.origin.x + (x0 + w + 1) * plan.texel;
-  const double bottom = plan.origin.y + (y0 + h + 1) * plan.texel;
-  std::vector<std::string> over;
-  const bool known = plan.footprints.size() == plan.casters.size();  // else draw them all
-  for (size_t i = 0; i < plan.casters.size(); ++i) {
-    const glm::dvec4& f = known ? plan.footprints[i] : glm::dvec4(left, top, right, bottom);
-    if (f.z >= left && f.x <= right && f.w >= top && f.y <= bottom) over.push_back(plan.casters[i]);
+  const size_t block_bytes = static_cast<size_t>(b) * b * sizeof(float);
+  std::vector<float> texels;
+  for (size_t first = 0; first < todo.size(); first += kSunBlockBatch) {
+    const size_t n = std::min<size_t>(kSunBlockBatch, todo.size() - first);
+    ASSIGN_OR_RETURN(const gpu::Buffer staging,
+                     gpu::Buffer::Create(ctx, n * block_bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT));
+    std::vector<gpu::Image> images;  // distance, depth per block
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t w = static_cast<uint32_t>(todo[first + i].w);
+      const uint32_t h = static_cast<uint32_t>(todo[first + i].h);
+      ASSIGN_OR_RETURN(gpu::Image distance,
+                       gpu::Image::Create(
+                           ctx, w, h, VK_FORMAT_R32_SFLOAT,
+                           VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
+      ASSIGN_OR_RETURN(gpu::Image depth,
+                       gpu::Image::Create(ctx, w, h, VK_FORMAT_D32_SFLOAT,
+                                          VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
+      images.push_back(std::move(distance));
+      images.push_back(std::move(depth));
+    }
+    const Block& head = todo[first];
+    const std::string what = absl::StrCat("sun shadow blocks from ", head.x0, ",", head.y0,
+                                          " of light '", plan.light_id, "'");
+    RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {
+      for (size_t i = 0; i < n; ++i) {
+        const Block& k = todo[first + i];
+        const std::vector<ShadowFace> faces = {{TileViewProj(plan, k.x0, k.y0, k.w, k.h), 0, 0,
+                                                static_cast<uint32_t>(k.w),
+                                                static_cast<uint32_t>(k.h)}};
+        shadow.RecordFaces(cmd, faces, metric, casters, k.over, images[2 * i], images[2 * i + 1]);
+        gpu::RecordDownload(cmd, images[2 * i], VK_IMAGE_LAYOUT_GENERAL,
+                            VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, staging,
+                            i * block_bytes);
+      }
+    }));
+    for (size_t i = 0; i < n; ++i) {
+      const Block& k = todo[first + i];
+      texels.resize(static_cast<size_t>(k.w) * k.h);
+      staging.Download(texels.data(), texels.size() * sizeof(float), i * block_bytes);
+      RETURN_IF_ERROR(map.depth.Write(k.x0, k.y0, k.w, k.h, texels.data()));
+      if (!k.key.empty()) {
+        // A failed write (disk full) only costs the next bake a render.
+        derived
+            ->Put(k.key, absl::string_view(reinterpret_cast<const char*>(texels.data()),
+                                           texels.size() * sizeof(float)))
+            .IgnoreError();
+      }
+    }
   }
-  RETURN_IF_ERROR(ctx.Submit(what, [&](VkCommandBuffer cmd) {
-    shadow.RecordFaces(cmd, faces, metric, casters, over, distance, depth);
-  }));
-  std::vector<float> texels(static_cast<size_t>(w) * h);
-  RETURN_IF_ERROR(gpu::DownloadImage(ctx, distance, VK_IMAGE_LAYOUT_GENERAL,
-                                     VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, texels.data(),
-                                     texels.size() * sizeof(float)));
-  return map.depth.Write(x0, y0, w, h, texels.data());
+
+  return absl::OkStatus();
 }
 
 absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
@@ -309,21 +438,19 @@ absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,
                                                    const std::vector<Bounds>* only) const {
   SunShadowMap map;
   map.plan = plan;
+
   ASSIGN_OR_RETURN(map.depth, DepthStore::Create(plan.width, plan.height, on_disk));
+
+  const int b = SunBlockSize();
+  const int blocks = ((plan.width + b - 1) / b) * ((plan.height + b - 1) / b);
   if (only) {
-    const int b = kSunRegionBlock;
-    map.rendered.assign(static_cast<size_t>((plan.width + b - 1) / b) * ((plan.height + b - 1) / b),
-                        false);
+    map.rendered.assign(static_cast<size_t>(blocks), false);
     RETURN_IF_ERROR(RenderRegions(ctx, shadow, casters, map, *only));
     return map;
   }
-  const int tile = SunTileSize();
-  for (int y0 = 0; y0 < plan.height; y0 += tile) {
-    for (int x0 = 0; x0 < plan.width; x0 += tile) {
-      RETURN_IF_ERROR(RenderRect(ctx, shadow, casters, map, x0, y0, std::min(tile, plan.width - x0),
-                                 std::min(tile, plan.height - y0)));
-    }
-  }
+  std::vector<int> all(static_cast<size_t>(blocks));
+  for (int i = 0; i < blocks; ++i) all[static_cast<size_t>(i)] = i;
+  RETURN_IF_ERROR(RenderBlocks(ctx, shadow, casters, map, all));
   return map;
 }
 
@@ -332,7 +459,7 @@ absl::Status SunShadowPass::RenderRegions(const gpu::Context& ctx, const ShadowM
                                           const std::vector<Bounds>& receivers) const {
   const SunShadowPlan& p = map.plan;
   if (map.rendered.empty() || p.width <= 0) return absl::OkStatus();  // a whole map
-  const int b = kSunRegionBlock, bw = (p.width + b - 1) / b;
+  const int b = SunBlockSize(), bw = (p.width + b - 1) / b;
   std::vector<bool> wanted(map.rendered.size(), false);
   for (const Bounds& bounds : receivers) {
     for (const Chunk& c : ChunksFor(p, bounds)) {  // the texels a mask uploads
@@ -343,33 +470,12 @@ absl::Status SunShadowPass::RenderRegions(const gpu::Context& ctx, const ShadowM
       }
     }
   }
-  // The blocks to render, merged into rectangles of up to SunTileSize() a side (one render each
-  // instead of one per block): runs along each row of blocks, then runs of rows alike.
-  const int bh = static_cast<int>(map.rendered.size()) / bw, most = std::max(1, SunTileSize() / b);
-  const auto todo = [&](int bx, int by) {
-    const size_t i = static_cast<size_t>(by) * bw + bx;
-    return wanted[i] && !map.rendered[i];
-  };
-  for (int by = 0; by < bh; ++by) {
-    for (int bx = 0; bx < bw; ++bx) {
-      if (!todo(bx, by)) continue;
-      int w = 1, h = 1;
-      while (bx + w < bw && w < most && todo(bx + w, by)) ++w;
-      const auto row_alike = [&](int y) {
-        for (int x = bx; x < bx + w; ++x) {
-          if (!todo(x, y)) return false;
-        }
-        return (bx == 0 || !todo(bx - 1, y)) && (bx + w == bw || !todo(bx + w, y));
-      };
-      while (by + h < bh && h < most && row_alike(by + h)) ++h;
-      const int x0 = bx * b, y0 = by * b;
-      RETURN_IF_ERROR(RenderRect(ctx, shadow, casters, map, x0, y0, std::min(w * b, p.width - x0),
-                                 std::min(h * b, p.height - y0)));
-      for (int y = by; y < by + h; ++y) {
-        for (int x = bx; x < bx + w; ++x) map.rendered[static_cast<size_t>(y) * bw + x] = true;
-      }
-    }
+  std::vector<int> todo;
+  for (size_t i = 0; i < wanted.size(); ++i) {
+    if (wanted[i] && !map.rendered[i]) todo.push_back(static_cast<int>(i));
   }
+  RETURN_IF_ERROR(RenderBlocks(ctx, shadow, casters, map, todo));
+  for (const int i : todo) map.rendered[static_cast<size_t>(i)] = true;
   return absl::OkStatus();
 }
 

@@ -71,38 +71,56 @@ struct SunShadowPlan {
 SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
                             int64_t cache_bytes);
 
-// A sun map's texels (R32F, width x height, row-major, row j = v; metres, 1e30 = nothing), held
-// in memory, or in an unlinked temporary file when the memory budget cannot hold them
-// (issue 5): the file's pages are the kernel's page cache, not the bake's resident memory,
-// and a mask reads back only the rows of its region.
+// Side (texels) of the blocks a map is rendered in, each alone in its own frame (its texels at
+// the viewport's origin of a block-sized image), so that a block's texels are the same bits
+// whichever other blocks are rendered with it: an incremental bake renders only the blocks its
+// re-baked models' masks read, and takes from the derived-data cache those whose casters did
+// not change. SunBlockSize() = min(kSunRegionBlock, SunTileSize()).
+inline constexpr int kSunRegionBlock = 512;
+int SunBlockSize();
+// Blocks recorded in one submission: their R32F + D32 images and one staging buffer hold
+// 12 bytes a texel, 48 MiB for 16 blocks of 512^2.
+inline constexpr int kSunBlockBatch = 16;
+
+// A sun map's texels (R32F, width x height, row j = v; metres, 1e30 = nothing), in blocks of
+// kSunRegionBlock^2 that take space only once written (a partial map holds only what its
+// receivers read), held in memory, or in an unlinked sparse temporary file when the memory
+// budget cannot hold them (issue 5): the file's pages are the kernel's page cache, not the
+// bake's resident memory, and a mask reads back only the blocks of its region.
 class DepthStore {
  public:
-  // Filled with 1e30. `on_disk`: in a temporary file under $TMPDIR (else /tmp).
+  // Reads 1e30 until written. `on_disk`: in a temporary file under $TMPDIR (else /tmp).
   static absl::StatusOr<DepthStore> Create(int width, int height, bool on_disk);
   DepthStore() = default;
   DepthStore(DepthStore&& other) noexcept;
   DepthStore& operator=(DepthStore&& other) noexcept;
   ~DepthStore();
 
-  // Writes / reads the w x h block at (x, y), rows of w floats packed in `data`.
+  // Writes / reads the w x h rectangle at (x, y), rows of w floats packed in `data`.
   absl::Status Write(int x, int y, int w, int h, const float* data);
   absl::Status Read(int x, int y, int w, int h, float* data) const;
   bool on_disk() const { return fd_ >= 0; }
+  // Bytes of the blocks written so far.
+  int64_t BytesHeld() const;
 
  private:
-  int width_ = 0, height_ = 0;
-  std::vector<float> memory_;
+  static constexpr int kBlock = kSunRegionBlock;
+  static constexpr size_t kBlockFloats = size_t{kBlock} * kBlock;
+  // Calls fn(block index, x, y, w, h) for the part of the rectangle in each block it meets,
+  // x and y relative to the block's first texel.
+  template <typename Fn>
+  absl::Status ForBlocks(int x, int y, int w, int h, Fn fn) const;
+
+  int width_ = 0, height_ = 0, blocks_x_ = 0;
+  std::vector<std::vector<float>> memory_;  // per block (row-major, stride kBlock); empty = 1e30
+  std::vector<bool> on_file_;               // per block, written to the file
   int fd_ = -1;
 };
-
-// Side (texels) of the blocks a partial map is rendered in (an incremental bake renders only
-// what its re-baked models' masks read).
-inline constexpr int kSunRegionBlock = 512;
 
 struct SunShadowMap {
   SunShadowPlan plan;
   DepthStore depth;
-  // Partial maps: per kSunRegionBlock² block (row-major), whether it is rendered; empty = all.
+  // Partial maps: per SunBlockSize()² block (row-major), whether it is rendered; empty = all.
   std::vector<bool> rendered;
 };
 
@@ -111,10 +129,12 @@ class SunShadowPass {
  public:
   static absl::StatusOr<SunShadowPass> Create(const gpu::Context& ctx);
 
-  // Tiles of SunTileSize()^2 rendered with `shadow`'s pipeline from `casters`, into a
-  // DepthStore in memory or (`on_disk`) in a temporary file.
-  // With `only`: just the blocks that the masks of receivers with these world bounds read
-  // (RenderRegions adds more later); the rest stays "no caster" and must not be read.
+  // Blocks rendered with `shadow`'s pipeline from `casters`, into a DepthStore in memory or
+  // (`on_disk`) in a temporary file. With `only`: just the blocks that the masks of receivers
+  // with these world bounds read (RenderRegions adds more later); the rest stays "no caster"
+  // and must not be read. With casters.derived: a block is kept there under the digest of the
+  // map's frame, the block and the keys of the casters over it, and taken from there by later
+  // bakes instead of rendered.
   absl::StatusOr<SunShadowMap> Render(const gpu::Context& ctx, const ShadowMapPass& shadow,
                                       const CasterGeometry& casters, const SunShadowPlan& plan,
                                       bool on_disk = false,
@@ -133,10 +153,13 @@ class SunShadowPass {
 
  private:
   gpu::DescriptorSetLayout layout_;
-  // Renders texels [x0, x0 + w) x [y0, y0 + h) of `map` (at most one SunTileSize() tile).
-  absl::Status RenderRect(const gpu::Context& ctx, const ShadowMapPass& shadow,
-                          const CasterGeometry& casters, SunShadowMap& map, int x0, int y0, int w,
-                          int h) const;
+  // The casters whose footprint meets texels [x0, x0 + w) x [y0, y0 + h) of the map.
+  static std::vector<std::string> BlockCasters(const SunShadowPlan& plan, int x0, int y0, int w,
+                                               int h);
+  // Renders (or takes from casters.derived) the listed blocks (row-major indices) of `map`.
+  absl::Status RenderBlocks(const gpu::Context& ctx, const ShadowMapPass& shadow,
+                            const CasterGeometry& casters, SunShadowMap& map,
+                            const std::vector<int>& blocks) const;
 
   gpu::ShaderModule shader_;
   gpu::ComputePipeline pipeline_;

@@ -57,7 +57,8 @@ void ComputeToComputeBarrier(VkCommandBuffer cmd) {
   vkCmdPipelineBarrier2(cmd, &dep);
 }
 
-absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes) {
+absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes,
+                         VkImageLayout final_layout) {
   ASSIGN_OR_RETURN(Buffer staging, Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT));
   staging.Upload(data, bytes);
   return ctx.Submit("image upload", [&](VkCommandBuffer cmd) {
@@ -67,37 +68,45 @@ absl::Status UploadImage(const Context& ctx, const Image& image, const void* dat
     const VkBufferImageCopy copy = WholeImage(image);
     vkCmdCopyBufferToImage(cmd, staging.handle(), image.handle(),
                            VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &copy);
-    ImageBarrier(cmd, image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                 VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_COPY_BIT,
-                 VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT,
-                 VK_ACCESS_2_SHADER_SAMPLED_READ_BIT);
+    const bool sampled = final_layout == VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    ImageBarrier(
+        cmd, image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout,
+        VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+        sampled ? VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT : VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT,
+        sampled ? VK_ACCESS_2_SHADER_SAMPLED_READ_BIT : VK_ACCESS_2_MEMORY_READ_BIT);
   });
+}
+
+void RecordDownload(VkCommandBuffer cmd, const Image& image, VkImageLayout layout,
+                    VkPipelineStageFlags2 src_stage, const Buffer& buffer, VkDeviceSize offset) {
+  ImageBarrier(cmd, image, layout, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, src_stage,
+               VK_ACCESS_2_MEMORY_WRITE_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
+               VK_ACCESS_2_TRANSFER_READ_BIT);
+  VkBufferImageCopy copy = WholeImage(image);
+  copy.bufferOffset = offset;
+  vkCmdCopyImageToBuffer(cmd, image.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buffer.handle(),
+                         1, &copy);
+  ImageBarrier(cmd, image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, layout,
+               VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
+               VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT);
+  VkMemoryBarrier2 host{};
+  host.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER_2;
+  host.srcStageMask = VK_PIPELINE_STAGE_2_COPY_BIT;
+  host.srcAccessMask = VK_ACCESS_2_TRANSFER_WRITE_BIT;
+  host.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
+  host.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
+  VkDependencyInfo dep{};
+  dep.sType = VK_STRUCTURE_TYPE_DEPENDENCY_INFO;
+  dep.memoryBarrierCount = 1;
+  dep.pMemoryBarriers = &host;
+  vkCmdPipelineBarrier2(cmd, &dep);
 }
 
 absl::Status DownloadImage(const Context& ctx, const Image& image, VkImageLayout layout,
                            VkPipelineStageFlags2 src_stage, void* out, size_t bytes) {
   ASSIGN_OR_RETURN(Buffer staging, Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT));
   RETURN_IF_ERROR(ctx.Submit("image readback", [&](VkCommandBuffer cmd) {
-    ImageBarrier(cmd, image, layout, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, src_stage,
-                 VK_ACCESS_2_MEMORY_WRITE_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
-                 VK_ACCESS_2_TRANSFER_READ_BIT);
-    const VkBufferImageCopy copy = WholeImage(image);
-    vkCmdCopyImageToBuffer(cmd, image.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                           staging.handle(), 1, &copy);
-    ImageBarrier(cmd, image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, layout,
-                 VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
-                 VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT);
-    VkMemoryBarrier2 host{};
-    host.sType = VK_STRUCTURE_TYPE_MEMORY_BARRIER_2;
-    host.srcStageMask = VK_PIPELINE_STAGE_2_COPY_BIT;
-    host.srcAccessMask = VK_ACCESS_2_TRANSFER_WRITE_BIT;
-    host.dstStageMask = VK_PIPELINE_STAGE_2_HOST_BIT;
-    host.dstAccessMask = VK_ACCESS_2_HOST_READ_BIT;
-    VkDependencyInfo dep{};
-    dep.sType = VK_STRUCTURE_TYPE_DEPENDENCY_INFO;
-    dep.memoryBarrierCount = 1;
-    dep.pMemoryBarriers = &host;
-    vkCmdPipelineBarrier2(cmd, &dep);
+    RecordDownload(cmd, image, layout, src_stage, staging, 0);
   }));
   staging.Download(out, bytes);
   return absl::OkStatus();

@@ -27,8 +27,16 @@ void DiscardToGeneral(VkCommandBuffer cmd, const Image& image);
 void ComputeToComputeBarrier(VkCommandBuffer cmd);
 
 // Uploads tightly packed texels into `image` (whole image, any previous contents discarded)
-// and leaves it in SHADER_READ_ONLY_OPTIMAL for fragment shaders.
-absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes);
+// and leaves it in `final_layout`: SHADER_READ_ONLY_OPTIMAL for fragment shaders, or GENERAL
+// for any later use.
+absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes,
+                         VkImageLayout final_layout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+
+// Records a copy of the whole image, currently in `layout` after writes by `src_stage`, into
+// `buffer` at `offset` as tightly packed texels, and makes it visible to host reads once the
+// submission has completed; the image is left in `layout`.
+void RecordDownload(VkCommandBuffer cmd, const Image& image, VkImageLayout layout,
+                    VkPipelineStageFlags2 src_stage, const Buffer& buffer, VkDeviceSize offset);
 
 // Copies the whole image, currently in `layout` after writes by `src_stage`, into `out` as
 // tightly packed texels; the image is left in `layout`.

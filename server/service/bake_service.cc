@@ -94,6 +94,8 @@ class EventWriter {
     stats->set_cached(v.cached);
     stats->set_models_rebaked(v.result->models_rebaked());
     stats->set_models_reused(v.result->models_reused());
+    stats->set_worker_job(v.result->worker_job());
+    stats->set_warm_device(v.result->warm_device());
     stats->set_base_revision(v.result->base_revision());
     stats->set_device(v.result->device());
     for (const v1::WorkerWarning& w : v.result->warnings()) {

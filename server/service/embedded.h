@@ -18,6 +18,11 @@ struct ServerOptions {
   int max_concurrent_bakes = 1;
   int64_t worker_address_space_bytes = 16ll << 30;  // RLIMIT_AS for a bake child
   int worker_wall_seconds = 3600;                   // kill a bake child after this
+  // What bakes keep of their shadow maps for later bakes (<store>/derived, derived_cache.h).
+  int64_t derived_cache_bytes = int64_t{2} << 30;
+  // Bakes run in serving worker children that keep a warm Vulkan device from job to job, one
+  // waiting ahead of the next job (job_runner.h); false: a fresh child per job.
+  bool serving_workers = true;
 };
 
 class EmbeddedServer {

@@ -17,6 +17,7 @@ namespace {
 
 constexpr int kMaxAttempts = 2;  // a crashed child is retried once
 constexpr int64_t kMaxResultBytes = 64 << 20;
+constexpr int kMaxJobsPerWorker = 64;  // a serving child's jobs before it is replaced
 
 v1::Progress ToProgress(const WorkerProgressLine& line, double elapsed) {
   v1::Progress p;
@@ -54,7 +55,9 @@ absl::Status ChildFailure(const ChildExit& exit, int wall_limit, bool* retryable
 }  // namespace
 
 JobRunner::JobRunner(Store* store, JobRunnerOptions options)
-    : store_(store), options_(std::move(options)) {}
+    : store_(store), options_(std::move(options)) {
+  PutBackStandby(Serving());  // warm one now, for the first job
+}
 
 JobRunner::~JobRunner() { Shutdown(); }
 
@@ -68,6 +71,62 @@ void JobRunner::Shutdown() {
     cv_.notify_all();
   }
   for (Worker& w : threads) w.thread.join();
+  std::lock_guard<std::mutex> lock(standby_mu_);
+  standby_ = Serving();  // killed and reaped
+}
+
+ChildSpec JobRunner::WorkerSpec(std::vector<std::string> args) const {
+  ChildSpec spec;
+  spec.path = options_.worker_path;
+  spec.args = {"--store", store_->dir(), "--derived-cache-mb",
+               absl::StrCat(options_.derived_cache_bytes >> 20)};
+  spec.args.insert(spec.args.end(), args.begin(), args.end());
+  spec.env = {{"LP_NUM_THREADS", absl::StrCat(std::max(1, options_.lp_num_threads))}};
+  spec.address_space_bytes = options_.address_space_bytes;
+  // CPU time counts every thread: allow the wall budget on each of the worker's threads.
+  spec.cpu_seconds =
+      static_cast<int64_t>(options_.wall_seconds) * (std::max(1, options_.lp_num_threads) + 1);
+  spec.wall_seconds = options_.wall_seconds;
+  return spec;
+}
+
+absl::StatusOr<std::unique_ptr<SpawnedChild>> JobRunner::SpawnServing() const {
+  ChildSpec spec = WorkerSpec({"--serve"});
+  spec.stdin_pipe = true;
+  return SpawnChild(spec);
+}
+
+JobRunner::Serving JobRunner::TakeStandby() {
+  std::lock_guard<std::mutex> lock(standby_mu_);
+  Serving worker = std::move(standby_);
+  standby_ = Serving();
+  if (worker.child && !worker.child->Running()) worker = Serving();  // it died waiting: reaped
+  return worker;
+}
+
+void JobRunner::PutBackStandby(Serving worker) {
+  if (!options_.serving_workers) return;
+  {
+    std::lock_guard<std::mutex> state(mu_);
+    if (shutdown_) return;
+  }
+  // Spent: it has baked enough jobs, or used half the CPU time its limit allows.
+  const double limit = static_cast<double>(WorkerSpec({}).cpu_seconds);
+  if (worker.child && (worker.jobs >= kMaxJobsPerWorker || !worker.child->Running() ||
+                       worker.child->CpuSeconds() > 0.5 * limit)) {
+    worker = Serving();
+  }
+  std::lock_guard<std::mutex> lock(standby_mu_);
+  if (standby_.child && standby_.child->Running()) return;  // one waits already: drop this one
+  if (!worker.child) {
+    absl::StatusOr<std::unique_ptr<SpawnedChild>> child = SpawnServing();
+    if (!child.ok()) {
+      fprintf(stderr, "cloudgi: no standby worker: %s\n", child.status().ToString().c_str());
+      return;
+    }
+    worker.child = *std::move(child);
+  }
+  standby_ = std::move(worker);
 }
 
 int64_t JobRunner::DefaultMemoryBudget() const {
@@ -201,22 +260,39 @@ absl::StatusOr<v1::WorkerResult> JobRunner::Attempt(Job& job, const std::string&
                                                     bool* retryable) {
   std::error_code ec;
   std::filesystem::remove(result_file, ec);
-  ChildSpec spec;
-  spec.path = options_.worker_path;
-  spec.args = {"--store", store_->dir(), "--job", job_file, "--result", result_file};
-  spec.env = {{"LP_NUM_THREADS", absl::StrCat(std::max(1, options_.lp_num_threads))}};
-  spec.address_space_bytes = options_.address_space_bytes;
-  // CPU time counts every thread: allow the wall budget on each of the worker's threads.
-  spec.cpu_seconds =
-      static_cast<int64_t>(options_.wall_seconds) * (std::max(1, options_.lp_num_threads) + 1);
-  spec.wall_seconds = options_.wall_seconds;
+  const ChildSpec spec = WorkerSpec({"--job", job_file, "--result", result_file});
   auto on_line = [&job](absl::string_view line) {
     if (auto p = ParseProgressLine(line)) job.SetProgress(ToProgress(*p, job.Elapsed()));
   };
-  ASSIGN_OR_RETURN(ChildExit exit,
-                   RunChild(spec, on_line, [&job] { return job.cancel_requested(); }));
-  if (!exit.exited || exit.exit_code != 0 || exit.kill_requested || exit.timed_out) {
-    return ChildFailure(exit, options_.wall_seconds, retryable);
+  // The waiting serving child, else one started now (it warms up first), told the job on
+  // stdin; or, without serving children, a child for this job alone.
+  Serving worker;
+  if (options_.serving_workers) {
+    worker = TakeStandby();
+    const std::string paths = absl::StrCat(job_file, "\n", result_file, "\n");
+    if (worker.child && !worker.child->Send(paths).ok()) worker = Serving();
+    if (!worker.child) {
+      ASSIGN_OR_RETURN(worker.child, SpawnServing());
+      RETURN_IF_ERROR(worker.child->Send(paths));
+    }
+  } else {
+    ASSIGN_OR_RETURN(worker.child, SpawnChild(spec));
+  }
+  const ChildExit exit = WatchChild(
+      *worker.child, spec.wall_seconds, on_line, [&job] { return job.cancel_requested(); },
+      options_.serving_workers ? IsEndOfJobLine : nullptr);
+  if (exit.job_ended) {
+    ++worker.jobs;
+    PutBackStandby(std::move(worker));
+    if (std::optional<absl::Status> st = ParseErrorLine(exit.end_line)) return *st;
+  } else {
+    worker = Serving();
+    PutBackStandby(Serving());  // a new waiting child in its place
+    // A serving child that exits has not finished its job, whatever its exit status.
+    if (!exit.exited || exit.exit_code != 0 || exit.kill_requested || exit.timed_out ||
+        options_.serving_workers) {
+      return ChildFailure(exit, options_.wall_seconds, retryable);
+    }
   }
   absl::StatusOr<std::string> bytes = ReadFile(result_file, kMaxResultBytes);
   v1::WorkerResult result;

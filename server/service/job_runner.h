@@ -25,7 +25,14 @@ struct JobRunnerOptions {
   int max_concurrent = 1;
   int64_t address_space_bytes = 16ll << 30;
   int wall_seconds = 3600;
-  int lp_num_threads = 1;  // LP_NUM_THREADS for lavapipe in the child
+  int lp_num_threads = 1;                          // LP_NUM_THREADS for lavapipe in the child
+  int64_t derived_cache_bytes = int64_t{2} << 30;  // the children's derived-data cache bound
+  // Bake in serving worker children (cloudgi-worker --serve) that keep their Vulkan device and
+  // compiled pipelines from job to job, and keep one such child waiting for the next job: a
+  // job then skips that set-up. A child is retired after kMaxJobsPerWorker jobs or half its
+  // CPU limit; one that crashes, is cancelled or times out is killed as before. false: a fresh
+  // child per job.
+  bool serving_workers = true;
 };
 
 class JobRunner {
@@ -52,6 +59,19 @@ class JobRunner {
   absl::StatusOr<v1::WorkerResult> Attempt(Job& job, const std::string& job_file,
                                            const std::string& result_file, bool* retryable);
   absl::Status Record(const Job& job, const absl::Status& status, const Digest& result);
+  // The worker child's spec with `args` after the common ones.
+  ChildSpec WorkerSpec(std::vector<std::string> args) const;
+  // A serving worker child and the jobs it has baked.
+  struct Serving {
+    std::unique_ptr<SpawnedChild> child;
+    int jobs = 0;
+  };
+  // The waiting serving child, if one is alive.
+  Serving TakeStandby();
+  // Keeps `worker` as the waiting child unless it is spent or one waits already; starts a new
+  // one when none waits.
+  void PutBackStandby(Serving worker);
+  absl::StatusOr<std::unique_ptr<SpawnedChild>> SpawnServing() const;
 
   Store* store_;
   const JobRunnerOptions options_;
@@ -65,6 +85,8 @@ class JobRunner {
     std::thread thread;
   };
   std::vector<Worker> threads_;  // finished ones are joined at the next Submit
+  std::mutex standby_mu_;
+  Serving standby_;  // guarded by standby_mu_
 };
 
 }  // namespace cloudgi

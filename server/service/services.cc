@@ -63,6 +63,8 @@ absl::StatusOr<std::unique_ptr<CloudgiServices>> CloudgiServices::Create(
   ro.max_concurrent = std::max(1, options.max_concurrent_bakes);
   ro.address_space_bytes = options.worker_address_space_bytes;
   ro.wall_seconds = options.worker_wall_seconds;
+  ro.derived_cache_bytes = options.derived_cache_bytes;
+  ro.serving_workers = options.serving_workers;
   // Leave one core to the RPC threads (design §5).
   ro.lp_num_threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) - 1);
   s->scene_core_ = std::make_unique<SceneCore>(s->store_.get());

@@ -6,6 +6,11 @@ target_link_libraries(cloudgi_worker_protocol
 
 # The worker's logic, as a library so tests can drive it in-process.
 add_library(cloudgi_worker_lib STATIC worker.cc)
+# The build's name salts the derived-data cache's keys.
+target_compile_definitions(cloudgi_worker_lib PRIVATE
+  CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
+target_include_directories(cloudgi_worker_lib PRIVATE ${PROJECT_BINARY_DIR}/generated)
+add_dependencies(cloudgi_worker_lib cloudgi_baker_hash)
 target_link_libraries(cloudgi_worker_lib
   PUBLIC cloudgi_bake cloudgi_store cloudgi_convert cloudgi_worker_protocol
   PRIVATE cloudgi_warnings)

@@ -8,7 +8,7 @@
 int main(int argc, char** argv) {
   absl::StatusOr<cloudgi::WorkerArgs> args = cloudgi::ParseWorkerArgs(argc, argv);
   absl::Status st = args.status();
-  if (st.ok()) st = cloudgi::RunWorker(*args, stdout);
+  if (st.ok()) st = cloudgi::RunWorker(*std::move(args), stdout);
   if (st.ok()) return 0;
   std::fputs(cloudgi::FormatErrorLine(st).c_str(), stderr);
   return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;

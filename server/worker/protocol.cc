@@ -69,6 +69,14 @@ std::string FormatErrorLine(const absl::Status& status) {
                       OneLine(status.message()), "\n");
 }
 
+std::string FormatEndOfJobLine(const absl::Status& status) {
+  return status.ok() ? "done\n" : FormatErrorLine(status);
+}
+
+bool IsEndOfJobLine(absl::string_view line) {
+  return line == "done" || ParseErrorLine(line).has_value();
+}
+
 std::optional<absl::Status> ParseErrorLine(absl::string_view line) {
   if (!line.empty() && line.back() == '\n') line.remove_suffix(1);
   if (Token(&line) != "error") return std::nullopt;

@@ -10,6 +10,11 @@
 //     CODE: the absl status code name (INVALID_ARGUMENT, UNAVAILABLE, ...), so a bake error
 //     keeps its code across the process boundary. Other stderr lines are free-form diagnostics.
 // Exit status: 0 = the result file is written; non-zero = failed (see the error line).
+//
+// A serving worker (cloudgi-worker --serve) bakes one job after another: it opens and warms
+// its Vulkan device first, then reads each job as two stdin lines (the job file's path, the
+// result file's path) and ends each job with one stdout line: `done` (the result file is
+// written) or the error line above. EOF on stdin ends it (exit 0).
 #ifndef CLOUDGI_SERVER_WORKER_PROTOCOL_H_
 #define CLOUDGI_SERVER_WORKER_PROTOCOL_H_
 
@@ -33,6 +38,9 @@ std::string FormatProgressLine(double fraction, absl::string_view stage, absl::s
 std::optional<WorkerProgressLine> ParseProgressLine(absl::string_view line);
 
 std::string FormatErrorLine(const absl::Status& status);
+// A serving worker's end of one job: "done\n", or the error line.
+std::string FormatEndOfJobLine(const absl::Status& status);
+bool IsEndOfJobLine(absl::string_view line);
 // The status an error line carries; nullopt when `line` is not an error line.
 std::optional<absl::Status> ParseErrorLine(absl::string_view line);
 

@@ -1,12 +1,17 @@
 #include "server/worker/worker.h"
 
+#include <malloc.h>
+
 #include <chrono>
 #include <map>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "cloudgi_baker_hash.h"
 #include "common/image_io.h"
 #include "common/status_macros.h"
 #include "server/service/convert.h"
+#include "server/store/derived_cache.h"
 #include "server/worker/protocol.h"
 
 namespace cloudgi {
@@ -44,6 +49,19 @@ absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv) {
   WorkerArgs args;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
+    if (flag == "--serve") {
+      args.serve = true;
+      continue;
+    }
+    if (flag == "--derived-cache-mb") {
+      int64_t mb = 0;
+      if (i + 1 >= argc || !absl::SimpleAtoi(argv[i + 1], &mb) || mb < 0) {
+        return absl::InvalidArgumentError("--derived-cache-mb needs a number of MiB (0 = none)");
+      }
+      args.derived_cache_bytes = mb << 20;
+      ++i;
+      continue;
+    }
     std::string* slot = flag == "--store"    ? &args.store_dir
                         : flag == "--job"    ? &args.job_file
                         : flag == "--result" ? &args.result_file
@@ -52,8 +70,11 @@ absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv) {
     if (i + 1 >= argc) return absl::InvalidArgumentError(absl::StrCat(flag, " needs a value"));
     *slot = argv[++i];
   }
-  if (args.store_dir.empty() || args.job_file.empty() || args.result_file.empty()) {
-    return absl::InvalidArgumentError("usage: cloudgi-worker --store DIR --job FILE --result FILE");
+  const bool named = !args.job_file.empty() && !args.result_file.empty();
+  if (args.store_dir.empty() || named == args.serve) {
+    return absl::InvalidArgumentError(
+        "usage: cloudgi-worker --store DIR (--job FILE --result FILE | --serve) "
+        "[--derived-cache-mb N]");
   }
   return args;
 }
@@ -162,7 +183,12 @@ std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, c
   return base;
 }
 
-absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
+namespace {
+
+// One job: the bake of args.job_file into args.result_file, on `device` when given (a serving
+// worker's job number `served`, from 1).
+absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
+                    std::FILE* progress_out) {
   const auto start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(std::unique_ptr<Cas> cas, Cas::Open(args.store_dir));
   ASSIGN_OR_RETURN(std::string job_bytes, ReadFile(args.job_file, kMaxJobFileBytes));
@@ -176,16 +202,47 @@ absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
                progress_out);
     std::fflush(progress_out);
   };
-  report(0.0, "load", "reading meshes and textures");
+  report(0.0, "load",
+         absl::StrCat("reading meshes and textures",
+                      served > 0 ? absl::StrCat(" (serving worker, job ", served,
+                                                device ? ", warm device)" : ", no warm device)")
+                                 : ""));
   ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(*cas, job));
   std::string why;
   const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why);
   if (!why.empty()) report(0.0, "load", absl::StrCat("full bake: ", why));
   input.base = base ? &*base : nullptr;
-  ASSIGN_OR_RETURN(BakeOutput output, Bake(input, [&](const BakeProgress& p) {
-                     report(p.fraction, p.stage, p.message, p.tiles_done, p.tiles_total);
-                   }));
+  // Shadow maps of earlier bakes, salted with this build: a derived-data cache never decides a
+  // result, so one that cannot be opened only costs renders.
+  std::optional<DerivedCache> derived;
+  if (args.derived_cache_bytes > 0) {
+    absl::StatusOr<DerivedCache> opened =
+        DerivedCache::Open(absl::StrCat(args.store_dir, "/derived"),
+                           absl::StrCat(CLOUDGI_BAKER_VERSION, "+", CLOUDGI_BAKER_SOURCE_HASH),
+                           args.derived_cache_bytes);
+    if (opened.ok()) {
+      derived.emplace(*std::move(opened));
+      input.derived = &*derived;
+    } else {
+      report(0.0, "load", absl::StrCat("no derived-data cache: ", opened.status().message()));
+    }
+  }
+  ASSIGN_OR_RETURN(BakeOutput output, Bake(
+                                          input,
+                                          [&](const BakeProgress& p) {
+                                            report(p.fraction, p.stage, p.message, p.tiles_done,
+                                                   p.tiles_total);
+                                          },
+                                          device));
   report(1.0, "store", "writing lightmaps");
+  if (derived) {
+    report(1.0, "store",
+           absl::StrCat("derived-data cache: ", derived->hits(), " shadow map blocks taken, ",
+                        derived->misses(), " rendered"));
+    if (absl::StatusOr<int64_t> held = derived->Trim(); !held.ok()) {
+      report(1.0, "store", held.status().message());
+    }
+  }
   // Every model in scene (id) order: the baked ones, and the base's entries of the reused ones.
   std::map<std::string, v1::WorkerLightmap> lightmaps;
   for (const Lightmap& lm : output.lightmaps) {
@@ -212,6 +269,8 @@ absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
   *result.mutable_record() = ToProto(record);
   result.set_base_revision(output.base_revision);
   result.set_device(output.device);
+  result.set_worker_job(served);
+  result.set_warm_device(device != nullptr);
   result.set_models_rebaked(static_cast<int32_t>(output.lightmaps.size()));
   result.set_models_reused(static_cast<int32_t>(output.reused.size()));
   for (const BakeWarning& w : output.warnings) {
@@ -223,6 +282,29 @@ absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out) {
   result.set_bake_seconds(
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   return WriteFileAtomic(args.result_file, DeterministicBytes(result));
+}
+
+}  // namespace
+
+absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_in) {
+  if (!args.serve) return RunJob(args, nullptr, 0, progress_out);
+  // A device that fails to open here is opened again by each Bake(), which reports why.
+  std::optional<WarmDevice> device;
+  if (absl::StatusOr<WarmDevice> warm = WarmDevice::Open(); warm.ok()) {
+    device.emplace(*std::move(warm));
+  }
+  for (int served = 1;; ++served) {
+    for (std::string* path : {&args.job_file, &args.result_file}) {
+      char line[4096];
+      if (!std::fgets(line, sizeof(line), job_in)) return absl::OkStatus();  // no more jobs
+      *path = line;
+      while (!path->empty() && (path->back() == '\n' || path->back() == '\r')) path->pop_back();
+    }
+    const absl::Status st = RunJob(args, device ? &*device : nullptr, served, progress_out);
+    std::fputs(FormatEndOfJobLine(st).c_str(), progress_out);
+    std::fflush(progress_out);
+    malloc_trim(0);  // give the job's memory back before waiting for the next
+  }
 }
 
 }  // namespace cloudgi

@@ -22,9 +22,15 @@ struct WorkerArgs {
   std::string store_dir;
   std::string job_file;
   std::string result_file;
+  // Serve: open and warm the Vulkan device first (WarmDevice), then bake the jobs named on
+  // stdin one after another (server/worker/protocol.h).
+  bool serve = false;
+  // The bound of <store>/derived, the shadow maps kept for later bakes (derived_cache.h).
+  int64_t derived_cache_bytes = int64_t{2} << 30;
 };
 
-// Parses `--store DIR --job FILE --result FILE`; INVALID_ARGUMENT on anything else.
+// Parses `--store DIR (--job FILE --result FILE | --serve) [--derived-cache-mb N]`;
+// INVALID_ARGUMENT on anything else.
 absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv);
 
 // Loads every mesh and texture the scene references (errors name the model/material).
@@ -40,8 +46,9 @@ SceneChanges DiffRevisions(const std::vector<v1::Entity>& before, const Scene& b
 std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, const Scene& scene,
                                      std::string* why);
 
-// Runs the whole job; the result file exists only when this returns OK.
-absl::Status RunWorker(const WorkerArgs& args, std::FILE* progress_out);
+// Runs the whole job; the result file exists only when this returns OK. A serving worker runs
+// the jobs `job_in` names until EOF, each ended by a line on `progress_out`, and returns OK.
+absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_in = stdin);
 
 }  // namespace cloudgi
 

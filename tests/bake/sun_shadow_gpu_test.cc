@@ -3,10 +3,12 @@
 // has no acne at steep and grazing angles, a closed box is dark inside, and a map rendered in
 // many small tiles (and masked in many chunks) gives the same lightmap as one tile.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <glm/gtc/matrix_transform.hpp>
 #include <map>
 #include <string>
@@ -16,6 +18,7 @@
 #include "common/lightmap.h"
 #include "server/bake/bake.h"
 #include "server/bake/sun_shadow.h"
+#include "server/store/derived_cache.h"
 #include "tests/bake/test_scenes.h"
 
 namespace cloudgi {
@@ -267,6 +270,58 @@ TEST(SunShadowTest, CacheBudgetCoarsensTheMapWithAWarning) {
     warned |= w.entity_id == "sun" && w.message.find("reduced") != std::string::npos;
   }
   EXPECT_TRUE(warned);
+}
+
+}  // namespace
+}  // namespace cloudgi
+
+namespace cloudgi {
+namespace {
+
+// The sun map's blocks kept in the derived-data cache are the bits a render gives: a bake from
+// the cache equals one without it, and after a box moves only the blocks its footprint meets are
+// rendered again, with lightmaps equal to a bake of the moved scene from nothing.
+TEST(SunShadowTest, CachedBlocksAreTheBlocksRenderedAgain) {
+  SetSunTileSizeForTesting(64);  // blocks of 64^2: the map is ~16 x 16 blocks
+  BoxOnGround scene(glm::vec3(-1.0f, -1.5f, -0.6f), 0.0093f);
+  AddModel(scene.in, "far box", Box({2.5f, 0, 2.5f}, {3.5f, 1, 3.5f}));
+  std::string dir = (std::filesystem::temp_directory_path() / "cloudgi_sun_cache_XXXXXX").string();
+  ASSERT_NE(mkdtemp(dir.data()), nullptr);
+  absl::StatusOr<DerivedCache> cache = DerivedCache::Open(dir, "test", int64_t{1} << 30);
+  ASSERT_TRUE(cache.ok()) << cache.status();
+  const auto bake = [](const BakeInput& in, const DerivedCache* derived) {
+    BakeInput with = in;
+    with.derived = derived;
+    absl::StatusOr<BakeOutput> out = Bake(with, nullptr);
+    EXPECT_TRUE(out.ok()) << out.status();
+    std::map<std::string, std::vector<uint16_t>> texels;
+    if (out.ok()) {
+      for (const Lightmap& lm : out->lightmaps) texels[lm.model_id] = lm.texels;
+    }
+    return texels;
+  };
+  const auto reference = bake(scene.in, nullptr);
+  EXPECT_EQ(bake(scene.in, &*cache), reference);  // renders and stores every block
+  const int64_t blocks = cache->misses();
+  EXPECT_GT(blocks, 100);
+  EXPECT_EQ(cache->hits(), 0);
+  EXPECT_EQ(bake(scene.in, &*cache), reference) << "every block from the cache";
+  EXPECT_EQ(cache->hits(), blocks);
+  EXPECT_EQ(cache->misses(), blocks);
+
+  // The near box moves 0.5 m: its old and new footprints' blocks are rendered again.
+  Model& box = scene.in.scene.models.at("box");
+  box.world = glm::translate(glm::mat4(1.0f), glm::vec3(0.5f, 0, 0));
+  const auto moved = bake(scene.in, nullptr);
+  EXPECT_NE(moved, reference);
+  EXPECT_EQ(bake(scene.in, &*cache), moved);
+  const int64_t rendered = cache->misses() - blocks;
+  EXPECT_GT(rendered, 0);
+  EXPECT_LT(rendered, blocks / 4) << "only the blocks under the box's old and new footprint";
+  fprintf(stderr, "sun map: %lld blocks, %lld rendered again after the move\n",
+          static_cast<long long>(blocks), static_cast<long long>(rendered));
+  SetSunTileSizeForTesting(0);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

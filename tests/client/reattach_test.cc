@@ -206,8 +206,9 @@ TEST(ReattachTest, AJobsOwnUnavailableEndIsReportedAfterOneReattach) {
                                          "echo 'progress 0.1000 direct 0/0 Quad'\n"
                                          "echo 'error UNAVAILABLE no Vulkan device (test)' >&2\n"
                                          "exit 2");
-  auto server = testing::StartTestServer(
-      ServerOptions{.store_dir = (dir / "store").string(), .worker_path = worker.string()});
+  auto server = testing::StartTestServer(ServerOptions{.store_dir = (dir / "store").string(),
+                                                       .worker_path = worker.string(),
+                                                       .serving_workers = false});
   ASSERT_NE(server, nullptr);
   StreamLog log;
   Client client(CuttingChannel(*server, &log), "plain");

@@ -12,3 +12,5 @@ cloudgi_test(bake_service_test LABELS integration SOURCES bake_service_test.cc
 target_compile_definitions(bake_service_test PRIVATE
   CLOUDGI_WORKER_PATH="$<TARGET_FILE:cloudgi-worker>")
 add_dependencies(bake_service_test cloudgi-worker)
+cloudgi_test(derived_cache_test LABELS unit SOURCES derived_cache_test.cc
+             LIBS cloudgi_derived_cache)

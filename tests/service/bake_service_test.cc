@@ -12,6 +12,7 @@
 #include <optional>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "cloudgi/v1/bake.grpc.pb.h"
 #include "common/digest.h"
 #include "common/lightmap.h"
@@ -21,6 +22,7 @@ namespace cloudgi {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 struct BakeRun {
   grpc::Status status;
@@ -71,6 +73,23 @@ class BakeServiceTest : public ::testing::Test {
                         << body << "\n";
     ::chmod(path.c_str(), 0755);
     options_.worker_path = path;
+    options_.serving_workers = false;  // the scripts speak the one-job protocol
+  }
+  // A serving worker stand-in (cloudgi-worker --serve's protocol): appends a line to
+  // <dir>/spawns when started, then runs `body` (which reads the jobs from stdin).
+  void UseServingScript(const std::string& body) {
+    const std::string path = (dir_ / "worker.sh").string();
+    std::ofstream(path) << "#!/bin/sh\necho s >> " << (dir_ / "spawns").string() << "\n"
+                        << body << "\n";
+    ::chmod(path.c_str(), 0755);
+    options_.worker_path = path;
+    options_.serving_workers = true;
+  }
+  int Lines(const char* name) const {
+    std::ifstream in(dir_ / name);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) ++n;
+    return n;
   }
   int Attempts() const {
     std::ifstream in(dir_ / "attempts");
@@ -234,6 +253,70 @@ TEST_F(BakeServiceTest, WallClockLimitKillsARunawayWorker) {
   EXPECT_THAT(run.status.error_message(), HasSubstr("wall-clock limit of 1 s"));
   EXPECT_EQ(Attempts(), 1) << "a timeout is not retried";
   EXPECT_TRUE(ServerAnswers());
+}
+
+// A serving worker that crashes in a job fails that job (retried once, in a new worker), and
+// the next job gets a new worker too.
+TEST_F(BakeServiceTest, CrashingServingWorkerIsReplaced) {
+  UseServingScript("read job; read result; echo x >> " + (dir_ / "attempts").string() +
+                   "; kill -SEGV $$");
+  const std::string rev = StartWithQuad();
+  BakeRun run = Bake(Request(rev));
+  EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INTERNAL);
+  EXPECT_THAT(run.status.error_message(), HasSubstr("killed by signal 11 (SIGSEGV)"));
+  EXPECT_EQ(Attempts(), 2) << "retried exactly once";
+  EXPECT_TRUE(ServerAnswers());
+  run = Bake(Request(rev));
+  EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INTERNAL);
+  EXPECT_EQ(Attempts(), 4);
+  EXPECT_GE(Lines("spawns"), 4) << "each crashed worker was replaced";
+}
+
+// A serving worker's job error keeps its code, is not retried, and the worker serves on.
+TEST_F(BakeServiceTest, ServingWorkerErrorsKeepTheWorker) {
+  UseServingScript("while read job && read result; do echo x >> " + (dir_ / "attempts").string() +
+                   "; echo 'progress 0.5000 direct 0/0 half'; "
+                   "echo 'error INVALID_ARGUMENT model 'Quad': bad (test)'; done");
+  const std::string rev = StartWithQuad();
+  for (int i = 1; i <= 2; ++i) {
+    BakeRun run = Bake(Request(rev));
+    EXPECT_EQ(run.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(run.status.error_message(), HasSubstr("bad (test)"));
+    EXPECT_EQ(Attempts(), i) << "a worker's own status code is not retried";
+  }
+  EXPECT_EQ(Lines("spawns"), 1) << "one worker served both jobs";
+}
+
+// The real worker serves jobs in turn on its warm device, and its results are those of a
+// worker started for the job alone.
+TEST_F(BakeServiceTest, RealServingWorkerBakesJobsInTurnOnAWarmDevice) {
+  std::string rev = StartWithQuad();
+  std::map<int, std::string> bytes;
+  for (const bool serving : {true, false}) {
+    if (!serving) {  // the same bakes by a worker started for each job, from an empty store
+      server_.reset();
+      std::filesystem::remove_all(options_.store_dir);
+      options_.serving_workers = false;
+      rev = StartWithQuad();
+    }
+    for (const int res : {16, 20}) {
+      v1::BakeRequest req = Request(rev);
+      req.mutable_settings()->set_resolution(res);
+      BakeRun run = Bake(req);
+      ASSERT_TRUE(run.status.ok()) << run.status.error_message();
+      ASSERT_TRUE(run.done.has_value());
+      const v1::BakeStats& stats = run.done->stats();
+      if (serving) {
+        EXPECT_EQ(stats.worker_job(), res == 16 ? 1 : 2) << "one worker served both jobs";
+        EXPECT_TRUE(stats.warm_device());
+        bytes[res] = run.bytes["Quad"];
+      } else {
+        EXPECT_EQ(stats.worker_job(), 0);
+        EXPECT_FALSE(stats.warm_device());
+        EXPECT_EQ(run.bytes["Quad"], bytes[res]) << "the warm device changes no bit";
+      }
+    }
+  }
 }
 
 // The real worker on lavapipe: one quad under a point light at height 1.

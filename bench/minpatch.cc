@@ -33,6 +33,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -285,6 +286,8 @@ json StepJson(const Step& s) {
          {"lightmaps_sent", s.bake.stats.lightmaps_sent()},
          {"lightmaps_unchanged", s.bake.stats.lightmaps_unchanged()},
          {"cached", s.bake.stats.cached()},
+         {"worker_job", s.bake.stats.worker_job()},
+         {"warm_device", s.bake.stats.warm_device()},
          {"files_written", s.bake.files_written},
          {"event_bytes_by_kind", s.bake.event_bytes_by_kind},
          {"stage_s", s.stage_s}};
@@ -341,6 +344,9 @@ absl::Status RunBenchmark(const Flags& f, json& doc) {
       std::unique_ptr<EmbeddedServer> server,
       EmbeddedServer::Start(ServerOptions{.store_dir = store, .worker_path = CLOUDGI_WORKER_PATH}));
   Runner runner(server->Channel(), absl::StrCat("embedded:", store));
+  // A running daemon's waiting worker has its device open and warm (server/service/job_runner.h):
+  // give this one the time it takes (~0.4 s) so that every step bakes as a running daemon does.
+  std::this_thread::sleep_for(std::chrono::seconds(2));
 
   ASSIGN_OR_RETURN(const Step full, runner.Run("full bake of R", r0, nullptr, settings, out));
   ASSIGN_OR_RETURN(const Step inc,

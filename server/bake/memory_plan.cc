@@ -247,6 +247,7 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
   plan.memory_budget =
       s.memory_budget_bytes > 0 ? s.memory_budget_bytes : DefaultBakeMemoryBudget();
   const int64_t sun_wanted = planner.SunBytes(s.sun_shadow_cache_bytes);
+  const int64_t sun_render = planner.Sun(s.sun_shadow_cache_bytes).render;
   const bool indirect = NeedsIndirect(input);
   const float margin =
       s.tile_margin > 0 ? s.tile_margin : DefaultTileMargin(MedianDensity(input, sizes), s);
@@ -280,14 +281,16 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
     p.memory = planner.Estimate(p.tiles, p.tiled);
     if (p.memory.Peak() + sun_wanted <= p.memory_budget) {
       p.sun_cache_bytes = s.sun_shadow_cache_bytes;
-      p.memory.sun_cache = sun_wanted;
+      // A tiled bake's memory is set by its tile, not by the world (design §4): sun maps over
+      // kSunResidentBytes live in the temporary file even when the budget could hold them.
+      p.sun_on_disk = p.tiled && sun_wanted > kSunResidentBytes;
+      p.memory.sun_cache = p.sun_on_disk ? sun_render : sun_wanted;
       return p;
     }
     plans.push_back(std::move(p));
   }
   // Second: the sun maps at the resolution asked, in temporary files (sun_shadow.h DepthStore):
-  // only the tile being rendered stays resident.
-  const int64_t sun_render = planner.Sun(s.sun_shadow_cache_bytes).render;
+  // only the blocks being rendered stay resident.
   for (BakePlan& p : plans) {
     if (sun_wanted == 0 || p.memory.Peak() + sun_render > p.memory_budget) continue;
     p.sun_cache_bytes = s.sun_shadow_cache_bytes;

@@ -46,6 +46,10 @@ struct MemoryEstimate {
   std::string Describe() const;
 };
 
+// A tiled bake keeps a sun map larger than this in its temporary file whatever the budget: its
+// memory is set by its tile, not by the world (design §4 step 1).
+inline constexpr int64_t kSunResidentBytes = int64_t{64} << 20;
+
 struct BakePlan {
   bool tiled = false;
   float tile_size = 0, tile_margin = 0;  // metres, resolved (tiled only)

@@ -148,6 +148,26 @@ TEST(MemoryPlanTest, TheSunCacheGoesToDiskThenShrinksToWhatTheBudgetLeaves) {
   EXPECT_LE(coarse->memory.Peak(), in.settings.memory_budget_bytes) << coarse->memory.Describe();
 }
 
+// A tiled bake's memory is set by its tile: a sun map over kSunResidentBytes goes to the
+// temporary file even when the budget could hold it, and an untiled bake keeps it in memory.
+TEST(MemoryPlanTest, ATiledBakeKeepsALargeSunMapOnDisk) {
+  BakeInput in = City();
+  in.settings.texel_density = 8.0f;
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  absl::StatusOr<BakePlan> whole = Plan(in);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  EXPECT_FALSE(whole->tiled);
+  EXPECT_FALSE(whole->sun_on_disk);
+  ASSERT_GT(whole->memory.sun_cache, kSunResidentBytes) << whole->memory.Describe();
+  in.settings.tile_size = 64.0f;
+  absl::StatusOr<BakePlan> tiled = Plan(in);
+  ASSERT_TRUE(tiled.ok()) << tiled.status();
+  EXPECT_TRUE(tiled->tiled);
+  EXPECT_TRUE(tiled->sun_on_disk);
+  EXPECT_EQ(tiled->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);  // full resolution
+  EXPECT_LT(tiled->memory.sun_cache, kSunResidentBytes) << tiled->memory.Describe();
+}
+
 // The two homes of a sun map hold the same texels.
 TEST(DepthStoreTest, DiskAndMemoryStoresAgree) {
   absl::StatusOr<DepthStore> memory = DepthStore::Create(300, 200, false);

@@ -168,24 +168,43 @@ TEST(MemoryPlanTest, ATiledBakeKeepsALargeSunMapOnDisk) {
   EXPECT_LT(tiled->memory.sun_cache, kSunResidentBytes) << tiled->memory.Describe();
 }
 
-// The two homes of a sun map hold the same texels.
+// The two homes of a sun map hold the same texels: rectangles that cross 512^2 blocks, written
+// over each other, read back as a plain array would hold them, and unwritten texels read
+// "nothing".
 TEST(DepthStoreTest, DiskAndMemoryStoresAgree) {
-  absl::StatusOr<DepthStore> memory = DepthStore::Create(300, 200, false);
-  absl::StatusOr<DepthStore> disk = DepthStore::Create(300, 200, true);
+  constexpr int kW = 1100, kH = 700;  // 3 x 2 blocks, the last ones partial
+  absl::StatusOr<DepthStore> memory = DepthStore::Create(kW, kH, false);
+  absl::StatusOr<DepthStore> disk = DepthStore::Create(kW, kH, true);
   ASSERT_TRUE(memory.ok() && disk.ok()) << memory.status() << disk.status();
   EXPECT_FALSE(memory->on_disk());
   EXPECT_TRUE(disk->on_disk());
-  std::vector<float> block(70 * 40);
-  for (size_t i = 0; i < block.size(); ++i) block[i] = static_cast<float>(i) * 0.25f;
-  for (DepthStore* d : {&*memory, &*disk})
-    ASSERT_TRUE(d->Write(230, 160, 70, 40, block.data()).ok());
-  std::vector<float> a(100 * 60), b(100 * 60);
-  ASSERT_TRUE(memory->Read(200, 140, 100, 60, a.data()).ok());
-  ASSERT_TRUE(disk->Read(200, 140, 100, 60, b.data()).ok());
-  EXPECT_EQ(a, b);
-  EXPECT_EQ(a[0], 1e30f);                     // untouched: "no caster"
-  EXPECT_EQ(a[20 * 100 + 30], 0.0f);          // the block's first texel
-  EXPECT_EQ(a[59 * 100 + 99], block.back());  // and its last
+  EXPECT_EQ(memory->BytesHeld(), 0);
+  std::vector<float> want(size_t{kW} * kH, 1e30f);
+  const auto write = [&](int x, int y, int w, int h, float base) {
+    std::vector<float> rect(size_t(w) * h);
+    for (size_t i = 0; i < rect.size(); ++i) rect[i] = base + static_cast<float>(i) * 0.25f;
+    for (int j = 0; j < h; ++j) {
+      std::copy_n(&rect[size_t(j) * w], w, &want[size_t(y + j) * kW + x]);
+    }
+    for (DepthStore* d : {&*memory, &*disk}) ASSERT_TRUE(d->Write(x, y, w, h, rect.data()).ok());
+  };
+  write(230, 160, 70, 40, 0.0f);      // inside block (0, 0)
+  write(480, 500, 100, 60, 1000.0f);  // across four blocks
+  write(500, 520, 600, 20, 5000.0f);  // over two of them, to the right edge
+  write(0, 512, 512, 188, 9000.0f);   // a whole partial block
+  EXPECT_EQ(memory->BytesHeld(), 5 * 512 * 512 * 4) << "block (2, 0) was never written";
+  EXPECT_EQ(disk->BytesHeld(), memory->BytesHeld());
+  for (const glm::ivec4 r : {glm::ivec4(0, 0, kW, kH), glm::ivec4(470, 490, 300, 100),
+                             glm::ivec4(1030, 0, 70, 700), glm::ivec4(200, 140, 100, 60)}) {
+    std::vector<float> a(size_t(r.z) * r.w), b(a.size()), expect(a.size());
+    for (int j = 0; j < r.w; ++j) {
+      std::copy_n(&want[size_t(r.y + j) * kW + r.x], r.z, &expect[size_t(j) * r.z]);
+    }
+    ASSERT_TRUE(memory->Read(r.x, r.y, r.z, r.w, a.data()).ok());
+    ASSERT_TRUE(disk->Read(r.x, r.y, r.z, r.w, b.data()).ok());
+    EXPECT_EQ(a, expect) << "memory, rectangle at " << r.x << "," << r.y;
+    EXPECT_EQ(b, expect) << "disk, rectangle at " << r.x << "," << r.y;
+  }
 }
 
 TEST(MemoryPlanTest, TheDefaultBudgetComesFromTheMachine) {

@@ -340,6 +340,10 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   } else {
     RETURN_IF_ERROR(bake_tiles(tiles, coarse ? &*coarse : nullptr));
   }
+  // A warm device's next bake takes the maps whose light and casters it shares (shadow_maps.h).
+  if (device && (whole || spare)) {
+    passes.shadow.Keep(std::move(whole ? *whole : *spare), kKeptShadowMapBytes);
+  }
   for (const std::string& id : unshadowed) {
     out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of its ",
                                              scoped ? "tile" : "bake", " exceed the budget of ",

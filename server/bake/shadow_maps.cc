@@ -266,6 +266,24 @@ VkRenderingAttachmentInfo Attachment(const gpu::Image& image, VkImageLayout layo
   return a;
 }
 
+// The key of a light's map: the light, the plan and the keys of its casters; empty when a
+// caster has none.
+std::string MapKey(const Light& light, const ShadowPlan& plan, const CasterGeometry& casters) {
+  Canon c;
+  c.Str("cloudgi-shadow-map-v1");
+  c.Light(light);
+  c.Int(plan.faces), c.Int(plan.resolution);
+  c.Float(plan.near_distance), c.Float(plan.far_distance);
+  for (int f = 0; f < plan.faces; ++f) c.Mat(plan.view.view_proj[f]);
+  c.Int(static_cast<int64_t>(plan.casters.size()));
+  for (const std::string& id : plan.casters) {
+    const auto it = casters.keys.find(id);
+    if (it == casters.keys.end()) return "";
+    c.Str(it->second);
+  }
+  return c.Finish();
+}
+
 // Two plans whose maps are the same texels (the casters' geometry being the bake's).
 bool SamePlan(const ShadowPlan& a, const ShadowPlan& b) {
   return a.light_id == b.light_id && a.faces == b.faces && a.resolution == b.resolution &&
@@ -288,6 +306,19 @@ std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<Mod
   return plans;
 }
 
+void ShadowMapPass::Keep(Maps maps, int64_t max_bytes) const {
+  kept_.clear();
+  int64_t bytes = 0;
+  for (Map& map : maps.maps) {
+    const int64_t b = int64_t{map.distance.width()} * map.distance.height() * 4;
+    if (map.key.empty() || map.distance.handle() == VK_NULL_HANDLE || bytes + b > max_bytes) {
+      continue;
+    }
+    bytes += b;
+    kept_[map.key] = std::move(map.distance);
+  }
+}
+
 absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ctx,
                                                           const Scene& scene,
                                                           const CasterGeometry& casters,
@@ -298,7 +329,8 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ct
   std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget, only);
   for (ShadowPlan& plan : plans) {
     out.by_light[plan.light_id] = out.maps.size();
-    out.maps.push_back({std::move(plan), gpu::Image()});
+    const std::string key = MapKey(scene.lights.at(plan.light_id), plan, casters);
+    out.maps.push_back({std::move(plan), gpu::Image(), key});
   }
   if (recycle) {  // take what matches, free the rest before rendering: one set of maps at a time
     for (Map& map : out.maps) {
@@ -307,6 +339,13 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ct
       if (old && SamePlan(old->plan, map.plan)) map.distance = std::move(old->distance);
     }
     *recycle = Maps();
+  }
+  for (Map& map : out.maps) {  // kept from an earlier bake
+    auto it = map.key.empty() ? kept_.end() : kept_.find(map.key);
+    if (map.distance.handle() != VK_NULL_HANDLE || it == kept_.end()) continue;
+    map.distance = std::move(it->second);
+    kept_.erase(it);
+    ++kept_taken_;
   }
   const VkDeviceSize view_bytes = std::max<size_t>(1, out.maps.size()) * sizeof(GpuShadowView);
   ASSIGN_OR_RETURN(out.views,

@@ -146,6 +146,9 @@ class ShadowMapPass {
   struct Map {
     ShadowPlan plan;
     gpu::Image distance;  // R32_SFLOAT, (faces * res) x res, GENERAL after Render
+    // The digest of what its texels depend on: the light, the plan and its casters' keys
+    // (CasterGeometry::keys); empty without keys.
+    std::string key;
   };
   struct Maps {
     std::vector<Map> maps;                   // planned lights with faces > 0, scene order
@@ -161,17 +164,30 @@ class ShadowMapPass {
   // With `only`: the maps of those lights (a tile's, server/bake/tiles.h). With `recycle`: a
   // map planned exactly as one of those is taken from it instead of rendered again (a map
   // depends only on its plan and the casters, which are the bake's).
+  // A map kept from an earlier bake (Keep) under the same key is taken too.
   absl::StatusOr<Maps> Render(const gpu::Context& ctx, const Scene& scene,
                               const CasterGeometry& casters, const std::vector<ModelExtent>& models,
                               const std::set<std::string>* only = nullptr,
                               Maps* recycle = nullptr) const;
+
+  // Keeps the keyed maps of `maps`, in order, up to `max_bytes`, for the next bake on this
+  // pass (a warm device's bakes follow each other: an edit's next bake renders again only the
+  // maps whose light or casters changed). Replaces what was kept.
+  void Keep(Maps maps, int64_t max_bytes) const;
+  int64_t kept_taken() const { return kept_taken_; }  // maps Render took from Keep, in all
 
  private:
   gpu::DescriptorSetLayout layout_;  // binding 0: base colour texture (fragment)
   gpu::ShaderModule vertex_;
   gpu::ShaderModule fragment_;
   gpu::GraphicsPipeline pipeline_;
+  // Maps of an earlier bake, by key (Keep). A cache: Render and Keep stay logically const.
+  mutable std::map<std::string, gpu::Image> kept_;
+  mutable int64_t kept_taken_ = 0;
 };
+
+// What a warm device keeps of one bake's point and spot maps for the next (R32F texels).
+inline constexpr int64_t kKeptShadowMapBytes = int64_t{128} << 20;
 
 }  // namespace cloudgi
 

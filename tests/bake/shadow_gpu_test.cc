@@ -7,12 +7,14 @@
 #include <cmath>
 #include <cstdio>
 #include <glm/gtc/matrix_transform.hpp>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "common/lightmap.h"
 #include "server/bake/bake.h"
+#include "server/bake/bake_model.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/shadow_maps.h"
 #include "server/gpu/commands.h"
@@ -328,6 +330,100 @@ TEST(ShadowTest, RecycledMapsAreTheMapsRenderedAgain) {
     }
     EXPECT_EQ(ta, tb) << recycled->maps[i].plan.light_id;
   }
+}
+
+// A warm device keeps a bake's maps for the next (ShadowMapPass::Keep): the next bake takes a
+// map while its light and casters are unchanged, and renders it again once a caster moves.
+TEST(ShadowTest, KeptMapsAreTakenWhileTheirCastersAreUnchanged) {
+  BakeInput in = BoxScene(/*with_ceiling=*/false);
+  absl::StatusOr<gpu::Context> ctx = gpu::Context::Create();
+  ASSERT_TRUE(ctx.ok()) << ctx.status();
+  absl::StatusOr<ShadowMapPass> pass = ShadowMapPass::Create(*ctx);
+  absl::StatusOr<TextureCache> textures = TextureCache::Create(*ctx);
+  ASSERT_TRUE(pass.ok() && textures.ok());
+  const auto render = [&](const BakeInput& scene, const ShadowMapPass& with) {
+    std::vector<ModelExtent> extents;
+    for (const auto& [id, model] : scene.scene.models) {
+      extents.push_back(
+          {&model, WorldBounds(scene.meshes.at(model.mesh.hash).positions, model.world), 64.0});
+    }
+    absl::StatusOr<CasterGeometry> casters =
+        with.BuildCasters(*ctx, scene.scene, scene.meshes, scene.textures, *textures, extents);
+    EXPECT_TRUE(casters.ok()) << casters.status();
+    absl::StatusOr<ShadowMapPass::Maps> maps = with.Render(*ctx, scene.scene, *casters, extents);
+    EXPECT_TRUE(maps.ok()) << maps.status();
+    return *std::move(maps);
+  };
+  const auto texels = [&](const ShadowMapPass::Maps& maps) {
+    std::vector<float> all;
+    for (const ShadowMapPass::Map& m : maps.maps) {
+      std::vector<float> t(size_t{m.distance.width()} * m.distance.height());
+      EXPECT_TRUE(gpu::DownloadImage(*ctx, m.distance, VK_IMAGE_LAYOUT_GENERAL,
+                                     VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, t.data(),
+                                     t.size() * sizeof(float))
+                      .ok());
+      all.insert(all.end(), t.begin(), t.end());
+    }
+    return all;
+  };
+  ShadowMapPass::Maps first = render(in, *pass);
+  ASSERT_FALSE(first.maps.empty());
+  ASSERT_FALSE(first.maps[0].key.empty());
+  const VkImage image = first.maps[0].distance.handle();
+  const std::vector<float> rendered = texels(first);
+  pass->Keep(std::move(first), kKeptShadowMapBytes);
+  ShadowMapPass::Maps again = render(in, *pass);
+  EXPECT_EQ(pass->kept_taken(), static_cast<int64_t>(again.maps.size()));
+  EXPECT_EQ(again.maps[0].distance.handle(), image) << "the same image, not a copy";
+  EXPECT_EQ(texels(again), rendered);
+  pass->Keep(std::move(again), kKeptShadowMapBytes);
+
+  // Every caster of the bulb's map moves: nothing is taken, and the maps are those a pass
+  // with nothing kept renders.
+  for (auto& [id, model] : in.scene.models) {
+    model.world = glm::translate(glm::mat4(1.0f), glm::vec3(0.1f, 0, 0)) * model.world;
+  }
+  const int64_t before = pass->kept_taken();
+  const ShadowMapPass::Maps moved = render(in, *pass);
+  EXPECT_EQ(pass->kept_taken(), before);
+  absl::StatusOr<ShadowMapPass> fresh = ShadowMapPass::Create(*ctx);
+  ASSERT_TRUE(fresh.ok());
+  EXPECT_EQ(texels(moved), texels(render(in, *fresh)));
+  EXPECT_NE(texels(moved), rendered);
+}
+
+// Bakes on a warm device (WarmDevice: passes, kernels and kept shadow maps from earlier bakes)
+// give the bits a bake on a device of its own gives, across an edit.
+TEST(ShadowTest, AWarmDeviceBakesTheBitsAColdOneDoes) {
+  BakeInput in = BoxScene(/*with_ceiling=*/false);
+  in.settings.bounces = 1;
+  // A second room 20 m off with its own lamp, which the edit below does not reach.
+  AddModel(in, "far floor", Quad(2), glm::translate(glm::mat4(1.0f), {20, 0, 0}));
+  AddModel(in, "far post", Quad(0.5f),
+           glm::translate(glm::mat4(1.0f), {20, 0.5f, 0}) *
+               glm::rotate(glm::mat4(1.0f), 1.5707963f, glm::vec3(0, 0, 1)));
+  Light& lamp = AddLight(in, "far lamp", LightType::kPoint);
+  lamp.position = {20.4f, 1.5f, 0.2f};
+  lamp.intensity = 20.0f;
+  lamp.range = 4.0f;
+  in.scene.lights.at("bulb").range = 6.0f;
+  absl::StatusOr<WarmDevice> device = WarmDevice::Open();
+  ASSERT_TRUE(device.ok()) << device.status();
+  const auto bake = [](const BakeInput& scene, WarmDevice* with) {
+    absl::StatusOr<BakeOutput> out = Bake(scene, nullptr, with);
+    EXPECT_TRUE(out.ok()) << out.status();
+    std::map<std::string, std::vector<uint16_t>> texels;
+    for (const Lightmap& lm : out.ok() ? out->lightmaps : std::vector<Lightmap>()) {
+      texels[lm.model_id] = lm.texels;
+    }
+    return texels;
+  };
+  EXPECT_EQ(bake(in, &*device), bake(in, nullptr));
+  const int64_t taken = device->state().passes.shadow.kept_taken();
+  in.scene.models.at("floor").world =
+      glm::translate(glm::mat4(1.0f), glm::vec3(0, -0.05f, 0)) * in.scene.models.at("floor").world;
+  EXPECT_EQ(bake(in, &*device), bake(in, nullptr)) << "after the edit";
+  EXPECT_EQ(device->state().passes.shadow.kept_taken(), taken + 1) << "the far lamp's map";
 }
 
 }  // namespace

@@ -344,6 +344,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   if (device && (whole || spare)) {
     passes.shadow.Keep(std::move(whole ? *whole : *spare), kKeptShadowMapBytes);
   }
+  if (device) passes.sun.Keep(suns);
   for (const std::string& id : unshadowed) {
     out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of its ",
                                              scoped ? "tile" : "bake", " exceed the budget of ",

@@ -237,6 +237,7 @@ WarmDevice::~WarmDevice() = default;
 absl::StatusOr<WarmDevice> WarmDevice::Open() {
   ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
+  passes.sun.KeepBlocks(kKeptSunBytes);  // bakes that follow each other share most sun blocks
   WarmDevice device(std::make_unique<State>(State{std::move(ctx), std::move(passes)}));
   RETURN_IF_ERROR(Bake(WarmUpInput(), nullptr, &device).status());
   return device;

@@ -222,6 +222,17 @@ DepthStore::~DepthStore() {
   if (fd_ >= 0) close(fd_);
 }
 
+bool DepthStore::TakeBlock(size_t index, std::vector<float>* block) {
+  if (fd_ >= 0 || index >= memory_.size() || block->size() != kBlockFloats) return false;
+  memory_[index] = std::move(*block);
+  return true;
+}
+
+std::vector<float> DepthStore::ReleaseBlock(size_t index) {
+  if (fd_ >= 0 || index >= memory_.size()) return {};
+  return std::move(memory_[index]);
+}
+
 int64_t DepthStore::BytesHeld() const {
   int64_t n = 0;
   for (const std::vector<float>& b : memory_) n += static_cast<int64_t>(b.size() * sizeof(float));
@@ -353,7 +364,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
     Block k{(index % bw) * b, (index / bw) * b, 0, 0, {}, {}};
     k.w = std::min(b, plan.width - k.x0), k.h = std::min(b, plan.height - k.y0);
     k.over = BlockCasters(plan, k.x0, k.y0, k.w, k.h);
-    if (derived) {
+    if (derived || keep_bytes_ > 0) {
       Canon c;
       c.Str("cloudgi-sun-block-v1");
       c.Vec(plan.forward), c.Vec(plan.right), c.Vec(plan.up);
@@ -363,8 +374,22 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       c.Int(static_cast<int64_t>(k.over.size()));
       for (const std::string& id : k.over) c.Str(key_of(id));
       k.key = c.Finish();
+      if (map.block_keys.size() != map.depth.Blocks()) map.block_keys.resize(map.depth.Blocks());
+      if (b == kSunRegionBlock) map.block_keys[static_cast<size_t>(index)] = k.key;
+      // Kept by this pass from the last bake (a warm device): the block itself, no copy.
+      if (auto it = kept_.find(k.key);
+          it != kept_.end() && b == kSunRegionBlock &&
+          map.depth.TakeBlock(static_cast<size_t>(index), &it->second)) {
+        kept_bytes_held_ -= static_cast<int64_t>(kSunRegionBlock) * kSunRegionBlock * 4;
+        kept_.erase(it);
+        ++kept_taken_;
+        continue;
+      }
       const size_t bytes = static_cast<size_t>(k.w) * k.h * sizeof(float);
-
+      if (!derived) {
+        todo.push_back(std::move(k));
+        continue;
+      }
       if (std::optional<std::string> hit = derived->Get(k.key); hit && hit->size() == bytes) {
         RETURN_IF_ERROR(
             map.depth.Write(k.x0, k.y0, k.w, k.h, reinterpret_cast<const float*>(hit->data())));
@@ -418,7 +443,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       texels.resize(static_cast<size_t>(k.w) * k.h);
       staging.Download(texels.data(), texels.size() * sizeof(float), i * block_bytes);
       RETURN_IF_ERROR(map.depth.Write(k.x0, k.y0, k.w, k.h, texels.data()));
-      if (!k.key.empty()) {
+      if (derived && !k.key.empty()) {
         // A failed write (disk full) only costs the next bake a render.
         derived
             ->Put(k.key, absl::string_view(reinterpret_cast<const char*>(texels.data()),
@@ -429,6 +454,20 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
   }
 
   return absl::OkStatus();
+}
+
+void SunShadowPass::Keep(std::vector<SunShadowMap>& maps) const {
+  kept_.clear();
+  kept_bytes_held_ = 0;
+  for (SunShadowMap& map : maps) {
+    for (size_t i = 0; i < map.block_keys.size(); ++i) {
+      if (map.block_keys[i].empty() || kept_bytes_held_ >= keep_bytes_) continue;
+      std::vector<float> block = map.depth.ReleaseBlock(i);
+      if (block.empty()) continue;
+      kept_bytes_held_ += static_cast<int64_t>(block.size() * sizeof(float));
+      kept_[map.block_keys[i]] = std::move(block);
+    }
+  }
 }
 
 absl::StatusOr<SunShadowMap> SunShadowPass::Render(const gpu::Context& ctx,

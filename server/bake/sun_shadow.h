@@ -102,6 +102,11 @@ class DepthStore {
   bool on_disk() const { return fd_ >= 0; }
   // Bytes of the blocks written so far.
   int64_t BytesHeld() const;
+  size_t Blocks() const { return fd_ >= 0 ? on_file_.size() : memory_.size(); }
+  // In memory only: moves a whole block (kBlock² floats, row-major) in (false: not taken) or
+  // out (empty when not held; the block then reads "nothing").
+  bool TakeBlock(size_t index, std::vector<float>* block);
+  std::vector<float> ReleaseBlock(size_t index);
 
  private:
   static constexpr int kBlock = kSunRegionBlock;
@@ -122,6 +127,8 @@ struct SunShadowMap {
   DepthStore depth;
   // Partial maps: per SunBlockSize()² block (row-major), whether it is rendered; empty = all.
   std::vector<bool> rendered;
+  // Per kSunRegionBlock² block, the digest its texels were rendered under (empty: none).
+  std::vector<std::string> block_keys;
 };
 
 // Renders planned sun maps tile by tile into CPU caches, and computes shadow masks from them.
@@ -147,6 +154,13 @@ class SunShadowPass {
   // The visibility of the sun for every G-buffer sample of one model: R32F, gbuffer size,
   // GENERAL after (1 where the sample is uncovered or outside the map). `bounds` = the model's
   // world bounds (which cache region to upload); `what` names the model in errors.
+  // Keeps up to `max_bytes` of the blocks of a bake's in-memory `maps` (moved out of them) for
+  // the next bake on this pass (a warm device): a block whose frame and casters are unchanged
+  // is then taken as it is, without a render, a file read or a copy. Replaces what was kept.
+  void KeepBlocks(int64_t max_bytes) { keep_bytes_ = max_bytes; }
+  void Keep(std::vector<SunShadowMap>& maps) const;
+  int64_t kept_taken() const { return kept_taken_; }
+
   absl::StatusOr<gpu::Image> Mask(const gpu::Context& ctx, absl::string_view what,
                                   const SunShadowMap& map, const Bounds& bounds,
                                   const GBuffer& gbuffer) const;
@@ -164,7 +178,14 @@ class SunShadowPass {
   gpu::ShaderModule shader_;
   gpu::ComputePipeline pipeline_;
   gpu::Sampler sampler_;
+  // Blocks of the last bake by key (Keep). A cache: rendering stays logically const.
+  int64_t keep_bytes_ = 0;
+  mutable int64_t kept_bytes_held_ = 0, kept_taken_ = 0;
+  mutable std::map<std::string, std::vector<float>> kept_;
 };
+
+// What a warm device keeps of one bake's sun maps for the next (R32F texels).
+inline constexpr int64_t kKeptSunBytes = int64_t{128} << 20;
 
 }  // namespace cloudgi
 

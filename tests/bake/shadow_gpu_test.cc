@@ -407,6 +407,9 @@ TEST(ShadowTest, AWarmDeviceBakesTheBitsAColdOneDoes) {
   lamp.intensity = 20.0f;
   lamp.range = 4.0f;
   in.scene.lights.at("bulb").range = 6.0f;
+  Light& sun = AddLight(in, "sun", LightType::kDirectional);
+  sun.direction = glm::normalize(glm::vec3(-0.3f, -1.0f, -0.2f));
+  sun.intensity = 200.0f;
   absl::StatusOr<WarmDevice> device = WarmDevice::Open();
   ASSERT_TRUE(device.ok()) << device.status();
   const auto bake = [](const BakeInput& scene, WarmDevice* with) {
@@ -420,10 +423,14 @@ TEST(ShadowTest, AWarmDeviceBakesTheBitsAColdOneDoes) {
   };
   EXPECT_EQ(bake(in, &*device), bake(in, nullptr));
   const int64_t taken = device->state().passes.shadow.kept_taken();
+  const int64_t blocks = device->state().passes.sun.kept_taken();
+  // The floor rises 5 cm: the bulb's map changes, the far lamp's does not, and the sun map's
+  // frame (the scene's extent across the sun, which the walls keep) stays.
   in.scene.models.at("floor").world =
-      glm::translate(glm::mat4(1.0f), glm::vec3(0, -0.05f, 0)) * in.scene.models.at("floor").world;
+      glm::translate(glm::mat4(1.0f), glm::vec3(0, 0.05f, 0)) * in.scene.models.at("floor").world;
   EXPECT_EQ(bake(in, &*device), bake(in, nullptr)) << "after the edit";
   EXPECT_EQ(device->state().passes.shadow.kept_taken(), taken + 1) << "the far lamp's map";
+  EXPECT_GT(device->state().passes.sun.kept_taken(), blocks) << "the far room's sun blocks";
 }
 
 }  // namespace

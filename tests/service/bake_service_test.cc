@@ -66,25 +66,18 @@ class BakeServiceTest : public ::testing::Test {
     server_.reset();
     std::filesystem::remove_all(dir_);
   }
-  // A worker stand-in: a shell script that appends a line to <dir>/attempts first.
-  void UseScriptWorker(const std::string& body) {
+  // A worker stand-in: a shell script that appends a line to <dir>/<log> when started, then
+  // runs `body`. `serving`: it speaks cloudgi-worker --serve's protocol (reads its jobs from
+  // stdin), else the one-job protocol.
+  void UseScript(const char* log, const std::string& body, bool serving) {
     const std::string path = (dir_ / "worker.sh").string();
-    std::ofstream(path) << "#!/bin/sh\necho x >> " << (dir_ / "attempts").string() << "\n"
-                        << body << "\n";
+    std::ofstream(path) << "#!/bin/sh\necho x >> " << (dir_ / log).string() << "\n" << body << "\n";
     ::chmod(path.c_str(), 0755);
     options_.worker_path = path;
-    options_.serving_workers = false;  // the scripts speak the one-job protocol
+    options_.serving_workers = serving;
   }
-  // A serving worker stand-in (cloudgi-worker --serve's protocol): appends a line to
-  // <dir>/spawns when started, then runs `body` (which reads the jobs from stdin).
-  void UseServingScript(const std::string& body) {
-    const std::string path = (dir_ / "worker.sh").string();
-    std::ofstream(path) << "#!/bin/sh\necho s >> " << (dir_ / "spawns").string() << "\n"
-                        << body << "\n";
-    ::chmod(path.c_str(), 0755);
-    options_.worker_path = path;
-    options_.serving_workers = true;
-  }
+  void UseScriptWorker(const std::string& body) { UseScript("attempts", body, false); }
+  void UseServingScript(const std::string& body) { UseScript("spawns", body, true); }
   int Lines(const char* name) const {
     std::ifstream in(dir_ / name);
     int n = 0;

@@ -283,8 +283,13 @@ absl::StatusOr<v1::WorkerResult> JobRunner::Attempt(Job& job, const std::string&
       options_.serving_workers ? IsEndOfJobLine : nullptr);
   if (exit.job_ended) {
     ++worker.jobs;
-    PutBackStandby(std::move(worker));
-    if (std::optional<absl::Status> st = ParseErrorLine(exit.end_line)) return *st;
+    const std::optional<absl::Status> st = ParseErrorLine(exit.end_line);
+    // A job that failed on the device's side (not on its scene or its limits) may have left the
+    // warm device broken: that child is replaced.
+    const bool device_trouble = st && (absl::IsInternal(*st) || absl::IsUnavailable(*st) ||
+                                       absl::IsUnknown(*st) || absl::IsDataLoss(*st));
+    PutBackStandby(device_trouble ? Serving() : std::move(worker));
+    if (st) return *st;
   } else {
     worker = Serving();
     PutBackStandby(Serving());  // a new waiting child in its place

@@ -29,8 +29,9 @@ struct JobRunnerOptions {
   int64_t derived_cache_bytes = int64_t{2} << 30;  // the children's derived-data cache bound
   // Bake in serving worker children (cloudgi-worker --serve) that keep their Vulkan device and
   // compiled pipelines from job to job, and keep one such child waiting for the next job: a
-  // job then skips that set-up. A child is retired after kMaxJobsPerWorker jobs or half its
-  // CPU limit; one that crashes, is cancelled or times out is killed as before. false: a fresh
+  // job then skips that set-up. A child is retired after kMaxJobsPerWorker jobs, half its CPU
+  // limit, or a job that failed on its device's side (INTERNAL, UNAVAILABLE, UNKNOWN,
+  // DATA_LOSS); one that crashes, is cancelled or times out is killed as before. false: a fresh
   // child per job.
   bool serving_workers = true;
 };

@@ -280,6 +280,24 @@ TEST_F(BakeServiceTest, ServingWorkerErrorsKeepTheWorker) {
   EXPECT_EQ(Lines("spawns"), 1) << "one worker served both jobs";
 }
 
+// A serving worker whose job fails on its device's side is replaced: its warm device may be
+// broken. The error keeps its code and is not retried.
+TEST_F(BakeServiceTest, ServingWorkerWithDeviceTroubleIsReplaced) {
+  UseServingScript("while read job && read result; do echo x >> " + (dir_ / "attempts").string() +
+                   "; echo 'error UNAVAILABLE Vulkan device lost (test)'; done");
+  const std::string rev = StartWithQuad();
+  for (int i = 1; i <= 2; ++i) {
+    BakeRun run = Bake(Request(rev));
+    EXPECT_EQ(run.status.error_code(), grpc::StatusCode::UNAVAILABLE);
+    EXPECT_EQ(Attempts(), i);
+  }
+  // The replacement after the last job starts while the stream ends: give it a moment.
+  for (int i = 0; i < 100 && Lines("spawns") < 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(Lines("spawns"), 3) << "the first worker, and one after each failed job";
+}
+
 // The real worker serves jobs in turn on its warm device, and its results are those of a
 // worker started for the job alone.
 TEST_F(BakeServiceTest, RealServingWorkerBakesJobsInTurnOnAWarmDevice) {

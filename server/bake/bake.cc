@@ -2,8 +2,8 @@
 // shadow maps of every shadowed point/spot light and the tiled, CPU-cached maps of every
 // shadowed sun (once per bake), then [tiled: the coarse cloud, then per tile] per model (in scene
 // order) and per chunk of its super-sampled raster G-buffer -> [sun shadow masks] -> direct light
-// (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on one Vulkan context per
-// call.
+// (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on a Vulkan context of its
+// own or on a warm device's (WarmDevice: its passes, kernels and kept shadow maps).
 #include "server/bake/bake.h"
 
 #include <algorithm>

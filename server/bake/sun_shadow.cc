@@ -353,7 +353,6 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
     const auto it = casters.keys.find(id);
     return it == casters.keys.end() ? std::string() : it->second;
   };
-
   struct Block {
     int x0, y0, w, h;
     std::vector<std::string> over;
@@ -452,7 +451,6 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       }
     }
   }
-
   return absl::OkStatus();
 }
 

@@ -342,7 +342,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   }
   // A warm device's next bake takes the maps whose light and casters it shares (shadow_maps.h).
   if (device && (whole || spare)) {
-    passes.shadow.Keep(std::move(whole ? *whole : *spare), kKeptShadowMapBytes);
+    passes.shadow.Keep(std::move(whole ? *whole : *spare));
   }
   if (device) passes.sun.Keep(suns);
   for (const std::string& id : unshadowed) {

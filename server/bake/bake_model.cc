@@ -237,7 +237,9 @@ WarmDevice::~WarmDevice() = default;
 absl::StatusOr<WarmDevice> WarmDevice::Open() {
   ASSIGN_OR_RETURN(gpu::Context ctx, gpu::Context::Create());
   ASSIGN_OR_RETURN(Passes passes, CreatePasses(ctx));
-  passes.sun.KeepBlocks(kKeptSunBytes);  // bakes that follow each other share most sun blocks
+  // Bakes that follow each other share most shadow maps and sun blocks.
+  passes.shadow.KeepMaps(kKeptShadowMapBytes);
+  passes.sun.KeepBlocks(kKeptSunBytes);
   WarmDevice device(std::make_unique<State>(State{std::move(ctx), std::move(passes)}));
   RETURN_IF_ERROR(Bake(WarmUpInput(), nullptr, &device).status());
   return device;

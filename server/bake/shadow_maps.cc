@@ -306,12 +306,12 @@ std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<Mod
   return plans;
 }
 
-void ShadowMapPass::Keep(Maps maps, int64_t max_bytes) const {
+void ShadowMapPass::Keep(Maps maps) const {
   kept_.clear();
   int64_t bytes = 0;
   for (Map& map : maps.maps) {
     const int64_t b = int64_t{map.distance.width()} * map.distance.height() * 4;
-    if (map.key.empty() || map.distance.handle() == VK_NULL_HANDLE || bytes + b > max_bytes) {
+    if (map.key.empty() || map.distance.handle() == VK_NULL_HANDLE || bytes + b > keep_bytes_) {
       continue;
     }
     bytes += b;
@@ -329,7 +329,10 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ct
   std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget, only);
   for (ShadowPlan& plan : plans) {
     out.by_light[plan.light_id] = out.maps.size();
-    const std::string key = MapKey(scene.lights.at(plan.light_id), plan, casters);
+    // Keyed only for a pass that keeps maps: hashing every caster key of every map is not free
+    // in a tiled bake (each tile plans its lamps again).
+    const std::string key =
+        keep_bytes_ > 0 ? MapKey(scene.lights.at(plan.light_id), plan, casters) : std::string();
     out.maps.push_back({std::move(plan), gpu::Image(), key});
   }
   if (recycle) {  // take what matches, free the rest before rendering: one set of maps at a time

@@ -147,7 +147,7 @@ class ShadowMapPass {
     ShadowPlan plan;
     gpu::Image distance;  // R32_SFLOAT, (faces * res) x res, GENERAL after Render
     // The digest of what its texels depend on: the light, the plan and its casters' keys
-    // (CasterGeometry::keys); empty without keys.
+    // (CasterGeometry::keys); empty without keys or without KeepMaps.
     std::string key;
   };
   struct Maps {
@@ -170,10 +170,12 @@ class ShadowMapPass {
                               const std::set<std::string>* only = nullptr,
                               Maps* recycle = nullptr) const;
 
-  // Keeps the keyed maps of `maps`, in order, up to `max_bytes`, for the next bake on this
-  // pass (a warm device's bakes follow each other: an edit's next bake renders again only the
-  // maps whose light or casters changed). Replaces what was kept.
-  void Keep(Maps maps, int64_t max_bytes) const;
+  // After KeepMaps, Render keys its maps, and Keep holds the keyed maps of `maps`, in order, up
+  // to `max_bytes`, for the next bake on this pass (a warm device's bakes follow each other: an
+  // edit's next bake renders again only the maps whose light or casters changed). Keep replaces
+  // what was kept.
+  void KeepMaps(int64_t max_bytes) { keep_bytes_ = max_bytes; }
+  void Keep(Maps maps) const;
   int64_t kept_taken() const { return kept_taken_; }  // maps Render took from Keep, in all
 
  private:
@@ -182,6 +184,7 @@ class ShadowMapPass {
   gpu::ShaderModule fragment_;
   gpu::GraphicsPipeline pipeline_;
   // Maps of an earlier bake, by key (Keep). A cache: Render and Keep stay logically const.
+  int64_t keep_bytes_ = 0;
   mutable std::map<std::string, gpu::Image> kept_;
   mutable int64_t kept_taken_ = 0;
 };

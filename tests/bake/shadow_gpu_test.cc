@@ -366,17 +366,18 @@ TEST(ShadowTest, KeptMapsAreTakenWhileTheirCastersAreUnchanged) {
     }
     return all;
   };
+  pass->KeepMaps(kKeptShadowMapBytes);
   ShadowMapPass::Maps first = render(in, *pass);
   ASSERT_FALSE(first.maps.empty());
   ASSERT_FALSE(first.maps[0].key.empty());
   const VkImage image = first.maps[0].distance.handle();
   const std::vector<float> rendered = texels(first);
-  pass->Keep(std::move(first), kKeptShadowMapBytes);
+  pass->Keep(std::move(first));
   ShadowMapPass::Maps again = render(in, *pass);
   EXPECT_EQ(pass->kept_taken(), static_cast<int64_t>(again.maps.size()));
   EXPECT_EQ(again.maps[0].distance.handle(), image) << "the same image, not a copy";
   EXPECT_EQ(texels(again), rendered);
-  pass->Keep(std::move(again), kKeptShadowMapBytes);
+  pass->Keep(std::move(again));
 
   // Every caster of the bulb's map moves: nothing is taken, and the maps are those a pass
   // with nothing kept renders.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -75,7 +76,20 @@ class OutputFolder {
  public:
   OutputFolder(const ImportedScene& scene, const std::string& out_dir)
       : out_dir_(out_dir), old_(ReadManifest(out_dir)) {
-    if (old_.ok()) existing_ = VerifiedLightmaps(out_dir, *old_);
+    if (old_.ok()) {
+      // The request states what the manifest lists and the folder has a file for. The files are
+      // read back and checked against their digests meanwhile, while the server bakes: one that
+      // fails is fetched (Write) if the server reports it unchanged.
+      for (const ManifestEntry& e : old_->models) {
+        std::error_code ec;
+        if (IsOutputFile(e.file) && fs::is_regular_file(fs::path(out_dir) / e.file, ec)) {
+          claimed_[e.model_id] = e.digest;
+        }
+      }
+      verifying_ = std::async(std::launch::async, [out_dir, manifest = *old_] {
+        return VerifiedLightmaps(out_dir, manifest);
+      });
+    }
     std::vector<std::string> ids;
     for (const auto& [id, model] : scene.scene.models) ids.push_back(id);
     stems_ = AssignFileStems(ids);
@@ -86,15 +100,11 @@ class OutputFolder {
     for (const auto& [id, stem] : stems_) ids.insert(id);
     return ids;
   }
-  std::map<std::string, std::string> Known() const {
-    std::map<std::string, std::string> known;
-    for (const auto& [id, e] : existing_) known[id] = e.digest.hash;
-    return known;
-  }
-  // The revision whose bake the folder holds whole (every lightmap its manifest lists reads
-  // back with its digest), for BakeRequest.known_revision; empty otherwise.
+  std::map<std::string, std::string> Known() const { return claimed_; }
+  // The revision whose bake the folder holds whole (a file for every lightmap its manifest
+  // lists), for BakeRequest.known_revision; empty otherwise.
   std::string WholeRevision() const {
-    if (!old_.ok() || old_->revision.empty() || existing_.size() != old_->models.size()) return "";
+    if (!old_.ok() || old_->revision.empty() || claimed_.size() != old_->models.size()) return "";
     return old_->revision;
   }
   // An unchanged lightmap the folder does not hold as the server has it: `fetch` reads it.
@@ -105,27 +115,26 @@ class OutputFolder {
                      LightmapCollector& collector, const FetchFn& fetch, BakeResult& result);
 
  private:
-  absl::Status Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result);
+  // Enters the lightmap in `result`; one whose file must be (re)written goes on `writes`.
+  void Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result,
+             std::vector<std::pair<const Lightmap*, std::string>>& writes);
 
   std::string out_dir_;
   absl::StatusOr<Manifest> old_;
-  std::map<std::string, ExistingLightmap> existing_;
+  std::map<std::string, std::string> claimed_;  // model id -> digest hash: manifest + file
+  std::future<std::map<std::string, ExistingLightmap>> verifying_;
+  std::map<std::string, ExistingLightmap> existing_;  // verified, once Write has waited for it
   std::map<std::string, std::string> stems_;
 };
 
-absl::Status OutputFolder::Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result) {
+void OutputFolder::Store(const v1::LightmapReady& ready, Lightmap lm, BakeResult& result,
+                         std::vector<std::pair<const Lightmap*, std::string>>& writes) {
   const std::string& id = ready.model_id();
   const std::string file = LightmapFile(stems_.at(id));
   auto it = existing_.find(id);
   const bool same = it != existing_.end() && it->second.file == file &&
                     it->second.digest.hash == ready.digest().hash() &&
                     fs::exists(fs::path(out_dir_) / file);
-  if (same) {
-    result.files_kept += 1;
-  } else {
-    RETURN_IF_ERROR(WriteLightmapExrAtomically(lm, (fs::path(out_dir_) / file).string()));
-    result.files_written += 1;
-  }
   ManifestEntry& entry = result.manifest.models.emplace_back(
       ManifestEntry{id, file, lm.width, lm.height, ready.digest().hash()});
   if (ready.reused()) {  // empty: reused from the bake's base revision
@@ -134,15 +143,22 @@ absl::Status OutputFolder::Store(const v1::LightmapReady& ready, Lightmap lm, Ba
     entry.reuse_bound = ready.reuse_bound();
   }
   lm.model_id = id;
-  result.lightmaps[id] = std::move(lm);
-  return absl::OkStatus();
+  Lightmap& stored = result.lightmaps[id] = std::move(lm);
+  if (same) {
+    result.files_kept += 1;
+  } else {
+    writes.emplace_back(&stored, (fs::path(out_dir_) / file).string());
+    result.files_written += 1;
+  }
 }
 
 absl::Status OutputFolder::Write(const std::string& scene_id, const std::string& revision,
                                  LightmapCollector& collector, const FetchFn& fetch,
                                  BakeResult& result) {
+  if (verifying_.valid()) existing_ = verifying_.get();
   result.stats = collector.done().stats();
-  for (auto& [id, got] : collector.TakeReceived()) {  // by model id: the manifest's order
+  std::vector<std::pair<const Lightmap*, std::string>> writes;  // EXRs to (re)write
+  for (auto& [id, got] : collector.TakeReceived()) {            // by model id: the manifest's order
     // An unchanged lightmap is the verified file `known` came from, else (known_revision
     // vouched for a copy the folder lacks) read from the server's store.
     auto it = existing_.find(id);
@@ -152,10 +168,25 @@ absl::Status OutputFolder::Write(const std::string& scene_id, const std::string&
     } else if (it != existing_.end() && it->second.digest.hash == got.ready.digest().hash()) {
       lm = it->second.lightmap;
     } else {
-      ASSIGN_OR_RETURN(lm, fetch(got.ready));
+      // A notice that left its digest to the one we stated has no size: the manifest's width and
+      // height give it (the encoding's size is fixed by them).
+      v1::LightmapReady ready = got.ready;
+      if (ready.digest().size() == 0 && old_.ok()) {
+        for (const ManifestEntry& e : old_->models) {
+          if (e.model_id == id && e.digest == ready.digest().hash()) {
+            ready.mutable_digest()->set_size(EncodedLightmapBytes(e.width, e.height));
+          }
+        }
+      }
+      ASSIGN_OR_RETURN(lm, fetch(ready));
     }
-    RETURN_IF_ERROR(Store(got.ready, std::move(lm), result));
+    Store(got.ready, std::move(lm), result, writes);
   }
+  std::vector<absl::Status> written(writes.size());
+  ForEachInParallel(writes.size(), [&](size_t i) {
+    written[i] = WriteLightmapExrAtomically(*writes[i].first, writes[i].second);
+  });
+  for (const absl::Status& st : written) RETURN_IF_ERROR(st);
   Manifest& m = result.manifest;
   m.scene_id = scene_id;
   m.revision = revision;
@@ -171,8 +202,8 @@ absl::Status OutputFolder::Write(const std::string& scene_id, const std::string&
   for (const ManifestEntry& e : m.models) current.insert(e.file);
   if (old_.ok()) {
     for (const ManifestEntry& e : old_->models) {
-      const bool ours = e.file.rfind(absl::StrCat(kLightmapDir, "/"), 0) == 0 &&
-                        e.file.find("..") == std::string::npos;
+      const bool ours =
+          e.file.rfind(absl::StrCat(kLightmapDir, "/"), 0) == 0 && IsOutputFile(e.file);
       std::error_code ec;
       if (ours && current.count(e.file) == 0) fs::remove(fs::path(out_dir_) / e.file, ec);
     }

@@ -2,12 +2,16 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <system_error>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "common/image_files.h"
@@ -164,19 +168,41 @@ absl::StatusOr<Manifest> ReadManifest(const std::string& out_dir) {
 
 std::map<std::string, ExistingLightmap> VerifiedLightmaps(const std::string& out_dir,
                                                           const Manifest& manifest) {
-  std::map<std::string, ExistingLightmap> out;
-  for (const ManifestEntry& e : manifest.models) {
-    // Only files inside the output folder: the manifest is ours, but may have been edited.
-    const fs::path rel(e.file);
-    if (rel.is_absolute() || e.file.find("..") != std::string::npos) continue;
-    absl::StatusOr<Lightmap> lm = ReadLightmapExr((fs::path(out_dir) / rel).string());
-    if (!lm.ok()) continue;
+  // One slot per manifest entry, filled by the threads (each EXR is read and hashed alone).
+  std::vector<std::optional<ExistingLightmap>> found(manifest.models.size());
+  ForEachInParallel(manifest.models.size(), [&](size_t i) {
+    const ManifestEntry& e = manifest.models[i];
+    if (!IsOutputFile(e.file)) return;
+    absl::StatusOr<Lightmap> lm = ReadLightmapExr((fs::path(out_dir) / e.file).string());
+    if (!lm.ok()) return;
     lm->model_id = e.model_id;
     const Digest digest = LightmapDigest(*lm);
-    if (digest.hash != e.digest) continue;
-    out[e.model_id] = ExistingLightmap{e.file, *std::move(lm), digest};
+    if (digest.hash != e.digest) return;
+    found[i] = ExistingLightmap{e.file, *std::move(lm), digest};
+  });
+  std::map<std::string, ExistingLightmap> out;
+  for (size_t i = 0; i < found.size(); ++i) {
+    if (found[i]) out[manifest.models[i].model_id] = *std::move(found[i]);
   }
   return out;
+}
+
+bool IsOutputFile(const std::string& file) {
+  // The manifest is ours, but may have been edited: nothing outside the output folder.
+  return !file.empty() && !fs::path(file).is_absolute() && file.find("..") == std::string::npos;
+}
+
+void ForEachInParallel(size_t n, const std::function<void(size_t)>& fn) {
+  const size_t threads =
+      std::min<size_t>(n, std::clamp<size_t>(std::thread::hardware_concurrency(), 1, 8));
+  std::atomic<size_t> next{0};
+  const auto run = [&] {
+    for (size_t i = next++; i < n; i = next++) fn(i);
+  };
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(run);
+  run();
+  for (std::thread& t : pool) t.join();
 }
 
 }  // namespace cloudgi

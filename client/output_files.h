@@ -7,6 +7,7 @@
 #define CLOUDGI_CLIENT_OUTPUT_FILES_H_
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -77,9 +78,17 @@ struct ExistingLightmap {
 };
 
 // The manifest's lightmaps whose EXR reads back with the digest the manifest records, by model
-// id. Files that are missing, unreadable or edited are left out (they get re-sent).
+// id, read on several threads. Files that are missing, unreadable or edited are left out (they
+// get re-sent).
 std::map<std::string, ExistingLightmap> VerifiedLightmaps(const std::string& out_dir,
                                                           const Manifest& manifest);
+
+// Whether a manifest's `file` names a path inside the output folder (relative, no "..").
+bool IsOutputFile(const std::string& file);
+
+// Calls fn(0) .. fn(n - 1), each once, on up to hardware_concurrency() threads (at most 8); fn
+// must be safe to run concurrently for different indices.
+void ForEachInParallel(size_t n, const std::function<void(size_t)>& fn);
 
 }  // namespace cloudgi
 

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstring>
-
 #include <glm/gtc/packing.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -45,6 +44,11 @@ std::string EncodeLightmap(const Lightmap& lm) {
   return std::move(w).Take();
 }
 
+int64_t EncodedLightmapBytes(int width, int height) {
+  return static_cast<int64_t>(sizeof(kMagic) + 4 * sizeof(uint32_t)) +
+         int64_t{width} * height * 3 * static_cast<int64_t>(sizeof(uint16_t));
+}
+
 absl::StatusOr<Lightmap> DecodeLightmap(absl::string_view bytes, absl::string_view model_id) {
   ByteReader r(bytes);
   char magic[8];
@@ -59,8 +63,8 @@ absl::StatusOr<Lightmap> DecodeLightmap(absl::string_view bytes, absl::string_vi
   if (version != kVersion || channels != 3 || w == 0 || h == 0 || w > kMaxDim || h > kMaxDim ||
       r.remaining() != uint64_t{w} * h * 3 * 2) {
     return absl::InvalidArgumentError(
-        absl::StrCat("lightmap of ", model_id, ": bad header (version ", version, ", ", w, "x",
-                     h, "x", channels, ", ", r.remaining(), " payload bytes)"));
+        absl::StrCat("lightmap of ", model_id, ": bad header (version ", version, ", ", w, "x", h,
+                     "x", channels, ", ", r.remaining(), " payload bytes)"));
   }
   Lightmap lm{std::string(model_id), static_cast<int>(w), static_cast<int>(h), {}};
   lm.texels.resize(size_t{w} * h * 3);

@@ -11,13 +11,12 @@
 #define CLOUDGI_COMMON_LIGHTMAP_H_
 
 #include <cstdint>
+#include <glm/glm.hpp>
 #include <string>
-#include "absl/strings/string_view.h"
 #include <vector>
 
-#include <glm/glm.hpp>
-
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "common/digest.h"
 
 namespace cloudgi {
@@ -38,6 +37,8 @@ uint16_t FloatToHalf(float f);
 float HalfToFloat(uint16_t h);
 
 std::string EncodeLightmap(const Lightmap& lm);
+// The size of EncodeLightmap's bytes for a lightmap of width x height texels (its digest's size).
+int64_t EncodedLightmapBytes(int width, int height);
 absl::StatusOr<Lightmap> DecodeLightmap(absl::string_view bytes, absl::string_view model_id);
 inline Digest LightmapDigest(const Lightmap& lm) { return DigestOf(EncodeLightmap(lm)); }
 

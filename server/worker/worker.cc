@@ -185,6 +185,23 @@ std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, c
 
 namespace {
 
+absl::StatusOr<DerivedCache> OpenDerivedCache(const WorkerArgs& args) {
+  return DerivedCache::Open(absl::StrCat(args.store_dir, "/derived"),
+                            absl::StrCat(CLOUDGI_BAKER_VERSION, "+", CLOUDGI_BAKER_SOURCE_HASH),
+                            args.derived_cache_bytes);
+}
+
+// Trims the derived-data cache to its bound once a job is over (a serving worker: after its end
+// line, so no bake waits for the listing). Its trouble goes to stderr: progress lines now would
+// be read as the next job's.
+void TrimDerivedCache(const WorkerArgs& args) {
+  if (args.derived_cache_bytes <= 0) return;
+  absl::StatusOr<DerivedCache> cache = OpenDerivedCache(args);
+  absl::Status st = cache.status();
+  if (cache.ok()) st = cache->Trim().status();
+  if (!st.ok()) std::fprintf(stderr, "cloudgi-worker: %s\n", st.ToString().c_str());
+}
+
 // One job: the bake of args.job_file into args.result_file, on `device` when given (a serving
 // worker's job number `served`, from 1).
 absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
@@ -216,10 +233,7 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
   // result, so one that cannot be opened only costs renders.
   std::optional<DerivedCache> derived;
   if (args.derived_cache_bytes > 0) {
-    absl::StatusOr<DerivedCache> opened =
-        DerivedCache::Open(absl::StrCat(args.store_dir, "/derived"),
-                           absl::StrCat(CLOUDGI_BAKER_VERSION, "+", CLOUDGI_BAKER_SOURCE_HASH),
-                           args.derived_cache_bytes);
+    absl::StatusOr<DerivedCache> opened = OpenDerivedCache(args);
     if (opened.ok()) {
       derived.emplace(*std::move(opened));
       input.derived = &*derived;
@@ -239,9 +253,6 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
     report(1.0, "store",
            absl::StrCat("derived-data cache: ", derived->hits(), " shadow map blocks taken, ",
                         derived->misses(), " rendered"));
-    if (absl::StatusOr<int64_t> held = derived->Trim(); !held.ok()) {
-      report(1.0, "store", held.status().message());
-    }
   }
   // Every model in scene (id) order: the baked ones, and the base's entries of the reused ones.
   std::map<std::string, v1::WorkerLightmap> lightmaps;
@@ -287,7 +298,11 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
 }  // namespace
 
 absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_in) {
-  if (!args.serve) return RunJob(args, nullptr, 0, progress_out);
+  if (!args.serve) {
+    const absl::Status st = RunJob(args, nullptr, 0, progress_out);
+    TrimDerivedCache(args);
+    return st;
+  }
   // A device that fails to open here is opened again by each Bake(), which reports why.
   std::optional<WarmDevice> device;
   if (absl::StatusOr<WarmDevice> warm = WarmDevice::Open(); warm.ok()) {
@@ -303,6 +318,7 @@ absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_
     const absl::Status st = RunJob(args, device ? &*device : nullptr, served, progress_out);
     std::fputs(FormatEndOfJobLine(st).c_str(), progress_out);
     std::fflush(progress_out);
+    TrimDerivedCache(args);
     malloc_trim(0);  // give the job's memory back before waiting for the next
   }
 }

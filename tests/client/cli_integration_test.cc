@@ -165,6 +165,46 @@ TEST_F(EmbeddedBakeTest, RerunWithoutChangesKeepsEveryFile) {
   EXPECT_NE(again.out.find("0 entities sent"), std::string::npos) << again.out;
 }
 
+// The client states the lightmaps its manifest lists before it has read them back (it checks
+// them while the server bakes): a file edited since, or cut short, is reported unchanged by the
+// server, read from it and rewritten; a deleted one is not stated and comes in the stream. The
+// untouched files keep their bytes and mtimes.
+TEST_F(EmbeddedBakeTest, EditedAndMissingFilesAreRestored) {
+  ASSERT_EQ(first_->exit_code, 0) << first_->err;
+  const fs::path damaged = *root_ / "damaged";
+  fs::copy(*root_ / "out", damaged, fs::copy_options::recursive);
+  OutputCheck before;
+  CheckOutput(damaged, 32, before);
+  ASSERT_GE(before.digests.size(), 3u);
+  const nlohmann::json j = nlohmann::json::parse(Slurp(damaged / "lightmaps.json"));
+  const fs::path edited = damaged / j["models"][0]["file"].get<std::string>();
+  const fs::path cut = damaged / j["models"][1]["file"].get<std::string>();
+  const fs::path gone = damaged / j["models"][2]["file"].get<std::string>();
+  {  // a valid EXR of other texels: only its digest tells
+    absl::StatusOr<Lightmap> lm = ReadLightmapExr(edited.string());
+    ASSERT_TRUE(lm.ok()) << lm.status();
+    lm->Set(0, 0, lm->At(0, 0) + glm::vec3(1.0f));
+    ASSERT_TRUE(WriteLightmapExr(*lm, edited.string()).ok());
+  }
+  fs::resize_file(cut, fs::file_size(cut) / 2);
+  fs::remove(gone);
+  const RunResult again = RunCloudgi({"bake", CornellBox().string(), "-o", damaged.string(),
+                                      "--store", (*root_ / "store").string(), "--resolution", "32"},
+                                     *root_);
+  ASSERT_EQ(again.exit_code, 0) << again.out << again.err;
+  EXPECT_NE(again.out.find("files: 3 written, 4 kept"), std::string::npos) << again.out;
+  OutputCheck after;
+  CheckOutput(damaged, 32, after);
+  EXPECT_EQ(after.digests, before.digests);
+  const std::set<std::string> rewritten = {j["models"][0]["id"], j["models"][1]["id"],
+                                           j["models"][2]["id"]};
+  for (const auto& [id, when] : before.mtimes) {
+    if (!rewritten.count(id)) {
+      EXPECT_EQ(after.mtimes.at(id), when) << id;
+    }
+  }
+}
+
 // The output folder names the revision it holds (known_revision), but holds it at other
 // settings than the bake asked now: the server's bake of that revision at these settings has
 // other digests, so the client reads those lightmaps (ReadBlob) instead of keeping its files.

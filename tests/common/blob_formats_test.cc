@@ -62,6 +62,7 @@ TEST(LightmapTest, CanonicalRoundTripAndClamp) {
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->texels, lm.texels);
   EXPECT_EQ(LightmapDigest(*back), LightmapDigest(lm));
+  EXPECT_EQ(LightmapDigest(lm).size, EncodedLightmapBytes(lm.width, lm.height));
   EXPECT_FALSE(DecodeLightmap("garbage", "m").ok());
 }
 

@@ -34,9 +34,21 @@ absl::StatusOr<std::string> ReadBlobFor(const Cas& cas, const Digest& d, int64_t
   return bytes;
 }
 
-absl::Status LoadTexture(const Cas& cas, const Digest& d, absl::string_view what,
-                         BakeInput* input) {
+// Moves `memo`'s entry for `hash` (if any) into `to`; true when it did.
+template <typename T>
+bool TakeFrom(std::map<std::string, T>* memo, const std::string& hash,
+              std::map<std::string, T>& to) {
+  if (memo == nullptr) return false;
+  auto node = memo->extract(hash);
+  if (node.empty()) return false;
+  to.insert(std::move(node));
+  return true;
+}
+
+absl::Status LoadTexture(const Cas& cas, const Digest& d, absl::string_view what, BakeInput* input,
+                         BlobMemo* memo) {
   if (d.empty() || input->textures.count(d.hash)) return absl::OkStatus();
+  if (TakeFrom(memo ? &memo->textures : nullptr, d.hash, input->textures)) return absl::OkStatus();
   ASSIGN_OR_RETURN(std::string bytes, ReadBlobFor(cas, d, kMaxTextureBlobBytes, what));
   ASSIGN_OR_RETURN(Image8 image, DecodeTexture(bytes, what));
   input->textures.emplace(d.hash, std::move(image));
@@ -79,13 +91,33 @@ absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv) {
   return args;
 }
 
-absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job) {
+int64_t BlobMemo::Bytes() const {
+  int64_t bytes = 0;
+  const auto add = [&bytes](const auto& v) {
+    bytes += static_cast<int64_t>(v.size() * sizeof(v[0]));
+  };
+  for (const auto& [hash, m] : meshes) {
+    add(m.positions), add(m.normals), add(m.uv0), add(m.uv1), add(m.indices), add(m.primitives);
+  }
+  for (const auto& [hash, t] : textures) add(t.rgba);
+  for (const auto& [hash, lm] : lightmaps) add(lm.texels);
+  if (record) {
+    for (const auto& [id, m] : record->models) {
+      add(m.surfels), add(m.hidden), add(m.indirect), add(m.drift);
+      for (const std::vector<glm::vec3>& b : m.radiosity) add(b);
+    }
+  }
+  return bytes;
+}
+
+absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job, BlobMemo* memo) {
   BakeInput input;
   std::vector<v1::Entity> entities(job.entities().begin(), job.entities().end());
   ASSIGN_OR_RETURN(input.scene, EntitiesToScene(entities));
   ASSIGN_OR_RETURN(input.settings, FromProto(job.settings()));
   for (const auto& [id, model] : input.scene.models) {
     if (input.meshes.count(model.mesh.hash)) continue;
+    if (TakeFrom(memo ? &memo->meshes : nullptr, model.mesh.hash, input.meshes)) continue;
     const std::string what = absl::StrCat("model '", id, "' mesh '", model.name, "'");
     ASSIGN_OR_RETURN(std::string bytes, ReadBlobFor(cas, model.mesh, kMaxMeshBlobBytes, what));
     ASSIGN_OR_RETURN(MeshData mesh, DecodeMesh(bytes, what));
@@ -93,9 +125,11 @@ absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job
   }
   for (const auto& [id, mat] : input.scene.materials) {
     RETURN_IF_ERROR(LoadTexture(cas, mat.base_color_texture,
-                                absl::StrCat("material '", id, "' base_color_texture"), &input));
+                                absl::StrCat("material '", id, "' base_color_texture"), &input,
+                                memo));
     RETURN_IF_ERROR(LoadTexture(cas, mat.emissive_texture,
-                                absl::StrCat("material '", id, "' emissive_texture"), &input));
+                                absl::StrCat("material '", id, "' emissive_texture"), &input,
+                                memo));
   }
   return input;
 }
@@ -144,7 +178,7 @@ SceneChanges DiffRevisions(const std::vector<v1::Entity>& before, const Scene& b
 }
 
 std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, const Scene& scene,
-                                     std::string* why) {
+                                     std::string* why, BlobMemo* memo) {
   if (!job.has_base()) return std::nullopt;
   const v1::WorkerBase& b = job.base();
   const std::vector<v1::Entity> before(b.entities().begin(), b.entities().end());
@@ -153,9 +187,14 @@ std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, c
     *why = absl::StrCat("base revision ", b.revision(), ": ", before_scene.status().message());
     return std::nullopt;
   }
-  absl::StatusOr<std::string> bytes = cas.ReadAll(b.result().record().hash(), kMaxJobFileBytes);
-  absl::StatusOr<BakeRecord> record =
-      bytes.ok() ? DecodeBakeRecord(*bytes) : absl::StatusOr<BakeRecord>(bytes.status());
+  absl::StatusOr<BakeRecord> record;
+  if (memo && memo->record && memo->record_hash == b.result().record().hash()) {
+    record = *std::move(memo->record);
+    memo->record.reset();
+  } else {
+    absl::StatusOr<std::string> bytes = cas.ReadAll(b.result().record().hash(), kMaxJobFileBytes);
+    record = bytes.ok() ? DecodeBakeRecord(*bytes) : absl::StatusOr<BakeRecord>(bytes.status());
+  }
   if (!record.ok()) {
     *why = absl::StrCat("bake record of revision ", b.revision(), ": ", record.status().message());
     return std::nullopt;
@@ -171,10 +210,18 @@ std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, c
   for (const v1::WorkerLightmap& lm : b.result().lightmaps()) {
     digests[lm.model_id()] = FromProto(lm.digest());
   }
-  base.lightmap = [&cas, digests](const std::string& id) -> absl::StatusOr<Lightmap> {
+  const std::map<std::string, Lightmap>* held = memo ? &memo->lightmaps : nullptr;
+  base.lightmap = [&cas, digests, held](const std::string& id) -> absl::StatusOr<Lightmap> {
     auto it = digests.find(id);
     if (it == digests.end()) {
       return absl::NotFoundError(absl::StrCat("model '", id, "': no lightmap in the base bake"));
+    }
+    if (held) {
+      if (auto h = held->find(it->second.hash); h != held->end()) {
+        Lightmap lm = h->second;
+        lm.model_id = id;
+        return lm;
+      }
     }
     const std::string what = absl::StrCat("model '", id, "' base lightmap");
     ASSIGN_OR_RETURN(std::string blob, ReadBlobFor(cas, it->second, kMaxMeshBlobBytes, what));
@@ -204,8 +251,9 @@ void TrimDerivedCache(const WorkerArgs& args) {
 
 // One job: the bake of args.job_file into args.result_file, on `device` when given (a serving
 // worker's job number `served`, from 1).
-absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
-                    std::FILE* progress_out) {
+// `memo` (may be null): the last job's decoded blobs, replaced by this job's when it succeeds.
+absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std::FILE* progress_out,
+                    BlobMemo* memo) {
   const auto start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(std::unique_ptr<Cas> cas, Cas::Open(args.store_dir));
   ASSIGN_OR_RETURN(std::string job_bytes, ReadFile(args.job_file, kMaxJobFileBytes));
@@ -224,9 +272,9 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
                       served > 0 ? absl::StrCat(" (serving worker, job ", served,
                                                 device ? ", warm device)" : ", no warm device)")
                                  : ""));
-  ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(*cas, job));
+  ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(*cas, job, memo));
   std::string why;
-  const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why);
+  const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why, memo);
   if (!why.empty()) report(0.0, "load", absl::StrCat("full bake: ", why));
   input.base = base ? &*base : nullptr;
   // Shadow maps of earlier bakes, salted with this build: a derived-data cache never decides a
@@ -256,17 +304,20 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
   }
   // Every model in scene (id) order: the baked ones, and the base's entries of the reused ones.
   std::map<std::string, v1::WorkerLightmap> lightmaps;
-  for (const Lightmap& lm : output.lightmaps) {
+  BlobMemo next;  // this job's, for the next
+  for (Lightmap& lm : output.lightmaps) {
     ASSIGN_OR_RETURN(Digest d, cas->Put(EncodeLightmap(lm)));
     v1::WorkerLightmap& out = lightmaps[lm.model_id];
     out.set_model_id(lm.model_id);
     *out.mutable_digest() = ToProto(d);
     out.set_width(lm.width);
     out.set_height(lm.height);
+    if (memo) next.lightmaps[d.hash] = std::move(lm);  // after its last use here
   }
   for (const ReusedLightmap& r : output.reused) {
     for (const v1::WorkerLightmap& lm : job.base().result().lightmaps()) {
       if (lm.model_id() != r.model_id) continue;
+      if (memo) TakeFrom(&memo->lightmaps, lm.digest().hash(), next.lightmaps);
       v1::WorkerLightmap& out = lightmaps[r.model_id];
       out = lm;
       out.set_reused(true);
@@ -292,14 +343,22 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served,
   result.set_texels(output.texels);
   result.set_bake_seconds(
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  return WriteFileAtomic(args.result_file, DeterministicBytes(result));
+  RETURN_IF_ERROR(WriteFileAtomic(args.result_file, DeterministicBytes(result)));
+  if (memo) {
+    next.meshes = std::move(input.meshes);
+    next.textures = std::move(input.textures);
+    next.record_hash = record.hash;
+    next.record = std::move(output.record);
+    *memo = next.Bytes() <= kBlobMemoBytes ? std::move(next) : BlobMemo();
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
 
 absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_in) {
   if (!args.serve) {
-    const absl::Status st = RunJob(args, nullptr, 0, progress_out);
+    const absl::Status st = RunJob(args, nullptr, 0, progress_out, nullptr);
     TrimDerivedCache(args);
     return st;
   }
@@ -308,6 +367,7 @@ absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_
   if (absl::StatusOr<WarmDevice> warm = WarmDevice::Open(); warm.ok()) {
     device.emplace(*std::move(warm));
   }
+  BlobMemo memo;
   for (int served = 1;; ++served) {
     for (std::string* path : {&args.job_file, &args.result_file}) {
       char line[4096];
@@ -315,7 +375,7 @@ absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_
       *path = line;
       while (!path->empty() && (path->back() == '\n' || path->back() == '\r')) path->pop_back();
     }
-    const absl::Status st = RunJob(args, device ? &*device : nullptr, served, progress_out);
+    const absl::Status st = RunJob(args, device ? &*device : nullptr, served, progress_out, &memo);
     std::fputs(FormatEndOfJobLine(st).c_str(), progress_out);
     std::fflush(progress_out);
     TrimDerivedCache(args);

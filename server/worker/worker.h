@@ -5,7 +5,9 @@
 #ifndef CLOUDGI_SERVER_WORKER_WORKER_H_
 #define CLOUDGI_SERVER_WORKER_WORKER_H_
 
+#include <cstdint>
 #include <cstdio>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,7 +15,11 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "cloudgi/v1/worker.pb.h"
+#include "common/image_io.h"
+#include "common/lightmap.h"
+#include "common/mesh_blob.h"
 #include "server/bake/bake.h"
+#include "server/bake/bake_record.h"
 #include "server/store/cas.h"
 
 namespace cloudgi {
@@ -33,8 +39,25 @@ struct WorkerArgs {
 // INVALID_ARGUMENT on anything else.
 absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv);
 
-// Loads every mesh and texture the scene references (errors name the model/material).
-absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job);
+// What a serving worker keeps of its last job for the next, decoded and by digest hash: a digest
+// names its bytes, so an entry is exactly what reading and decoding the blob again would give.
+// The next job takes the entries it names (LoadBakeInput, LoadBakeBase); RunWorker then keeps
+// that job's, up to kBlobMemoBytes.
+struct BlobMemo {
+  std::map<std::string, MeshData> meshes;
+  std::map<std::string, Image8> textures;
+  std::map<std::string, Lightmap> lightmaps;  // by the digest of their canonical bytes
+  std::string record_hash;                    // the digest of `record`'s encoding
+  std::optional<BakeRecord> record;
+
+  int64_t Bytes() const;
+};
+inline constexpr int64_t kBlobMemoBytes = int64_t{256} << 20;
+
+// Loads every mesh and texture the scene references (errors name the model/material), taking
+// those `memo` (may be null) holds out of it.
+absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job,
+                                        BlobMemo* memo = nullptr);
 
 // The entities that differ between two revisions, for an incremental bake: a material's edit
 // counts as an edit of every model that uses it in either revision.
@@ -43,8 +66,10 @@ SceneChanges DiffRevisions(const std::vector<v1::Entity>& before, const Scene& b
 
 // The job's base as the baker needs it; nullopt (a full bake, with the reason in `*why`) when
 // its revision or record cannot be read.
+// `memo` (may be null): the record is taken out of it when it is the base's, and its lightmaps
+// are read from it first (it must then outlive the BakeBase).
 std::optional<BakeBase> LoadBakeBase(const Cas& cas, const v1::WorkerJob& job, const Scene& scene,
-                                     std::string* why);
+                                     std::string* why, BlobMemo* memo = nullptr);
 
 // Runs the whole job; the result file exists only when this returns OK. A serving worker runs
 // the jobs `job_in` names until EOF, each ended by a line on `progress_out`, and returns OK.

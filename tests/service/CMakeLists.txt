@@ -14,3 +14,5 @@ target_compile_definitions(bake_service_test PRIVATE
 add_dependencies(bake_service_test cloudgi-worker)
 cloudgi_test(derived_cache_test LABELS unit SOURCES derived_cache_test.cc
              LIBS cloudgi_derived_cache)
+cloudgi_test(worker_memo_test LABELS unit SOURCES worker_memo_test.cc
+             LIBS cloudgi_worker_lib cloudgi_service)

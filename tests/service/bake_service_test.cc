@@ -330,6 +330,62 @@ TEST_F(BakeServiceTest, RealServingWorkerBakesJobsInTurnOnAWarmDevice) {
   }
 }
 
+// A serving worker keeps its last job's meshes, bake record and lightmaps (BlobMemo) for the
+// next job: an incremental bake on it gives the bits a worker started for that job alone gives,
+// the seam to the reused neighbour (read from the memo) included.
+TEST_F(BakeServiceTest, AServingWorkersMemoChangesNoBit) {
+  std::map<std::string, std::string> bytes[2];
+  for (const bool serving : {true, false}) {
+    server_.reset();
+    std::filesystem::remove_all(options_.store_dir);
+    options_.serving_workers = serving;
+    server_ = testing::TestServer::Start(options_);
+    blobs_ = v1::BlobService::NewStub(server_->channel());
+    bake_ = v1::BakeService::NewStub(server_->channel());
+    auto scenes = v1::SceneService::NewStub(server_->channel());
+    const std::string mesh = EncodeMesh(testing::QuadMesh());
+    ASSERT_TRUE(testing::UploadBlob(*blobs_, mesh).ok());
+    // Two quads that share the edge x = 1, each under its own lamp, neither reaching the other.
+    Scene scene = testing::QuadScene(DigestOf(mesh), glm::vec3(0, 1, 0), kI);
+    scene.lights["Bulb"].range = 1.2f;
+    Model far = scene.models["Quad"];
+    far.id = "Far";
+    far.world = glm::translate(glm::mat4(1.0f), glm::vec3(2, 0, 0));
+    scene.models[far.id] = far;
+    Light far_bulb = scene.lights["Bulb"];
+    far_bulb.id = "FarBulb";
+    far_bulb.position = glm::vec3(2, 1, 0);
+    scene.lights[far_bulb.id] = far_bulb;
+    const auto apply = [&](const v1::ScenePatch& patch) {
+      grpc::ClientContext ctx;
+      v1::ApplyPatchResponse resp;
+      const grpc::Status st = scenes->ApplyPatch(&ctx, patch, &resp);
+      EXPECT_TRUE(st.ok()) << st.error_message();
+      return resp.revision();
+    };
+    const std::string r0 = apply(testing::FullPatch("room", "", scene));
+    BakeRun first = Bake(Request(r0));
+    ASSERT_TRUE(first.status.ok()) << first.status.error_message();
+    scene.lights["FarBulb"].position = glm::vec3(2.2f, 1, 0);
+    v1::ScenePatch patch = testing::FullPatch("room", r0, scene);
+    patch.clear_upserts();
+    for (v1::Entity& e : SceneToEntities(scene)) {
+      if (e.has_light() && e.light().id() == "FarBulb") *patch.add_upserts() = e;
+    }
+    BakeRun second = Bake(Request(apply(patch)));
+    ASSERT_TRUE(second.status.ok()) << second.status.error_message();
+    const v1::BakeStats& stats = second.done->stats();
+    EXPECT_EQ(stats.worker_job(), serving ? 2 : 0);
+    EXPECT_EQ(stats.models_rebaked(), 1);
+    EXPECT_TRUE(second.ready["Quad"].reused());
+    bytes[serving ? 0 : 1] = {{"Quad0", first.bytes["Quad"]},
+                              {"Far0", first.bytes["Far"]},
+                              {"Far1", second.bytes["Far"]}};
+  }
+  EXPECT_EQ(bytes[0], bytes[1]);
+  EXPECT_NE(bytes[0]["Far0"], bytes[0]["Far1"]);
+}
+
 // The real worker on lavapipe: one quad under a point light at height 1.
 TEST_F(BakeServiceTest, RealBakeIsVerifiedCachedAndSkipsKnownLightmaps) {
   const glm::vec3 light(0.3f, 1.0f, -0.2f);

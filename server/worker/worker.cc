@@ -18,6 +18,8 @@ namespace cloudgi {
 namespace {
 
 constexpr int64_t kMaxJobFileBytes = 256ll << 20;
+// What a serving worker keeps of the heap its last job freed (see RunWorker).
+constexpr int64_t kKeptFreeHeapBytes = 256ll << 20;
 constexpr int64_t kMaxMeshBlobBytes = 2ll << 30;
 constexpr int64_t kMaxTextureBlobBytes = 256ll << 20;
 
@@ -379,7 +381,9 @@ absl::Status RunWorker(WorkerArgs args, std::FILE* progress_out, std::FILE* job_
     std::fputs(FormatEndOfJobLine(st).c_str(), progress_out);
     std::fflush(progress_out);
     TrimDerivedCache(args);
-    malloc_trim(0);  // give the job's memory back before waiting for the next
+    // The heap the job freed stays for the next one up to kKeptFreeHeapBytes: given back, it
+    // would be faulted in again page by page (a large share of a small incremental bake).
+    if (static_cast<int64_t>(mallinfo2().fordblks) > kKeptFreeHeapBytes) malloc_trim(0);
   }
 }
 

@@ -113,6 +113,45 @@ class BakeServiceTest : public ::testing::Test {
     req.mutable_settings()->set_resolution(16);
     return req;
   }
+  // Starts the server and returns (not yet applied) two quads: "Quad" at the origin under
+  // "Bulb" at height 1, and "Far" `far_x` along x under "FarBulb"; both lamps reach `range`.
+  Scene StartWithTwoQuads(float far_x, float range) {
+    server_ = testing::TestServer::Start(options_);
+    blobs_ = v1::BlobService::NewStub(server_->channel());
+    bake_ = v1::BakeService::NewStub(server_->channel());
+    scenes_ = v1::SceneService::NewStub(server_->channel());
+    const std::string mesh = EncodeMesh(testing::QuadMesh());
+    EXPECT_TRUE(testing::UploadBlob(*blobs_, mesh).ok());
+    Scene scene = testing::QuadScene(DigestOf(mesh), glm::vec3(0, 1, 0), kI);
+    scene.lights["Bulb"].range = range;
+    Model far = scene.models["Quad"];
+    far.id = "Far";
+    far.world = glm::translate(glm::mat4(1.0f), glm::vec3(far_x, 0, 0));
+    scene.models[far.id] = far;
+    Light far_bulb = scene.lights["Bulb"];
+    far_bulb.id = "FarBulb";
+    far_bulb.position = glm::vec3(far_x, 1, 0);
+    scene.lights[far_bulb.id] = far_bulb;
+    return scene;
+  }
+  // Applies `patch`; returns the new revision.
+  std::string Apply(const v1::ScenePatch& patch) {
+    grpc::ClientContext ctx;
+    v1::ApplyPatchResponse resp;
+    const grpc::Status st = scenes_->ApplyPatch(&ctx, patch, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.revision();
+  }
+  // A patch on `base` that upserts only `scene`'s light `id`.
+  static v1::ScenePatch LightPatch(const std::string& base, const Scene& scene,
+                                   const std::string& id) {
+    v1::ScenePatch patch = testing::FullPatch("room", base, scene);
+    patch.clear_upserts();
+    for (v1::Entity& e : SceneToEntities(scene)) {
+      if (e.has_light() && e.light().id() == id) *patch.add_upserts() = e;
+    }
+    return patch;
+  }
   BakeRun Bake(const v1::BakeRequest& req) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
@@ -133,6 +172,7 @@ class BakeServiceTest : public ::testing::Test {
   std::unique_ptr<testing::TestServer> server_;
   std::unique_ptr<v1::BlobService::Stub> blobs_;
   std::unique_ptr<v1::BakeService::Stub> bake_;
+  std::unique_ptr<v1::SceneService::Stub> scenes_;
 };
 
 TEST_F(BakeServiceTest, CrashingWorkerFailsTheJobAndTheServerKeepsServing) {
@@ -339,40 +379,13 @@ TEST_F(BakeServiceTest, AServingWorkersMemoChangesNoBit) {
     server_.reset();
     std::filesystem::remove_all(options_.store_dir);
     options_.serving_workers = serving;
-    server_ = testing::TestServer::Start(options_);
-    blobs_ = v1::BlobService::NewStub(server_->channel());
-    bake_ = v1::BakeService::NewStub(server_->channel());
-    auto scenes = v1::SceneService::NewStub(server_->channel());
-    const std::string mesh = EncodeMesh(testing::QuadMesh());
-    ASSERT_TRUE(testing::UploadBlob(*blobs_, mesh).ok());
     // Two quads that share the edge x = 1, each under its own lamp, neither reaching the other.
-    Scene scene = testing::QuadScene(DigestOf(mesh), glm::vec3(0, 1, 0), kI);
-    scene.lights["Bulb"].range = 1.2f;
-    Model far = scene.models["Quad"];
-    far.id = "Far";
-    far.world = glm::translate(glm::mat4(1.0f), glm::vec3(2, 0, 0));
-    scene.models[far.id] = far;
-    Light far_bulb = scene.lights["Bulb"];
-    far_bulb.id = "FarBulb";
-    far_bulb.position = glm::vec3(2, 1, 0);
-    scene.lights[far_bulb.id] = far_bulb;
-    const auto apply = [&](const v1::ScenePatch& patch) {
-      grpc::ClientContext ctx;
-      v1::ApplyPatchResponse resp;
-      const grpc::Status st = scenes->ApplyPatch(&ctx, patch, &resp);
-      EXPECT_TRUE(st.ok()) << st.error_message();
-      return resp.revision();
-    };
-    const std::string r0 = apply(testing::FullPatch("room", "", scene));
+    Scene scene = StartWithTwoQuads(2.0f, 1.2f);
+    const std::string r0 = Apply(testing::FullPatch("room", "", scene));
     BakeRun first = Bake(Request(r0));
     ASSERT_TRUE(first.status.ok()) << first.status.error_message();
     scene.lights["FarBulb"].position = glm::vec3(2.2f, 1, 0);
-    v1::ScenePatch patch = testing::FullPatch("room", r0, scene);
-    patch.clear_upserts();
-    for (v1::Entity& e : SceneToEntities(scene)) {
-      if (e.has_light() && e.light().id() == "FarBulb") *patch.add_upserts() = e;
-    }
-    BakeRun second = Bake(Request(apply(patch)));
+    BakeRun second = Bake(Request(Apply(LightPatch(r0, scene, "FarBulb"))));
     ASSERT_TRUE(second.status.ok()) << second.status.error_message();
     const v1::BakeStats& stats = second.done->stats();
     EXPECT_EQ(stats.worker_job(), serving ? 2 : 0);
@@ -450,42 +463,15 @@ TEST_F(BakeServiceTest, RealBakeIsVerifiedCachedAndSkipsKnownLightmaps) {
 // Two quads 20 m apart, each under its own lamp of 3 m range: moving one lamp re-bakes its quad
 // and reuses the other's lightmap (issue 6), with both action keys and known_revision at work.
 TEST_F(BakeServiceTest, AnEditRebakesIncrementallyFromTheParentRevisionsBake) {
-  server_ = testing::TestServer::Start(options_);
-  blobs_ = v1::BlobService::NewStub(server_->channel());
-  bake_ = v1::BakeService::NewStub(server_->channel());
-  auto scenes = v1::SceneService::NewStub(server_->channel());
-  const std::string mesh = EncodeMesh(testing::QuadMesh());
-  ASSERT_TRUE(testing::UploadBlob(*blobs_, mesh).ok());
-  Scene scene = testing::QuadScene(DigestOf(mesh), glm::vec3(0, 1, 0), kI);
-  scene.lights["Bulb"].range = 3;
-  Model far = scene.models["Quad"];
-  far.id = "Far";
-  far.world = glm::translate(glm::mat4(1.0f), glm::vec3(20, 0, 0));
-  scene.models[far.id] = far;
-  Light far_bulb = scene.lights["Bulb"];
-  far_bulb.id = "FarBulb";
-  far_bulb.position = glm::vec3(20, 1, 0);
-  scene.lights[far_bulb.id] = far_bulb;
-  const auto apply = [&](const v1::ScenePatch& patch) {
-    grpc::ClientContext ctx;
-    v1::ApplyPatchResponse resp;
-    const grpc::Status st = scenes->ApplyPatch(&ctx, patch, &resp);
-    EXPECT_TRUE(st.ok()) << st.error_message();
-    return resp.revision();
-  };
-  const std::string r0 = apply(testing::FullPatch("room", "", scene));
+  Scene scene = StartWithTwoQuads(20.0f, 3.0f);
+  const std::string r0 = Apply(testing::FullPatch("room", "", scene));
   BakeRun first = Bake(Request(r0));
   ASSERT_TRUE(first.status.ok()) << first.status.error_message();
   ASSERT_EQ(first.ready.size(), 2u);
   EXPECT_EQ(first.done->stats().models_reused(), 0);
 
   scene.lights["FarBulb"].position = glm::vec3(20.5f, 1, 0);
-  v1::ScenePatch patch = testing::FullPatch("room", r0, scene);
-  patch.clear_upserts();
-  for (v1::Entity& e : SceneToEntities(scene)) {
-    if (e.has_light() && e.light().id() == "FarBulb") *patch.add_upserts() = e;
-  }
-  const std::string r1 = apply(patch);
+  const std::string r1 = Apply(LightPatch(r0, scene, "FarBulb"));
   BakeRun second = Bake(Request(r1));
   ASSERT_TRUE(second.status.ok()) << second.status.error_message();
   EXPECT_EQ(second.done->stats().base_revision(), r0);

@@ -62,30 +62,17 @@ struct Part {
   uint32_t full_at = 0;            // the first receiver whose cut did not fit, else end
 };
 
-// The element buffer, made once per context at the binding limit and kept for every gather
-// after (host memory on lavapipe: only the pages batches write become resident, and they stay so
-// rather than being faulted in again by each gather).
-struct ElementBuffer {
-  mutable gpu::Buffer buffer;  // written by one gather at a time (a context bakes one job)
-};
-
 // Buffers reused by every batch (sized for kBatch receivers), so batches after the first
 // neither allocate nor fault in fresh pages.
 struct BatchBuffers {
-  gpu::Buffer frames, ranges, cells, out;
-  gpu::Buffer* elements = nullptr;
+  gpu::Buffer frames, ranges, elements, cells, out;
 };
 
+// The element buffer is made once at the binding limit (host memory on lavapipe: only the pages
+// a batch writes become resident) and reused by every batch.
 absl::Status EnsureElements(const gpu::Context& ctx, BatchBuffers* bb) {
-  if (bb->elements != nullptr) return absl::OkStatus();
-  ASSIGN_OR_RETURN(
-      const ElementBuffer* e,
-      ctx.Cached<ElementBuffer>("gather elements", [&]() -> absl::StatusOr<ElementBuffer> {
-        ASSIGN_OR_RETURN(gpu::Buffer b,
-                         StorageBuffer(ctx, kMaxBatchElements * 3 * sizeof(glm::vec4)));
-        return ElementBuffer{std::move(b)};
-      }));
-  bb->elements = &e->buffer;
+  if (bb->elements.handle() != VK_NULL_HANDLE) return absl::OkStatus();
+  ASSIGN_OR_RETURN(bb->elements, StorageBuffer(ctx, kMaxBatchElements * 3 * sizeof(glm::vec4)));
   return absl::OkStatus();
 }
 
@@ -162,9 +149,9 @@ absl::StatusOr<Batch> CollectBatch(const gpu::Context& ctx, const gather::Setup&
   RETURN_IF_ERROR(EnsureElements(ctx, bb));
   const uint32_t n = std::min<uint32_t>(kBatch, uint32_t(receivers.size()) - begin);
   const uint32_t threads = std::clamp(std::thread::hardware_concurrency(), 1u, std::min(8u, n));
-  std::vector<Part> parts = CollectParts(s, sorted, receivers, begin, n, threads, bb->elements);
+  std::vector<Part> parts = CollectParts(s, sorted, receivers, begin, n, threads, &bb->elements);
   if (parts[0].full_at == begin && threads > 1) {  // retry it alone, with the whole binding
-    parts = CollectParts(s, sorted, receivers, begin, 1, 1, bb->elements);
+    parts = CollectParts(s, sorted, receivers, begin, 1, 1, &bb->elements);
   }
   if (parts[0].full_at == begin) {
     return absl::ResourceExhaustedError(
@@ -204,8 +191,8 @@ absl::Status RasterBatch(const gpu::Context& ctx, const Kernels& k, const gpu::B
   for (uint32_t i = 0; i < rounds; ++i) {
     const struct { uint32_t cells, first, budget; } push{cells, i * budget, budget};
     RETURN_IF_ERROR(rec.Dispatch(k.round,
-                                 {bb->elements, &bb->ranges, &bb->frames, &dirs, &bb->cells}, &push,
-                                 sizeof(push), n));
+                                 {&bb->elements, &bb->ranges, &bb->frames, &dirs, &bb->cells},
+                                 &push, sizeof(push), n));
   }
   struct {
     glm::vec3 sky;

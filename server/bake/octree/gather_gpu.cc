@@ -30,8 +30,11 @@ constexpr uint32_t kBatch = 1024;
 // Ray–disk tests per invocation per round (cells it owns × elements): lavapipe cuts every
 // invocation's loops at 65,535 iterations.
 constexpr uint32_t kTestsPerRound = 32768;
-// Elements of one batch: 3 vec4 each must fit one 128 MiB storage binding.
-constexpr size_t kMaxBatchElements = (size_t{128} << 20) / (3 * sizeof(glm::vec4));
+// Elements of one batch, 3 vec4 each: 16 MiB, well within one 128 MiB storage binding. A batch
+// ends at the first receiver whose cut does not fit, so this bounds the gather's memory whatever
+// the cuts' sizes (kBatch receivers of ~1,600-element cuts, as the 1 km² city's coarse gather
+// has, would take ~80 MB).
+constexpr size_t kMaxBatchElements = (size_t{16} << 20) / (3 * sizeof(glm::vec4));
 
 struct GpuFrame {
   glm::vec4 origin, normal, tangent, bitangent;
@@ -68,7 +71,7 @@ struct BatchBuffers {
   gpu::Buffer frames, ranges, elements, cells, out;
 };
 
-// The element buffer is made once at the binding limit (host memory on lavapipe: only the pages
+// The element buffer is made once at kMaxBatchElements (host memory on lavapipe: only the pages
 // a batch writes become resident) and reused by every batch.
 absl::Status EnsureElements(const gpu::Context& ctx, BatchBuffers* bb) {
   if (bb->elements.handle() != VK_NULL_HANDLE) return absl::OkStatus();

@@ -3,7 +3,9 @@
 //
 // Each case runs in a fresh child process (this binary re-executed with --child), so the peak
 // RSS it reports (getrusage ru_maxrss, the whole process incl. the in-process Vulkan driver) is
-// that case's alone and no case warms caches for the next.
+// that case's alone and no case warms caches for the next. With two or more sides the smallest
+// is baked once more after the others; its "per_texel_us" is the mean of both runs
+// ("per_texel_us_runs", "wall_s_runs"), the summary's ratio uses that mean.
 //
 //   bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N]
 //               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] [--quick]
@@ -409,6 +411,27 @@ int Main(int argc, char** argv) {
     }
     if (c.contains("vulkan_device")) doc["machine"]["vulkan_device"] = c["vulkan_device"];
     cases.push_back(std::move(c));
+  }
+  // The machine's speed drifts by up to a third within an hour, and the smallest world bakes
+  // for seconds before the largest bakes for minutes: it is baked once more after them, and its
+  // per-texel cost is the mean of both runs (both kept), so a drift between the first and the
+  // last case moves the ratio less.
+  if (ok && cases.size() >= 2) {
+    size_t lo = 0;
+    for (size_t i = 1; i < cases.size(); ++i) {
+      if (cases[i]["area_m2"].get<double>() < cases[lo]["area_m2"].get<double>()) lo = i;
+    }
+    const float side = cases[lo]["side_m"].get<float>();
+    std::fprintf(stderr, "bench_tiles: %g m x %g m city again ...\n", side, side);
+    const json again = RunChild(f, side);
+    if (!again.contains("error")) {
+      json& c = cases[lo];
+      const double first = c["per_texel_us"].get<double>();
+      const double second = again["per_texel_us"].get<double>();
+      c["per_texel_us_runs"] = {first, second};
+      c["wall_s_runs"] = {c["wall_s"], again["wall_s"]};
+      c["per_texel_us"] = 0.5 * (first + second);
+    }
   }
   doc["summary"] = Summary(cases);
   doc["cases"] = std::move(cases);

@@ -31,6 +31,13 @@ constexpr float kInsideBackFraction = 0.5f;
 // single disks are hit or missed by the 16² cell rays, where an aggregate spreads their power
 // over a disk the cells sample well.
 constexpr float kBakeMaxSolidAngle = 0.1f;
+// m: from here on a mixed-normal node within the cut's solid angle is one disk whichever way it
+// faces (GatherOptions::far_distance). Nearer, it must be seen from outside a closed surface:
+// from inside a room its disk's rim lets through what the walls hide. Beyond a room's size that
+// no longer holds, and in a city the nodes mixing ground, walls and roofs failed the closed-surface
+// test out to hundreds of metres: the 1 km² city's cuts were 1,630 disks per receiver, 970 with
+// this (docs/indirect.md).
+constexpr float kFarAggregateDistance = 32.0f;
 
 // E at every surfel from E at the coarse receivers `coarse` (indices into set.surfels, those
 // found inside closed geometry left out): their own values, the rest K-nearest interpolated as
@@ -95,6 +102,7 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   GatherOptions options;
   options.sky_radiance = input.scene.environment.sky_radiance;
   options.max_solid_angle = kBakeMaxSolidAngle;
+  options.far_distance = kFarAggregateDistance;
   if (fixed) {  // the cut as the fine surfels ask for it, not the coarse cloud (gather.h)
     for (const Surfel& sf : surfels) options.pad_area = std::max(options.pad_area, sf.area);
   }

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "gather_test_util.h"
+#include "server/bake/octree/gather_internal.h"
 
 namespace cloudgi {
 namespace {
@@ -136,6 +137,102 @@ TEST(GatherCpuTest, MatchesMonteCarloInAColouredRoom) {
   }
   std::printf("relative RMS error vs Monte Carlo: %.4f\n", std::sqrt(err2 / ref2));
   EXPECT_LT(std::sqrt(err2 / ref2), 0.05) << "relative RMS error over " << rx.size();
+}
+
+// Closed boxes ("buildings", outward normals, each face its own colour) on a ground square, at
+// 30–70 m from receivers near the origin: the distant clutter GatherOptions::far_distance lets
+// aggregate whichever way its nodes face.
+std::vector<Surfel> Street() {
+  std::vector<Surfel> s;
+  AddQuad(&s, glm::vec3(0.0f), glm::vec3(160, 0, 0), glm::vec3(0, 0, 160), glm::vec3(0, 1, 0), 80,
+          glm::vec3(0.3f, 0.25f, 0.2f));
+  const glm::vec3 lows[] = {{30, 0, -8}, {-45, 0, 20}, {10, 0, 50}, {-20, 0, -60}, {55, 0, 40}};
+  for (size_t k = 0; k < std::size(lows); ++k) {
+    const float side = 10.0f + 2.0f * float(k);
+    std::vector<Surfel> box = BoxRoom(lows[k], side, 10, glm::vec3(0.0f));
+    for (Surfel& b : box) {
+      b.normal = -b.normal;
+      b.radiosity =
+          glm::vec3(0.6f + 0.3f * b.normal.x, 0.5f + 0.4f * b.normal.y, 0.4f + 0.3f * b.normal.z);
+    }
+    s.insert(s.end(), box.begin(), box.end());
+  }
+  return s;
+}
+
+size_t CutSize(const std::vector<Surfel>& surfels, const Receiver& r, const GatherOptions& o) {
+  absl::StatusOr<Octree> tree = BuildOctreeCpu(surfels, BoundsOf(surfels, {r}));
+  EXPECT_TRUE(tree.ok()) << tree.status();
+  absl::StatusOr<gather::Setup> setup = gather::MakeSetup(*tree, surfels, {r}, o);
+  EXPECT_TRUE(setup.ok()) << setup.status();
+  std::vector<gather::Element> cut;
+  gather::CollectCut(*setup, gather::SortedSurfels(*tree, surfels), gather::MakeFrame(r, 0, *setup),
+                     &cut);
+  return cut.size();
+}
+
+TEST(GatherCpuTest, FarDistanceCutsLessAndStillMatchesMonteCarloInAStreet) {
+  const std::vector<Surfel> s = Street();
+  std::vector<Receiver> rx;
+  for (int i = 0; i < 12; ++i) {
+    const float a = 0.5f * float(i);
+    rx.push_back({glm::vec3(4.0f * std::cos(a), 0.0f, 4.0f * std::sin(a)), glm::vec3(0, 1, 0)});
+  }
+  rx.push_back({glm::vec3(0, 2, 0), glm::vec3(1, 0, 0)});
+  rx.push_back({glm::vec3(0, 2, 0), glm::normalize(glm::vec3(-1, 1, 1))});
+  GatherOptions o;
+  o.sky_radiance = glm::vec3(1.0f);
+  o.max_solid_angle = 0.1f;  // as the bake
+  GatherOptions far = o;
+  far.far_distance = 32.0f;
+  absl::StatusOr<std::vector<glm::vec3>> mc = GatherIrradianceMonteCarlo(s, rx, o, 2048, 3);
+  ASSERT_TRUE(mc.ok()) << mc.status();
+  for (const GatherOptions& opt : {o, far}) {
+    const std::vector<glm::vec3> got = Gather(s, rx, opt);
+    double err2 = 0.0, ref2 = 0.0, sum = 0.0, ref = 0.0;
+    for (size_t i = 0; i < rx.size(); ++i) {
+      const glm::vec3 d = got[i] - (*mc)[i];
+      err2 += glm::dot(d, d), ref2 += glm::dot((*mc)[i], (*mc)[i]);
+      sum += got[i].x + got[i].y + got[i].z, ref += (*mc)[i].x + (*mc)[i].y + (*mc)[i].z;
+    }
+    std::printf("far_distance %.0f m: relative RMS error vs Monte Carlo %.4f, mean %.4f\n",
+                opt.far_distance, std::sqrt(err2 / ref2), sum / ref);
+    EXPECT_LT(std::sqrt(err2 / ref2), 0.03) << "far_distance " << opt.far_distance;
+    EXPECT_NEAR(sum / ref, 1.0, 0.01) << "far_distance " << opt.far_distance;
+  }
+  size_t strict = 0, relaxed = 0;
+  for (const Receiver& r : rx) strict += CutSize(s, r, o), relaxed += CutSize(s, r, far);
+  std::printf("cut: %zu disks per receiver, %zu with far_distance\n", strict / rx.size(),
+              relaxed / rx.size());
+  EXPECT_LT(relaxed * 10, strict * 8);  // at least 20 % fewer
+}
+
+TEST(GatherCpuTest, FarDistanceLeaksNoMoreSkyIntoALargeHall) {
+  // Black walls 96 m apart, receivers ~40 m from every wall: the walls' edges and corners are
+  // mixed-normal nodes seen from inside (an open shell's side), which far_distance lets
+  // aggregate. The strict cut's disks leave ~0.4 % of the sky through here already.
+  const std::vector<Surfel> hall = BoxRoom(glm::vec3(0.0f), 96.0f, 48, glm::vec3(0.0f));
+  const std::vector<Receiver> rx = RandomReceivers(40, glm::vec3(40.0f), glm::vec3(56.0f), 5);
+  GatherOptions o;
+  o.sky_radiance = glm::vec3(1000.0f);
+  o.max_solid_angle = 0.1f;
+  GatherOptions far = o;
+  far.far_distance = 32.0f;
+  const std::vector<glm::vec3> strict = Gather(hall, rx, o), relaxed = Gather(hall, rx, far);
+  const float sky = kPi * 1000.0f;
+  // Leaks are single cells of the 16 × 16 micro-buffer (1/256 of the sky each) through gaps
+  // between disks; count them.
+  const float cell = sky / 256.0f;
+  int leaks_strict = 0, leaks = 0, worst = 0;
+  for (size_t i = 0; i < rx.size(); ++i) {
+    leaks_strict += int(std::lround(strict[i].x / cell));
+    const int n = int(std::lround(relaxed[i].x / cell));
+    leaks += n, worst = std::max(worst, n);
+  }
+  std::printf("sky cells leaked over %zu receivers: %d, %d with far_distance (at most %d in one)\n",
+              rx.size(), leaks_strict, leaks, worst);
+  EXPECT_LE(worst, 1);
+  EXPECT_LE(leaks, leaks_strict + 2);
 }
 
 TEST(GatherCpuTest, BadInputNamesTheItem) {

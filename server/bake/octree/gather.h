@@ -30,6 +30,10 @@ struct GatherOptions {
   // A node whose bounding sphere (positions padded by the largest disk radius) subtends less than
   // this solid angle (π R² / d², sr) is used as one SH disk; nearer nodes descend.
   float max_solid_angle = 0.03f;
+  // > 0: from this distance (m, receiver to node centre) on, a node of spread normals within
+  // max_solid_angle is one disk whichever way it faces (ClassifyNode: nearer, it must also be
+  // seen from outside a closed surface, or subtend 1/8 of the limit). 0: never.
+  float far_distance = 0.0f;
   // Disk radius = disk_factor · sqrt(area / π). sqrt(π/2) ≈ 1.2533 is the least that covers a
   // square grid of surfels without holes; 1.3 leaves a margin (docs/indirect.md).
   float disk_factor = 1.3f;

@@ -35,6 +35,12 @@ constexpr uint32_t kTestsPerRound = 32768;
 // the cuts' sizes (kBatch receivers of ~1,600-element cuts, as the 1 km² city's coarse gather
 // has, would take ~80 MB).
 constexpr size_t kMaxBatchElements = (size_t{16} << 20) / (3 * sizeof(glm::vec4));
+// The share of kMaxBatchElements a batch asks for, at the mean cut size so far: one receiver's
+// cut may be twice the mean, and a thread's share overflowing ends the batch early.
+constexpr double kBatchFill = 0.7;
+// Receivers of the first batch, before any cut size is known: their cuts fit kMaxBatchElements
+// up to ~2,700 disks each.
+constexpr uint32_t kFirstBatch = 128;
 
 struct GpuFrame {
   glm::vec4 origin, normal, tangent, bitangent;
@@ -83,6 +89,7 @@ absl::Status EnsureElements(const gpu::Context& ctx, BatchBuffers* bb) {
 // (element k of receiver begin + i's cut is elements[3 * (ranges[i].x + k) ..]).
 struct Batch {
   uint32_t begin = 0, end = 0, max_count = 0;
+  size_t elements = 0;  // in all its receivers' cuts
 };
 
 // Threads write disjoint ranges of the persistently mapped element buffer.
@@ -143,14 +150,14 @@ std::vector<Part> CollectParts(const gather::Setup& s, const std::vector<Surfel>
   return parts;
 }
 
-// Collects the cuts of up to kBatch receivers from `begin` on (on every core: lavapipe idles
+// Collects the cuts of up to `most` receivers from `begin` on (on every core: lavapipe idles
 // meanwhile), as many as fit kMaxBatchElements.
 absl::StatusOr<Batch> CollectBatch(const gpu::Context& ctx, const gather::Setup& s,
                                    const std::vector<Surfel>& sorted,
                                    const std::vector<Receiver>& receivers, uint32_t begin,
-                                   BatchBuffers* bb) {
+                                   uint32_t most, BatchBuffers* bb) {
   RETURN_IF_ERROR(EnsureElements(ctx, bb));
-  const uint32_t n = std::min<uint32_t>(kBatch, uint32_t(receivers.size()) - begin);
+  const uint32_t n = std::min<uint32_t>(most, uint32_t(receivers.size()) - begin);
   const uint32_t threads = std::clamp(std::thread::hardware_concurrency(), 1u, std::min(8u, n));
   std::vector<Part> parts = CollectParts(s, sorted, receivers, begin, n, threads, &bb->elements);
   if (parts[0].full_at == begin && threads > 1) {  // retry it alone, with the whole binding
@@ -172,6 +179,7 @@ absl::StatusOr<Batch> CollectBatch(const gpu::Context& ctx, const gather::Setup&
       frames.push_back(ToGpu(gather::MakeFrame(receivers[b.end], b.end, s)));
       ranges.push_back(part.ranges[i]);
       b.max_count = std::max(b.max_count, part.ranges[i].y);
+      b.elements += part.ranges[i].y;
     }
     if (part.full_at < part.end) break;
   }
@@ -237,8 +245,20 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx,
   ASSIGN_OR_RETURN(bb.ranges, StorageBuffer(ctx, batch * sizeof(glm::uvec2)));
   ASSIGN_OR_RETURN(bb.cells, StorageBuffer(ctx, batch * s.cells * sizeof(glm::vec4)));
   ASSIGN_OR_RETURN(bb.out, StorageBuffer(ctx, batch * sizeof(glm::vec4)));
+  size_t gathered = 0, elements = 0;  // receivers batched so far and their cuts' elements
   for (uint32_t begin = 0; begin < receivers.size();) {
-    ASSIGN_OR_RETURN(const Batch b, CollectBatch(ctx, s, sorted, receivers, begin, &bb));
+    // A batch stops at the first thread whose share overflows, and the later threads' cuts are
+    // collected again in the next batch: so ask for as many receivers as the cuts so far say
+    // fit, with room for the spread of cut sizes.
+    uint32_t most = kFirstBatch;
+    if (gathered > 0 && elements > 0) {
+      most = uint32_t(std::clamp<double>(
+          kBatchFill * double(kMaxBatchElements) * double(gathered) / double(elements), 1.0,
+          double(kBatch)));
+    }
+    ASSIGN_OR_RETURN(const Batch b, CollectBatch(ctx, s, sorted, receivers, begin, most, &bb));
+    gathered += b.end - b.begin;
+    elements += b.elements;
     RETURN_IF_ERROR(RasterBatch(ctx, k, dirs, b, s, options, &bb, &out, back_fraction));
     begin = b.end;
   }

@@ -27,6 +27,7 @@ struct Setup {
   float pad = 0.0f;     // the largest surfel disk radius, m: pads node bounds
   float offset = 0.0f;  // origin offset along the normal, m
   float max_solid_angle = 0.0f;
+  float far_d2 = 0.0f;  // GatherOptions::far_distance², m²; 0 = never
   // The tree the gather walks: `tree.nodes` with every chain of single-child inner nodes
   // replaced by its last node (the same surfels, so the same cut, in ~1/3 of the visits on
   // sparse surfaces), in breadth-first order, root first; inner nodes' children are

@@ -40,6 +40,10 @@ absl::Status ValidateOptions(const GatherOptions& o) {
     return absl::InvalidArgumentError(
         absl::StrCat("gather option disk_factor = ", o.disk_factor, ": must be in [1, 4]"));
   }
+  if (!(o.far_distance >= 0.0f && std::isfinite(o.far_distance))) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("gather option far_distance = ", o.far_distance, ": must be finite and >= 0"));
+  }
   if (!(o.pad_area >= 0.0f && std::isfinite(o.pad_area))) {
     return absl::InvalidArgumentError(
         absl::StrCat("gather option pad_area = ", o.pad_area, ": must be finite and >= 0"));
@@ -139,6 +143,7 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   s.patterns = options.jitter ? kJitterPatterns : 1;
   s.disk_factor = options.disk_factor;
   s.max_solid_angle = options.max_solid_angle;
+  s.far_d2 = options.far_distance * options.far_distance;
   float max_area = 0.0f;
   for (const Surfel& sf : surfels) max_area = std::max(max_area, sf.area);
   if (options.pad_area > 0.0f) max_area = std::min(max_area, options.pad_area);
@@ -204,7 +209,7 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s) 
   if (d2 <= r2) return NodeAction::kDescend;
   if (kPi * r2 < s.max_solid_angle * kIncoherentShrink * d2) return NodeAction::kAggregate;
   if (kPi * r2 >= s.max_solid_angle * d2) return NodeAction::kDescend;
-  if (Coherent(node)) return NodeAction::kAggregate;
+  if (Coherent(node) || (s.far_d2 > 0.0f && d2 >= s.far_d2)) return NodeAction::kAggregate;
   // Nodes whose normals spread (edges, corners, clutter) become disks facing the receiver, whose
   // outline is only roughly their silhouette: rays near the rim see what lies behind the node.
   // Seen from the open side of a shell (a room's corner from inside: nearly no back faces),

@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <map>
+#include <thread>
 #include <tuple>
 #include <unordered_map>
 #include <utility>
@@ -358,7 +360,7 @@ std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vec
   project(r);
   p = r;
   double rr = Dot(r, r);
-  const double stop = 1e-14 * rr;  // residual 1e-7 of the start: far below half precision
+  const double stop = 1e-10 * rr;  // residual 1e-5 of the start: below half precision
   constexpr int kMaxIterations = 2000;
   for (int it = 0; it < kMaxIterations && rr > stop && rr > 0; ++it) {
     ApplyNormal(sys, mu, p, ap);
@@ -378,40 +380,106 @@ std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vec
   return d;
 }
 
+// The system's connected components (unknowns joined by a shared row), each renumbered in the
+// order its unknowns first appear, so a component's system is the same whatever else the scene
+// holds. The seams of a world are thousands of small independent groups (a building's faces, a
+// street's kerb): solved as one, every CG iteration would sweep them all for as long as the
+// slowest needs (the 1 km² city's stitch grew faster than its texels).
+std::vector<SeamSystem> Components(const SeamSystem& sys) {
+  const size_t n = sys.vars.size();
+  std::vector<int> parent(n);
+  for (size_t i = 0; i < n; ++i) parent[i] = static_cast<int>(i);
+  const auto find = [&parent](int v) {
+    while (parent[static_cast<size_t>(v)] != v) {
+      v = parent[static_cast<size_t>(v)] =
+          parent[static_cast<size_t>(parent[static_cast<size_t>(v)])];
+    }
+    return v;
+  };
+  const size_t rows = sys.row_start.size() - 1;
+  for (size_t r = 0; r < rows; ++r) {
+    for (size_t e = sys.row_start[r] + 1; e < sys.row_start[r + 1]; ++e) {
+      const int a = find(sys.entries[sys.row_start[r]].first), b = find(sys.entries[e].first);
+      if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  }
+  std::vector<SeamSystem> out;
+  std::vector<int> part(n, -1), local(n, -1);  // by root: component; by unknown: its number there
+  for (size_t r = 0; r < rows; ++r) {
+    if (sys.row_start[r] == sys.row_start[r + 1]) continue;
+    const size_t root = static_cast<size_t>(find(sys.entries[sys.row_start[r]].first));
+    if (part[root] < 0) part[root] = static_cast<int>(out.size()), out.emplace_back();
+    SeamSystem& c = out[static_cast<size_t>(part[root])];
+    c.row_start.push_back(c.entries.size());
+    for (size_t e = sys.row_start[r]; e < sys.row_start[r + 1]; ++e) {
+      const size_t v = static_cast<size_t>(sys.entries[e].first);
+      if (local[v] < 0) local[v] = static_cast<int>(c.vars.size()), c.vars.push_back(sys.vars[v]);
+      c.entries.emplace_back(local[v], sys.entries[e].second);
+    }
+  }
+  for (SeamSystem& c : out) c.row_start.push_back(c.entries.size());
+  return out;
+}
+
 }  // namespace
 
 void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
                  const std::vector<bool>* fixed) {
   const SeamSystem sys = BuildSystem(seams, lightmaps);
-  const size_t n = sys.vars.size();
-  if (n == 0) return;
-  std::vector<bool> held(n, false);
-  for (size_t i = 0; fixed && i < n; ++i) {
-    held[i] = sys.vars[i].first < fixed->size() && (*fixed)[sys.vars[i].first];
-  }
-  // mu relative to the mean diagonal of C^T C: small enough that the seams close to well under
-  // 1%, large enough to keep the system well conditioned and texels near their baked values.
-  std::vector<double> diag(n, 0.0);
-  for (const auto& [v, w] : sys.entries) diag[v] += w * w;
-  double mean_diag = 0;
-  for (double v : diag) mean_diag += v;
-  const double mu = 1e-4 * mean_diag / static_cast<double>(n);
-  std::vector<glm::vec3> result(n);
-  for (int c = 0; c < 3; ++c) {
-    std::vector<double> x0(n);
-    for (size_t i = 0; i < n; ++i) {
-      const Lightmap& lm = lightmaps[sys.vars[i].first];
-      const int t = sys.vars[i].second;
-      x0[i] = lm.At(t % lm.width, t / lm.width)[c];
+  if (sys.vars.empty()) return;
+  const auto is_fixed = [&](size_t model) {
+    return fixed && model < fixed->size() && (*fixed)[model];
+  };
+  // Components are solved on every core, each into its own results (deterministic whatever
+  // the threads' order), then written back in order.
+  const std::vector<SeamSystem> parts = Components(sys);
+  std::vector<std::vector<glm::vec3>> results(parts.size());
+  std::vector<std::vector<bool>> held(parts.size());
+  std::atomic<size_t> next{0};
+  const auto solve = [&] {
+    for (size_t j = next++; j < parts.size(); j = next++) {
+      const SeamSystem& c = parts[j];
+      const size_t m = c.vars.size();
+      held[j].assign(m, false);
+      bool any_free = false;
+      for (size_t i = 0; i < m; ++i)
+        held[j][i] = is_fixed(c.vars[i].first), any_free |= !held[j][i];
+      if (!any_free) continue;  // an incremental bake's reused models only: nothing may move
+      results[j].resize(m);
+      // mu relative to the mean diagonal of the component's C^T C: small enough that the seams
+      // close to well under 1%, large enough to keep the system well conditioned and texels
+      // near their baked values. Per component, so a group of seams closes the same whatever
+      // else the scene holds.
+      double mean_diag = 0;
+      for (const auto& [v, w] : c.entries) mean_diag += w * w;
+      const double mu = 1e-4 * mean_diag / static_cast<double>(m);
+      for (int k = 0; k < 3; ++k) {
+        std::vector<double> x0(m);
+        for (size_t i = 0; i < m; ++i) {
+          const Lightmap& lm = lightmaps[c.vars[i].first];
+          const int t = c.vars[i].second;
+          x0[i] = lm.At(t % lm.width, t / lm.width)[k];
+        }
+        const std::vector<double> d = SolveChange(c, mu, x0, held[j]);
+        for (size_t i = 0; i < m; ++i) {
+          results[j][i][k] = static_cast<float>(std::max(0.0, x0[i] + d[i]));
+        }
+      }
     }
-    const std::vector<double> d = SolveChange(sys, mu, x0, held);
-    for (size_t i = 0; i < n; ++i) result[i][c] = static_cast<float>(std::max(0.0, x0[i] + d[i]));
-  }
-  for (size_t i = 0; i < n; ++i) {
-    if (held[i]) continue;  // exact bits, not a half-float round trip
-    Lightmap& lm = lightmaps[sys.vars[i].first];
-    const int t = sys.vars[i].second;
-    lm.Set(t % lm.width, t / lm.width, result[i]);
+  };
+  const size_t threads =
+      std::min<size_t>({parts.size(), std::max(1u, std::thread::hardware_concurrency()), 8});
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(solve);
+  solve();
+  for (std::thread& t : pool) t.join();
+  for (size_t j = 0; j < parts.size(); ++j) {
+    for (size_t i = 0; i < results[j].size(); ++i) {
+      if (held[j][i]) continue;  // exact bits, not a half-float round trip
+      Lightmap& lm = lightmaps[parts[j].vars[i].first];
+      const int t = parts[j].vars[i].second;
+      lm.Set(t % lm.width, t / lm.width, results[j][i]);
+    }
   }
 }
 

@@ -148,6 +148,32 @@ TEST(SeamStitchTest, PaintedModelsAgreeAfterStitching) {
   EXPECT_LT(after.mean_abs_diff, 0.01 * after.mean_value);
 }
 
+TEST(SeamStitchTest, SeparateGroupsCloseAsTheyWouldAlone) {
+  // Two pairs of touching models 100 m apart: StitchSeams solves each group of seams on its own
+  // (seams.cc, Components), so each pair's texels are the bits the pair gets baked alone.
+  const auto pair = [](float x) {
+    return std::pair{Patch{{x - 5, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}},
+                     Patch{{x, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}}};
+  };
+  const auto [a0, a1] = pair(0.0f);
+  const auto [b0, b1] = pair(100.0f);
+  const std::vector<SeamEdge> both =
+      FindSeams(SceneOf({MeshOf({a0}), MeshOf({a1}), MeshOf({b0}), MeshOf({b1})}));
+  std::vector<Lightmap> all = {Paint({a0}, "m0"), Paint({a1}, "m1"), Paint({b0}, "m2"),
+                               Paint({b1}, "m3")};
+  const std::vector<Lightmap> painted = all;
+  StitchSeams(both, all);
+  for (int g = 0; g < 2; ++g) {
+    const auto [p0, p1] = g == 0 ? std::pair{a0, a1} : std::pair{b0, b1};
+    std::vector<Lightmap> alone = {painted[2 * g], painted[2 * g + 1]};
+    StitchSeams(FindSeams(SceneOf({MeshOf({p0}), MeshOf({p1})})), alone);
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_NE(alone[k].texels, painted[2 * g + k].texels) << "group " << g;  // it stitched
+      EXPECT_EQ(alone[k].texels, all[2 * g + k].texels) << "group " << g << ", model " << k;
+    }
+  }
+}
+
 TEST(SeamStitchTest, ManyIslandsWithCornersAgreeQuickly) {
   // A 16 m floor of 1 m tiles, each its own island, scattered over a 16 x 16 UV grid (a fixed
   // permutation), so every tile border is a seam and four islands meet at each inner corner.

@@ -4,11 +4,9 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <glm/gtc/matrix_inverse.hpp>
 #include <map>
-#include <thread>
 #include <tuple>
 #include <unordered_map>
 #include <utility>
@@ -16,10 +14,14 @@
 namespace cloudgi {
 namespace {
 
+// m: the side of FindSeams' regions (square columns over x and z).
+constexpr double kSeamRegion = 128.0;
+
 // A TEXCOORD_1 border edge of one triangle, in world space.
 struct BorderEdge {
   size_t model;
   uint32_t triangle;
+  uint32_t ordinal;    // among its model's border edges, in the order they are found
   glm::dvec3 p0, p1;   // world positions (m)
   glm::vec2 uv0, uv1;  // TEXCOORD_1 at p0, p1
   glm::dvec3 n0, n1;   // unit world shading normals at p0, p1
@@ -54,6 +56,7 @@ double ModelTolerance(const MeshData& mesh, const glm::mat4& world, double relat
 void AppendBorderEdges(size_t index, const Model& model, const MeshData& mesh, double relative,
                        std::vector<BorderEdge>* out) {
   if (mesh.uv1.empty()) return;
+  const size_t first = out->size();
   const size_t triangles = mesh.indices.size() / 3;
   std::map<UvEdgeKey, int> uses;
   for (size_t t = 0; t < triangles; ++t) {
@@ -78,7 +81,8 @@ void AppendBorderEdges(size_t index, const Model& model, const MeshData& mesh, d
       const glm::vec2 uv0 = mesh.uv1[i0], uv1 = mesh.uv1[i1];
       if (uses[KeyOf(uv0, uv1)] != 1 || !InUnitSquare(uv0) || !InUnitSquare(uv1)) continue;
       BorderEdge e{
-          index, static_cast<uint32_t>(t), p[k], p[(k + 1) % 3], uv0, uv1, {}, {}, {}, tol, {}, {}};
+          index, static_cast<uint32_t>(t), 0, p[k], p[(k + 1) % 3], uv0, uv1, {}, {}, {}, tol, {},
+          {}};
       const glm::dvec3 n_face = glm::normalize(world_face);
       e.n0 = mesh.normals.empty() ? n_face : normal_matrix * glm::dvec3(mesh.normals[i0]);
       e.n1 = mesh.normals.empty() ? n_face : normal_matrix * glm::dvec3(mesh.normals[i1]);
@@ -94,57 +98,78 @@ void AppendBorderEdges(size_t index, const Model& model, const MeshData& mesh, d
       e.inward = glm::normalize(inward);
       e.lo = glm::min(e.p0, e.p1) - glm::dvec3(tol);
       e.hi = glm::max(e.p0, e.p1) + glm::dvec3(tol);
+      e.ordinal = static_cast<uint32_t>(out->size() - first);
       out->push_back(e);
     }
   }
 }
 
-// Candidate pairs (i < j, sorted, unique) of border edges whose bounding boxes share a cell of
-// a uniform grid. Edges spanning too many cells are paired with every edge instead.
-std::vector<std::pair<uint32_t, uint32_t>> CandidatePairs(const std::vector<BorderEdge>& edges) {
-  std::vector<std::pair<uint32_t, uint32_t>> pairs;
-  if (edges.size() < 2) return pairs;
+// Calls match(i, j) once for every pair i < j of border edges whose bounding boxes share a cell
+// of a uniform grid, and for every pair with an edge spanning too many cells (tested against
+// every other edge), in no particular order. Nothing per pair is stored: the 1 km² city has
+// ~170,000 border edges, and its candidate pairs once took tens of MiB at the bake's end.
+template <typename Match>
+void ForCandidatePairs(const std::vector<BorderEdge>& edges, const Match& match) {
+  if (edges.size() < 2) return;
   // Cells of the median edge length: a few edges per cell where geometry is dense, and long
   // edges (terrain borders) in the `large` list rather than in thousands of cells.
   std::vector<double> lengths;
   for (const BorderEdge& e : edges) lengths.push_back(glm::length(e.p1 - e.p0));
   std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
   const double cell = std::max(lengths[lengths.size() / 2], 1e-6);
+  lengths = {};
   constexpr int64_t kMaxCells = 512;
-  std::unordered_map<uint64_t, std::vector<uint32_t>> grid;
-  std::vector<uint32_t> large;
+  struct Entry {
+    std::array<int64_t, 3> cell;
+    uint32_t edge;
+  };
+  std::vector<Entry> entries;
+  std::vector<std::array<int64_t, 3>> first(edges.size());  // each edge's lowest cell
+  std::vector<bool> large(edges.size(), false);
+  const auto lowest = [cell](const BorderEdge& e) {
+    const glm::dvec3 lo = glm::floor(e.lo / cell);
+    return std::array<int64_t, 3>{static_cast<int64_t>(lo.x), static_cast<int64_t>(lo.y),
+                                  static_cast<int64_t>(lo.z)};
+  };
   for (uint32_t i = 0; i < edges.size(); ++i) {
-    const glm::dvec3 lo = glm::floor(edges[i].lo / cell), hi = glm::floor(edges[i].hi / cell);
-    const glm::dvec3 span = hi - lo + 1.0;
+    first[i] = lowest(edges[i]);
+    const glm::dvec3 hi = glm::floor(edges[i].hi / cell);
+    const glm::dvec3 span = hi - glm::dvec3(first[i][0], first[i][1], first[i][2]) + 1.0;
     if (span.x * span.y * span.z > kMaxCells) {
-      large.push_back(i);
+      large[i] = true;
       continue;
     }
-    for (int64_t x = static_cast<int64_t>(lo.x); x <= static_cast<int64_t>(hi.x); ++x) {
-      for (int64_t y = static_cast<int64_t>(lo.y); y <= static_cast<int64_t>(hi.y); ++y) {
-        for (int64_t z = static_cast<int64_t>(lo.z); z <= static_cast<int64_t>(hi.z); ++z) {
-          // Hash collisions only add candidates; the pair test is exact.
-          const uint64_t key = static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull ^
-                               static_cast<uint64_t>(y) * 0xC2B2AE3D27D4EB4Full ^
-                               static_cast<uint64_t>(z) * 0x165667B19E3779F9ull;
-          grid[key].push_back(i);
+    for (int64_t x = first[i][0]; x <= static_cast<int64_t>(hi.x); ++x) {
+      for (int64_t y = first[i][1]; y <= static_cast<int64_t>(hi.y); ++y) {
+        for (int64_t z = first[i][2]; z <= static_cast<int64_t>(hi.z); ++z) {
+          entries.push_back({{x, y, z}, i});
         }
       }
     }
   }
-  for (const auto& [key, members] : grid) {
-    for (size_t a = 0; a < members.size(); ++a) {
-      for (size_t b = a + 1; b < members.size(); ++b) pairs.emplace_back(members[a], members[b]);
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return std::tie(a.cell, a.edge) < std::tie(b.cell, b.edge);
+  });
+  for (size_t begin = 0; begin < entries.size();) {
+    size_t end = begin;
+    while (end < entries.size() && entries[end].cell == entries[begin].cell) ++end;
+    for (size_t a = begin; a < end; ++a) {
+      for (size_t b = a + 1; b < end; ++b) {
+        const uint32_t i = entries[a].edge, j = entries[b].edge;
+        // A pair shares every cell of its boxes' overlap: it is taken in the overlap's lowest.
+        std::array<int64_t, 3> corner;
+        for (int k = 0; k < 3; ++k) corner[k] = std::max(first[i][k], first[j][k]);
+        if (corner == entries[a].cell) match(i, j);
+      }
     }
+    begin = end;
   }
-  for (uint32_t l : large) {
+  for (uint32_t l = 0; l < edges.size(); ++l) {
+    if (!large[l]) continue;
     for (uint32_t i = 0; i < edges.size(); ++i) {
-      if (i != l) pairs.emplace_back(std::min(i, l), std::max(i, l));
+      if (i != l && !(large[i] && i < l)) match(std::min(i, l), std::max(i, l));
     }
   }
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  return pairs;
 }
 
 bool BoxesMeet(const BorderEdge& a, const BorderEdge& b) {
@@ -239,19 +264,66 @@ glm::vec2 PointOn(const SeamSide& side, int k, int steps) {
 }  // namespace
 
 std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& options) {
-  std::vector<BorderEdge> edges;
-  size_t index = 0;
-  for (const auto& [id, model] : input.scene.models) {
-    AppendBorderEdges(index++, model, input.meshes.at(model.mesh.hash), options.relative_tolerance,
-                      &edges);
-  }
   const double cos_max =
       std::cos(static_cast<double>(options.max_normal_angle_deg) * 3.14159265358979323846 / 180.0);
-  std::vector<SeamEdge> seams;
-  for (const auto& [i, j] : CandidatePairs(edges)) {
-    SeamEdge seam;
-    if (MatchEdges(edges[i], edges[j], cos_max, &seam)) seams.push_back(seam);
+  // Square columns of kSeamRegion over x and z: a model's border edges are made in every region
+  // its bounds (widened by its tolerance) meet, and a pair of edges is matched only in the lowest
+  // region both their boxes meet. So only one region's edges are held at a time, a world's seams
+  // take memory by the region, not by the world, and each pair is tested once.
+  std::vector<const Model*> models;
+  std::map<std::pair<int64_t, int64_t>, std::vector<size_t>> regions;  // (x, z) -> models
+  const auto region = [](double v) { return static_cast<int64_t>(std::floor(v / kSeamRegion)); };
+  for (const auto& [id, model] : input.scene.models) {
+    const size_t index = models.size();
+    models.push_back(&model);
+    const MeshData& mesh = input.meshes.at(model.mesh.hash);
+    if (mesh.uv1.empty() || mesh.positions.empty()) continue;
+    glm::dvec3 lo(1e300), hi(-1e300);
+    for (const glm::vec3& p : mesh.positions) {
+      const glm::dvec3 w = glm::dvec3(model.world * glm::vec4(p, 1.0f));
+      lo = glm::min(lo, w), hi = glm::max(hi, w);
+    }
+    const double tol = ModelTolerance(mesh, model.world, options.relative_tolerance);
+    for (int64_t x = region(lo.x - tol); x <= region(hi.x + tol); ++x) {
+      for (int64_t z = region(lo.z - tol); z <= region(hi.z + tol); ++z) {
+        regions[{x, z}].push_back(index);
+      }
+    }
   }
+  struct Found {
+    size_t model_a, model_b;
+    uint32_t ordinal_a, ordinal_b;
+    SeamEdge seam;
+  };
+  std::vector<Found> found;
+  std::vector<BorderEdge> edges;
+  for (const auto& [at, members] : regions) {
+    edges.clear();
+    for (const size_t m : members) {
+      const Model& model = *models[m];
+      AppendBorderEdges(m, model, input.meshes.at(model.mesh.hash), options.relative_tolerance,
+                        &edges);
+    }
+    ForCandidatePairs(edges, [&](uint32_t i, uint32_t j) {
+      const BorderEdge &p = edges[i], &q = edges[j];
+      if (std::max(region(p.lo.x), region(q.lo.x)) != at.first ||
+          std::max(region(p.lo.z), region(q.lo.z)) != at.second) {
+        return;  // the pair's lowest shared region is another (or their boxes do not meet)
+      }
+      SeamEdge seam;
+      if (MatchEdges(p, q, cos_max, &seam)) {
+        found.push_back({p.model, q.model, p.ordinal, q.ordinal, seam});
+      }
+    });
+  }
+  // In the order of one list of every model's edges (model, then ordinal), pairs by (i, j).
+  std::sort(found.begin(), found.end(), [](const Found& a, const Found& b) {
+    return std::tie(a.model_a, a.ordinal_a, a.model_b, a.ordinal_b) <
+           std::tie(b.model_a, b.ordinal_a, b.model_b, b.ordinal_b);
+  });
+  std::vector<SeamEdge> seams;
+  seams.reserve(found.size());
+  for (const Found& f : found) seams.push_back(f.seam);
   return seams;
 }
 
@@ -291,12 +363,13 @@ namespace {
 
 // The seam equations "sample_a(t) - sample_b(t) = 0" as sparse rows over the unknown texels.
 struct SeamSystem {
-  std::vector<std::pair<size_t, int>> vars;     // (model, texel index) of each unknown
-  std::vector<size_t> row_start;                // rows[r] = entries[row_start[r] .. row_start[r+1])
-  std::vector<std::pair<int, double>> entries;  // (unknown, signed bilinear weight)
+  std::vector<std::pair<size_t, int>> vars;    // (model, texel index) of each unknown
+  std::vector<size_t> row_start;               // rows[r] = entries[row_start[r] .. row_start[r+1])
+  std::vector<std::pair<int, float>> entries;  // (unknown, signed bilinear weight)
 };
 
-SeamSystem BuildSystem(const std::vector<SeamEdge>& seams, const std::vector<Lightmap>& lms) {
+SeamSystem BuildSystem(const std::vector<const SeamEdge*>& seams,
+                       const std::vector<Lightmap>& lms) {
   SeamSystem sys;
   std::unordered_map<uint64_t, int> var_of;  // lookups only: unknowns are numbered in seam order
   const auto var = [&](size_t model, int texel) {
@@ -305,12 +378,12 @@ SeamSystem BuildSystem(const std::vector<SeamEdge>& seams, const std::vector<Lig
     if (inserted) sys.vars.emplace_back(model, texel);
     return it->second;
   };
-  for (const SeamEdge& s : seams) {
-    if (!Usable(s, lms)) continue;
+  for (const SeamEdge* seam : seams) {
+    const SeamEdge& s = *seam;
     const int steps = StepsFor(s, lms);
     for (int k = 0; k < steps; ++k) {
       sys.row_start.push_back(sys.entries.size());
-      for (const auto& [side, sign] : {std::pair{&s.a, 1.0}, std::pair{&s.b, -1.0}}) {
+      for (const auto& [side, sign] : {std::pair{&s.a, 1.0f}, std::pair{&s.b, -1.0f}}) {
         const Lightmap& lm = lms[side->model];
         for (const Tap& t : BilinearTaps(lm.width, lm.height, PointOn(*side, k, steps))) {
           if (t.weight > 0) sys.entries.emplace_back(var(side->model, t.index), sign * t.weight);
@@ -380,12 +453,38 @@ std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vec
   return d;
 }
 
+// The usable seams grouped by the models they join (models linked through seams share a
+// group), each group in seam order. Groups share no texel, so each is stitched on its own: the
+// seams of a world are thousands of small independent groups (a building's faces, a street's
+// kerb), and one system of them all would iterate every seam for as long as the slowest group
+// needs, and hold every seam's rows at once (the 1 km² city's stitch took 11 s and ~60 MiB).
+std::vector<std::vector<const SeamEdge*>> SeamGroups(const std::vector<SeamEdge>& seams,
+                                                     const std::vector<Lightmap>& lms) {
+  std::vector<size_t> parent(lms.size());
+  for (size_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  const auto find = [&parent](size_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const SeamEdge& s : seams) {
+    if (!Usable(s, lms)) continue;
+    const size_t a = find(s.a.model), b = find(s.b.model);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+  std::vector<std::vector<const SeamEdge*>> groups;
+  std::vector<int> group(lms.size(), -1);  // by root model
+  for (const SeamEdge& s : seams) {
+    if (!Usable(s, lms)) continue;
+    int& g = group[find(s.a.model)];
+    if (g < 0) g = static_cast<int>(groups.size()), groups.emplace_back();
+    groups[static_cast<size_t>(g)].push_back(&s);
+  }
+  return groups;
+}
+
 // The system's connected components (unknowns joined by a shared row), each renumbered in the
-// order its unknowns first appear, so a component's system is the same whatever else the scene
-// holds. The seams of a world are thousands of small independent groups (a building's faces, a
-// street's kerb): solved as one, every CG iteration would sweep them all for as long as the
-// slowest needs (the 1 km² city's stitch grew faster than its texels).
-std::vector<SeamSystem> Components(const SeamSystem& sys) {
+// order its unknowns first appear (a system of one component is returned as it is).
+std::vector<SeamSystem> Components(SeamSystem sys) {
   const size_t n = sys.vars.size();
   std::vector<int> parent(n);
   for (size_t i = 0; i < n; ++i) parent[i] = static_cast<int>(i);
@@ -417,6 +516,10 @@ std::vector<SeamSystem> Components(const SeamSystem& sys) {
       c.entries.emplace_back(local[v], sys.entries[e].second);
     }
   }
+  if (out.size() == 1) {  // the same rows, unknowns already in order of first appearance
+    out[0] = std::move(sys);
+    return out;
+  }
   for (SeamSystem& c : out) c.row_start.push_back(c.entries.size());
   return out;
 }
@@ -425,34 +528,28 @@ std::vector<SeamSystem> Components(const SeamSystem& sys) {
 
 void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
                  const std::vector<bool>* fixed) {
-  const SeamSystem sys = BuildSystem(seams, lightmaps);
-  if (sys.vars.empty()) return;
   const auto is_fixed = [&](size_t model) {
     return fixed && model < fixed->size() && (*fixed)[model];
   };
-  // Components are solved on every core, each into its own results (deterministic whatever
-  // the threads' order), then written back in order.
-  const std::vector<SeamSystem> parts = Components(sys);
-  std::vector<std::vector<glm::vec3>> results(parts.size());
-  std::vector<std::vector<bool>> held(parts.size());
-  std::atomic<size_t> next{0};
-  const auto solve = [&] {
-    for (size_t j = next++; j < parts.size(); j = next++) {
-      const SeamSystem& c = parts[j];
+  // One group at a time, on this thread: the largest (a city's street network) takes most of
+  // the time, so threads gained nothing, and their own malloc arenas grew the resident memory
+  // by that group's system while the main heap had the space free.
+  const std::vector<std::vector<const SeamEdge*>> groups = SeamGroups(seams, lightmaps);
+  const auto stitch = [&](const std::vector<const SeamEdge*>& group) {
+    bool any_free = false;
+    for (const SeamEdge* s : group) any_free |= !is_fixed(s->a.model) || !is_fixed(s->b.model);
+    if (!any_free) return;  // an incremental bake's reused models only: nothing may move
+    for (const SeamSystem& c : Components(BuildSystem(group, lightmaps))) {
       const size_t m = c.vars.size();
-      held[j].assign(m, false);
-      bool any_free = false;
-      for (size_t i = 0; i < m; ++i)
-        held[j][i] = is_fixed(c.vars[i].first), any_free |= !held[j][i];
-      if (!any_free) continue;  // an incremental bake's reused models only: nothing may move
-      results[j].resize(m);
+      std::vector<bool> held(m, false);
+      for (size_t i = 0; i < m; ++i) held[i] = is_fixed(c.vars[i].first);
       // mu relative to the mean diagonal of the component's C^T C: small enough that the seams
       // close to well under 1%, large enough to keep the system well conditioned and texels
-      // near their baked values. Per component, so a group of seams closes the same whatever
-      // else the scene holds.
+      // near their baked values.
       double mean_diag = 0;
-      for (const auto& [v, w] : c.entries) mean_diag += w * w;
+      for (const auto& [v, w] : c.entries) mean_diag += double(w) * w;
       const double mu = 1e-4 * mean_diag / static_cast<double>(m);
+      std::vector<glm::vec3> result(m);
       for (int k = 0; k < 3; ++k) {
         std::vector<double> x0(m);
         for (size_t i = 0; i < m; ++i) {
@@ -460,27 +557,19 @@ void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& ligh
           const int t = c.vars[i].second;
           x0[i] = lm.At(t % lm.width, t / lm.width)[k];
         }
-        const std::vector<double> d = SolveChange(c, mu, x0, held[j]);
-        for (size_t i = 0; i < m; ++i) {
-          results[j][i][k] = static_cast<float>(std::max(0.0, x0[i] + d[i]));
-        }
+        const std::vector<double> d = SolveChange(c, mu, x0, held);
+        for (size_t i = 0; i < m; ++i)
+          result[i][k] = static_cast<float>(std::max(0.0, x0[i] + d[i]));
+      }
+      for (size_t i = 0; i < m; ++i) {
+        if (held[i]) continue;  // exact bits, not a half-float round trip
+        Lightmap& lm = lightmaps[c.vars[i].first];
+        const int t = c.vars[i].second;
+        lm.Set(t % lm.width, t / lm.width, result[i]);
       }
     }
   };
-  const size_t threads =
-      std::min<size_t>({parts.size(), std::max(1u, std::thread::hardware_concurrency()), 8});
-  std::vector<std::thread> pool;
-  for (size_t t = 1; t < threads; ++t) pool.emplace_back(solve);
-  solve();
-  for (std::thread& t : pool) t.join();
-  for (size_t j = 0; j < parts.size(); ++j) {
-    for (size_t i = 0; i < results[j].size(); ++i) {
-      if (held[j][i]) continue;  // exact bits, not a half-float round trip
-      Lightmap& lm = lightmaps[parts[j].vars[i].first];
-      const int t = parts[j].vars[i].second;
-      lm.Set(t % lm.width, t / lm.width, results[j][i]);
-    }
-  }
+  for (const std::vector<const SeamEdge*>& group : groups) stitch(group);
 }
 
 void StitchBakedSeams(const BakeInput& input, BakeOutput& output) {

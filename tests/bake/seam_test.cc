@@ -109,6 +109,32 @@ TEST(SeamDetectionTest, TouchingCoplanarModelsIncludingPartialOverlap) {
   EXPECT_TRUE(FindSeams(SceneOf({MeshOf({left}), MeshOf({tilted})})).empty());
 }
 
+TEST(SeamDetectionTest, SeamsAcrossSearchRegionsAreFoundOnce) {
+  // FindSeams works in 128 m columns over x and z (seams.cc, kSeamRegion). A row of 100 m quads
+  // touching end to end at x = 100, 200 and 256 (a column border), all crossing the border at
+  // z = 128: each seam once, the same as with the row 1 km away (other borders).
+  const auto row = [](float dx) {
+    std::vector<MeshData> meshes;
+    for (const auto& [x0, x1] :
+         {std::pair{0.0f, 100.0f}, {100.0f, 200.0f}, {200.0f, 256.0f}, {256.0f, 356.0f}}) {
+      meshes.push_back(MeshOf(
+          {Patch{{x0 + dx, 0, 120}, {x1 - x0, 0, 0}, {0, 0, 20}, {0.05f, 0.05f}, {0.95f, 0.95f}}}));
+    }
+    return FindSeams(SceneOf(meshes));
+  };
+  const std::vector<SeamEdge> here = row(0.0f), away = row(-1000.0f);
+  ASSERT_EQ(here.size(), 3u);
+  ASSERT_EQ(away.size(), here.size());
+  for (size_t i = 0; i < here.size(); ++i) {
+    EXPECT_EQ(std::min(here[i].a.model, here[i].b.model), i) << i;
+    EXPECT_EQ(std::max(here[i].a.model, here[i].b.model), i + 1) << i;
+    EXPECT_EQ(here[i].a.model, away[i].a.model) << i;
+    EXPECT_EQ(here[i].b.model, away[i].b.model) << i;
+    EXPECT_NEAR(glm::length(here[i].a.uv0 - away[i].a.uv0), 0.0f, 1e-4f) << i;
+    EXPECT_NEAR(glm::length(here[i].b.uv1 - away[i].b.uv1), 0.0f, 1e-4f) << i;
+  }
+}
+
 TEST(SeamStitchTest, PaintedSplitQuadAgreesAfterStitching) {
   const std::vector<Patch> patches = SplitQuadPatches();
   const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf(patches)}));

@@ -483,9 +483,10 @@ std::vector<std::vector<const SeamEdge*>> SeamGroups(const std::vector<SeamEdge>
 }
 
 // The system's connected components (unknowns joined by a shared row), each renumbered in the
-// order its unknowns first appear (a system of one component is returned as it is).
+// order its unknowns first appear (a system of one component is returned as it is, not copied).
 std::vector<SeamSystem> Components(SeamSystem sys) {
   const size_t n = sys.vars.size();
+  if (n == 0) return {};
   std::vector<int> parent(n);
   for (size_t i = 0; i < n; ++i) parent[i] = static_cast<int>(i);
   const auto find = [&parent](int v) {
@@ -503,6 +504,12 @@ std::vector<SeamSystem> Components(SeamSystem sys) {
     }
   }
   std::vector<SeamSystem> out;
+  bool one = true;
+  for (size_t v = 0; v < n && one; ++v) one = find(static_cast<int>(v)) == find(0);
+  if (one) {  // the same rows, unknowns already numbered in order of first appearance
+    out.push_back(std::move(sys));
+    return out;
+  }
   std::vector<int> part(n, -1), local(n, -1);  // by root: component; by unknown: its number there
   for (size_t r = 0; r < rows; ++r) {
     if (sys.row_start[r] == sys.row_start[r + 1]) continue;
@@ -515,10 +522,6 @@ std::vector<SeamSystem> Components(SeamSystem sys) {
       if (local[v] < 0) local[v] = static_cast<int>(c.vars.size()), c.vars.push_back(sys.vars[v]);
       c.entries.emplace_back(local[v], sys.entries[e].second);
     }
-  }
-  if (out.size() == 1) {  // the same rows, unknowns already in order of first appearance
-    out[0] = std::move(sys);
-    return out;
   }
   for (SeamSystem& c : out) c.row_start.push_back(c.entries.size());
   return out;

@@ -248,6 +248,10 @@ TEST(GatherCpuTest, BadInputNamesTheItem) {
   o.resolution = 12;
   e = GatherIrradianceCpu(*tree, room, {rx[0]}, o);
   EXPECT_NE(e.status().message().find("resolution"), std::string::npos) << e.status();
+  o = GatherOptions{};
+  o.far_distance = -1.0f;
+  e = GatherIrradianceCpu(*tree, room, {rx[0]}, o);
+  EXPECT_NE(e.status().message().find("far_distance"), std::string::npos) << e.status();
   std::vector<Surfel> fewer(room.begin(), room.end() - 1);
   e = GatherIrradianceCpu(*tree, fewer, {rx[0]}, {});
   EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument);

@@ -209,6 +209,8 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s) 
   if (d2 <= r2) return NodeAction::kDescend;
   if (kPi * r2 < s.max_solid_angle * kIncoherentShrink * d2) return NodeAction::kAggregate;
   if (kPi * r2 >= s.max_solid_angle * d2) return NodeAction::kDescend;
+  // Beyond far_distance a receiver inside a shell needs a room larger than that around it, and
+  // the rim's leak is a few cells (docs/indirect.md): mixed normals take the full limit there.
   if (Coherent(node) || (s.far_d2 > 0.0f && d2 >= s.far_d2)) return NodeAction::kAggregate;
   // Nodes whose normals spread (edges, corners, clutter) become disks facing the receiver, whose
   // outline is only roughly their silhouette: rays near the rim see what lies behind the node.

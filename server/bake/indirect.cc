@@ -8,6 +8,7 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <unordered_map>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -174,28 +175,61 @@ bool NeedsIndirect(const BakeInput& input) {
 namespace {
 
 // The surfels of a tile whose light the tile's own models interpolate: those of its owned
-// models, and those within kFinalReach surfel spacings of an owned model's bounds (the
-// neighbours whose surfels a texel near the border blends in). The rest of the margin is only
-// lit to light these: its last gather would be wasted, and it is most of the tile's receivers.
+// models, and the surfels of other models that an owned texel's K-nearest query can take
+// (IndirectLight::Interpolate): within kFinalReach surfel spacings of an owned surfel and
+// near its plane (kFinalPlane spacings, ten times the query's own tolerance, for curved
+// surfaces), facing its side. A texel takes another model's surfel only when it lies in the
+// texel's tangent plane (coplanar models that touch blend across their border), so a street's
+// texels never read the walls along it. The rest of the margin is only lit to light these: its
+// last gather would be wasted, and it is most of the tile's receivers.
 constexpr float kFinalReach = 4.0f;
+constexpr float kFinalPlane = 0.5f;
 std::vector<bool> FinalReceivers(const SurfelSet& set, const TileScope& tile) {
   std::vector<bool> final(set.surfels.size(), false);
   if (set.surfels.empty()) return final;
   double area = 0;
   for (const Surfel& s : set.surfels) area += s.area;
-  const float reach =
-      kFinalReach * static_cast<float>(std::sqrt(area / static_cast<double>(set.surfels.size())));
+  const float spacing =
+      static_cast<float>(std::sqrt(area / static_cast<double>(set.surfels.size())));
+  const float reach = kFinalReach * spacing, plane = kFinalPlane * spacing;
   std::vector<bool> owned(
       static_cast<size_t>(*std::max_element(set.models.begin(), set.models.end()) + 1), false);
   for (const size_t m : tile.owned) {
     if (m < owned.size()) owned[m] = true;
   }
+  // The owned surfels in cells of side `reach`: one within reach lies in a neighbouring cell.
+  const auto cell_of = [reach](const glm::vec3& p) { return glm::ivec3(glm::floor(p / reach)); };
+  const auto key = [](const glm::ivec3& c) {
+    return (static_cast<uint64_t>(static_cast<uint32_t>(c.x) & 0x1FFFFF) << 42) |
+           (static_cast<uint64_t>(static_cast<uint32_t>(c.y) & 0x1FFFFF) << 21) |
+           static_cast<uint64_t>(static_cast<uint32_t>(c.z) & 0x1FFFFF);
+  };
+  std::unordered_map<uint64_t, std::vector<uint32_t>> cells;
   for (size_t i = 0; i < set.surfels.size(); ++i) {
     final[i] = owned[static_cast<size_t>(set.models[i])];
-    for (size_t k = 0; !final[i] && k < tile.owned_bounds.size(); ++k) {
-      const Bounds& b = tile.owned_bounds[k];
-      const glm::vec3 p = set.surfels[i].position;
-      final[i] = glm::length(glm::max(glm::max(b.lo - p, p - b.hi), glm::vec3(0.0f))) <= reach;
+    if (final[i]) cells[key(cell_of(set.surfels[i].position))].push_back(static_cast<uint32_t>(i));
+  }
+  const auto read_by = [&](const Surfel& other, const Surfel& mine) {
+    const glm::vec3 d = other.position - mine.position;
+    return glm::dot(d, d) <= reach * reach && std::abs(glm::dot(mine.normal, d)) <= plane &&
+           glm::dot(mine.normal, other.normal) > 0.0f;
+  };
+  for (size_t i = 0; i < set.surfels.size(); ++i) {
+    if (final[i]) continue;
+    const glm::ivec3 c = cell_of(set.surfels[i].position);
+    for (int dx = -1; dx <= 1 && !final[i]; ++dx) {
+      for (int dy = -1; dy <= 1 && !final[i]; ++dy) {
+        for (int dz = -1; dz <= 1 && !final[i]; ++dz) {
+          const auto it = cells.find(key(c + glm::ivec3(dx, dy, dz)));
+          if (it == cells.end()) continue;
+          for (const uint32_t j : it->second) {
+            if (read_by(set.surfels[i], set.surfels[j])) {
+              final[i] = true;
+              break;
+            }
+          }
+        }
+      }
     }
   }
   return final;

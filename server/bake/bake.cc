@@ -248,8 +248,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       const ShadowMapPass::Maps& shadows = whole ? *whole : *tile_maps;
       std::optional<IndirectLight> light;
       if (indirect) {
-        TileScope scope{tile.nearby, far, &cache, release[t], tile.owned, {}};
-        for (const size_t m : tile.owned) scope.owned_bounds.push_back(bounds[m]);
+        TileScope scope{tile.nearby, far, &cache, release[t], tile.owned};
         // Incremental: surfels far enough from the edits keep their earlier light.
         TileScope::Keep keep{{}, {}, nullptr, bounce, {}, input.settings.reuse_threshold};
         ChangeBound edits;

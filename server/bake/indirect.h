@@ -115,10 +115,10 @@ struct TileScope {
   const CoarseCloud* coarse = nullptr;
   SurfelCache* cache = nullptr;
   std::vector<size_t> release;
-  // The models the tile bakes and their world bounds: the last bounce gathers only at their
-  // surfels and their neighbours' (the interpolation's reach); the margin's only light them.
+  // The models the tile bakes: the last bounce gathers only at their surfels and the
+  // neighbours' their texels can blend in (the interpolation's reach); the margin's only light
+  // them.
   std::vector<size_t> owned;
-  std::vector<Bounds> owned_bounds;
   // Incremental bakes (incremental.h): a surfel of an owned model that was not edited keeps its
   // recorded light while the bound on its irradiance change stays below the threshold; it is
   // then a fixed source (its recorded B per bounce, moved by the change of its own B₀), not

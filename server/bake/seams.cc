@@ -41,14 +41,19 @@ UvEdgeKey KeyOf(glm::vec2 a, glm::vec2 b) {
   return {a.x, a.y, b.x, b.y};
 }
 
-double ModelTolerance(const MeshData& mesh, const glm::mat4& world, double relative) {
+// The world-space box (lo, hi) of a model's vertices, m.
+std::pair<glm::dvec3, glm::dvec3> WorldBox(const MeshData& mesh, const glm::mat4& world) {
   glm::dvec3 lo(1e300), hi(-1e300);
   for (const glm::vec3& p : mesh.positions) {
     const glm::dvec3 w = glm::dvec3(world * glm::vec4(p, 1.0f));
     lo = glm::min(lo, w);
     hi = glm::max(hi, w);
   }
-  return std::max(1e-7, relative * glm::length(hi - lo));
+  return {lo, hi};
+}
+
+double ModelTolerance(const std::pair<glm::dvec3, glm::dvec3>& box, double relative) {
+  return std::max(1e-7, relative * glm::length(box.second - box.first));
 }
 
 // Appends the border edges of one model: edges of non-degenerate triangles whose UV segment
@@ -64,7 +69,7 @@ void AppendBorderEdges(size_t index, const Model& model, const MeshData& mesh, d
       ++uses[KeyOf(mesh.uv1[mesh.indices[3 * t + k]], mesh.uv1[mesh.indices[3 * t + (k + 1) % 3]])];
     }
   }
-  const double tol = ModelTolerance(mesh, model.world, relative);
+  const double tol = ModelTolerance(WorldBox(mesh, model.world), relative);
   const glm::dmat3 normal_matrix = glm::inverseTranspose(glm::dmat3(glm::mat3(model.world)));
   for (size_t t = 0; t < triangles; ++t) {
     const uint32_t* idx = &mesh.indices[3 * t];
@@ -278,12 +283,9 @@ std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& optio
     models.push_back(&model);
     const MeshData& mesh = input.meshes.at(model.mesh.hash);
     if (mesh.uv1.empty() || mesh.positions.empty()) continue;
-    glm::dvec3 lo(1e300), hi(-1e300);
-    for (const glm::vec3& p : mesh.positions) {
-      const glm::dvec3 w = glm::dvec3(model.world * glm::vec4(p, 1.0f));
-      lo = glm::min(lo, w), hi = glm::max(hi, w);
-    }
-    const double tol = ModelTolerance(mesh, model.world, options.relative_tolerance);
+    const auto box = WorldBox(mesh, model.world);
+    const auto& [lo, hi] = box;
+    const double tol = ModelTolerance(box, options.relative_tolerance);
     for (int64_t x = region(lo.x - tol); x <= region(hi.x + tol); ++x) {
       for (int64_t z = region(lo.z - tol); z <= region(hi.z + tol); ++z) {
         regions[{x, z}].push_back(index);

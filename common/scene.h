@@ -123,6 +123,10 @@ struct BakeSettings {
   bool stitch_seams = true;
   // Bake-internal: chunk side in samples (0 = kChunkSamples). Tests make it small.
   int chunk_samples = 0;
+  // Bake-internal: bytes of the point/spot shadow map pool of a tiled or incremental bake
+  // (0 = kShadowPoolBytes, server/bake/shadow_cache.h; never below the largest map). The
+  // lightmaps do not depend on it, so no digest holds it; tests make it small.
+  int64_t shadow_pool_bytes = 0;
 };
 
 }  // namespace cloudgi

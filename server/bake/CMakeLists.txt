@@ -5,6 +5,7 @@ add_library(cloudgi_bake STATIC
   bake_record.cc
   change_bound.cc
   chunks.cc
+  shadow_cache.cc
   shadow_maps.cc
   surfels.cc
   sun_shadow.cc

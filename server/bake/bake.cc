@@ -1,9 +1,9 @@
 // Bake(): validation, the UV overlap refusal and the plan with its memory check (CPU), then the
-// shadow maps of every shadowed point/spot light and the tiled, CPU-cached maps of every
-// shadowed sun (once per bake), then [tiled: the coarse cloud, then per tile] per model (in scene
-// order) and per chunk of its super-sampled raster G-buffer -> [sun shadow masks] -> direct light
-// (+ shadows) -> [indirect] -> down-sample, then gutter -> readback, on a Vulkan context of its
-// own or on a warm device's (WarmDevice: its passes, kernels and kept shadow maps).
+// tiled, CPU-cached maps of every shadowed sun (once per bake), then [tiled: the coarse cloud,
+// then per tile] per model (in scene order) and per chunk of its super-sampled raster G-buffer
+// -> [sun shadow masks] -> direct light (+ point/spot shadow maps, rendered as they are needed:
+// shadow_cache.h) -> [indirect] -> down-sample, then gutter -> readback, on a Vulkan context of
+// its own or on a warm device's (WarmDevice: its passes, kernels and kept shadow maps).
 #include "server/bake/bake.h"
 
 #include <algorithm>
@@ -121,30 +121,24 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                    passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
                                               passes.textures, extents));
   casters.derived = input.derived;
-  // Point and spot shadow maps: untiled, once for the bake; tiled, per tile for the lights that
-  // reach its models, so they are bounded by the tile (and kShadowTexelBudget holds per tile).
-  std::set<std::string> unshadowed;
-  // `recycle`: maps rendered earlier in this bake, taken where planned alike.
-  const auto render_shadows =
-      [&](const std::set<std::string>* only,
-          ShadowMapPass::Maps* recycle) -> absl::StatusOr<ShadowMapPass::Maps> {
-    ASSIGN_OR_RETURN(ShadowMapPass::Maps maps,
-                     passes.shadow.Render(ctx, input.scene, casters, extents, only, recycle));
-    unshadowed.insert(maps.over_budget.begin(), maps.over_budget.end());
-    return maps;
-  };
-  const auto maps_for = [&](const std::vector<size_t>& models_of, ShadowMapPass::Maps* recycle) {
-    const std::set<std::string> only = LightsReaching(input.scene, bounds, models_of);
-    return render_shadows(&only, recycle);
-  };
-  const IndirectLight::ShadowsFn shadows_for = [&](const std::vector<size_t>& models_of) {
-    return maps_for(models_of, nullptr);
-  };
+  // Point and spot shadow maps (shadow_cache.h), rendered as models need them. Untiled: every
+  // map fitted together into kShadowTexelBudget, held until the end. Tiled or incremental:
+  // each light planned alone, in a pool of kShadowPoolBytes, so that a tile's lamps cost the
+  // same memory however many reach it.
   const bool scoped = plan.tiled || reuse;  // tiles with a far field, not one whole-scene cloud
-  std::optional<ShadowMapPass::Maps> whole;
+  std::set<std::string> unshadowed;
+  std::vector<ShadowPlan> fitted;
   if (!scoped) {
-    ASSIGN_OR_RETURN(whole, render_shadows(nullptr, nullptr));
+    std::vector<std::string> over;
+    fitted = PlanShadowMaps(input.scene, extents, &over);
+    unshadowed.insert(over.begin(), over.end());
   }
+  ASSIGN_OR_RETURN(
+      ShadowMapCache shadows,
+      ShadowMapCache::Create(ctx, passes.shadow, input.scene, casters, extents,
+                             scoped ? nullptr : &fitted,
+                             input.settings.shadow_pool_bytes > 0 ? input.settings.shadow_pool_bytes
+                                                                  : kShadowPoolBytes));
   // An incremental bake renders only the parts of the sun maps its re-baked models read.
   const auto bounds_of = [&](const std::vector<bool>& which) {
     std::vector<Bounds> of;
@@ -160,8 +154,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                               plan.sun_on_disk, reuse ? &first_receivers : nullptr, &out.warnings));
   if (progress) {
     std::string lights;
-    for (size_t i = 0; whole && i < whole->maps.size(); ++i) {
-      const ShadowPlan& m = whole->maps[i].plan;
+    for (const ShadowPlan& m : fitted) {
       absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.light_id, " ", m.faces, "x",
                       m.resolution, "^2");
     }
@@ -169,9 +162,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       absl::StrAppend(&lights, lights.empty() ? "" : ", ", m.plan.light_id, " sun ", m.plan.width,
                       "x", m.plan.height);
     }
-    progress({"shadows", 0.0,
-              absl::StrCat((whole ? whole->maps.size() : 0) + suns.size(), " shadow maps",
-                           whole ? "" : " (point and spot lights: per tile)", ": ", lights)});
+    progress(
+        {"shadows", 0.0,
+         absl::StrCat(fitted.size() + suns.size(), " shadow maps",
+                      scoped ? absl::StrCat(" (point and spot lights: as needed, in a pool of ",
+                                            shadows.capacity() >> 20, " MiB)")
+                             : "",
+                      ": ", lights)});
   }
   // Indirect light (server/bake/indirect.h): surfels, bounces, then added to each model's
   // direct samples before the down-sample and the gutter. Untiled: one cloud for the whole
@@ -196,7 +193,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     for (const Tile& tile : tiles) owned_groups.push_back(tile.owned);
     ASSIGN_OR_RETURN(coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct,
                                                           passes.textures, input, owned_groups,
-                                                          shadows_for, sizes, progress, sun_masks));
+                                                          shadows, sizes, progress, sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
   }
@@ -206,8 +203,6 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   size_t baked = 0;
   size_t to_bake = 0;
   for (const Tile& tile : tiles) to_bake += tile.owned.size();
-  // The last tile's point and spot maps, for the next tile (or round) to take where planned alike.
-  std::optional<ShadowMapPass::Maps> spare;
   // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with
   // `far` (or the coarse cloud) standing for the world beyond each tile's margin.
   const double bounce = base ? InterreflectionFactor(base->record) : 1.0;
@@ -241,11 +236,6 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                           tile.cell.y, "): ", tile.owned.size(), " models, ", tile.nearby.size(),
                           " within its margin; inputs ", digests.inputs.substr(0, 12))});
       }
-      std::optional<ShadowMapPass::Maps> tile_maps;
-      if (!whole) {
-        ASSIGN_OR_RETURN(tile_maps, maps_for(tile.nearby, spare ? &*spare : nullptr));
-      }
-      const ShadowMapPass::Maps& shadows = whole ? *whole : *tile_maps;
       std::optional<IndirectLight> light;
       if (indirect) {
         TileScope scope{tile.nearby, far, &cache, release[t], tile.owned};
@@ -298,7 +288,6 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
           entry.reuse_bound = std::max<double>(entry.reuse_bound, d);
       }
       if (scoped) ++tiles_done;
-      if (tile_maps) spare = std::move(tile_maps);  // the next tile's lights are mostly these
     }
     recorded.clear();  // the surfels of nearby models no tile here owned
     return absl::OkStatus();
@@ -340,13 +329,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     RETURN_IF_ERROR(bake_tiles(tiles, coarse ? &*coarse : nullptr));
   }
   // A warm device's next bake takes the maps whose light and casters it shares (shadow_maps.h).
-  if (device && (whole || spare)) {
-    passes.shadow.Keep(std::move(whole ? *whole : *spare));
-  }
+  out.plan.shadow_renders = shadows.renders();
+  out.plan.shadow_peak_bytes = shadows.peak_bytes();
+  if (device) passes.shadow.Keep(std::move(shadows).Release());
   if (device) passes.sun.Keep(suns);
   for (const std::string& id : unshadowed) {
-    out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of its ",
-                                             scoped ? "tile" : "bake", " exceed the budget of ",
+    out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of "
+                                             "the bake exceed the budget of ",
                                              kShadowTexelBudget, " texels")});
   }
   // Seams (server/bake/seams.h) on the final lightmaps of all models; an incremental bake keeps

@@ -49,6 +49,10 @@ struct BakePlanSummary {
   std::string estimate;            // the estimate's breakdown, for logs
   int64_t coarse_surfels = 0;      // surfels of the coarse whole-scene cloud (tiled)
   int64_t coarse_cloud_bytes = 0;  // what the cloud holds for the whole bake (tiled)
+  // Point and spot shadow maps rendered (a map evicted from the pool and needed again counts
+  // again) and the most bytes they held at once (shadow_cache.h).
+  int64_t shadow_renders = 0;
+  int64_t shadow_peak_bytes = 0;
 };
 
 // One tile of the bake, as an independent job (server/bake/tile_digest.h).

@@ -53,7 +53,7 @@ Lightmap ToLightmap(const std::string& model_id, int size, const std::vector<flo
 // G-buffer -> [sun masks] -> direct -> [indirect] -> down-sample of one chunk of a model, into
 // its place in `texels` (the model's RGBA32F texel image).
 absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
-                       const ShadowMapPass::Maps& shadows, const std::vector<SunShadowMap>& suns,
+                       ShadowMapCache& shadows, const std::vector<SunShadowMap>& suns,
                        const Model& model, int32_t model_index,
                        const std::vector<const Material*>& materials, const SampleChunk& chunk,
                        int samples, const IndirectLight* indirect, const gpu::Image& texels) {
@@ -95,10 +95,9 @@ absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput&
 }  // namespace
 
 absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
-                                   const ShadowMapPass::Maps& shadows,
-                                   const std::vector<SunShadowMap>& suns, const Model& model,
-                                   int32_t model_index, int size, const Reporter& report,
-                                   std::vector<BakeWarning>* warnings,
+                                   ShadowMapCache& shadows, const std::vector<SunShadowMap>& suns,
+                                   const Model& model, int32_t model_index, int size,
+                                   const Reporter& report, std::vector<BakeWarning>* warnings,
                                    const IndirectLight* indirect) {
   const std::string what = absl::StrCat("model '", model.id, "'");
   std::vector<const Material*> materials;

@@ -16,7 +16,7 @@
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/gutter_pass.h"
 #include "server/bake/indirect.h"
-#include "server/bake/shadow_maps.h"
+#include "server/bake/shadow_cache.h"
 #include "server/bake/sun_shadow.h"
 #include "server/gpu/context.h"
 
@@ -63,10 +63,9 @@ struct Reporter {
 // One model's lightmap (`size` texels a side), with `indirect` added when non-null; texels past
 // the half-float range are clamped and counted in a warning.
 absl::StatusOr<Lightmap> BakeModel(const gpu::Context& ctx, Passes& passes, const BakeInput& input,
-                                   const ShadowMapPass::Maps& shadows,
-                                   const std::vector<SunShadowMap>& suns, const Model& model,
-                                   int32_t model_index, int size, const Reporter& report,
-                                   std::vector<BakeWarning>* warnings,
+                                   ShadowMapCache& shadows, const std::vector<SunShadowMap>& suns,
+                                   const Model& model, int32_t model_index, int size,
+                                   const Reporter& report, std::vector<BakeWarning>* warnings,
                                    const IndirectLight* indirect);
 
 // The tiled, CPU-cached shadow map of every sun that casts shadows (design §4.3). The cache

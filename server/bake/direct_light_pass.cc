@@ -74,25 +74,21 @@ absl::StatusOr<DirectLightPass> DirectLightPass::Create(const gpu::Context& ctx)
 }
 
 uint32_t DirectLightPass::Order(const std::vector<GpuLight>& lights,
-                                const std::vector<std::string>& light_ids,
-                                const ShadowMapPass::Maps* shadows,
+                                const std::vector<std::string>& light_ids, ShadowMapCache* shadows,
                                 const std::map<std::string, const gpu::Image*>& masks,
                                 std::vector<GpuLight>* ordered, std::vector<Shadowed>* shadowed) {
   std::vector<size_t> sources;  // lights[] index of each shadowed light
   for (size_t i = 0; i < lights.size(); ++i) {
     bool has_map = false;
-    if (shadows != nullptr && i < light_ids.size()) {
-      const auto it = shadows->by_light.find(light_ids[i]);
-      if (it != shadows->by_light.end()) {
-        shadowed->push_back({0, it->second});
-        sources.push_back(i);
-        has_map = true;
-      }
+    if (shadows != nullptr && i < light_ids.size() && shadows->Has(light_ids[i])) {
+      shadowed->push_back({0, i});
+      sources.push_back(i);
+      has_map = true;
     }
     if (!has_map && i < light_ids.size()) {
       const auto it = masks.find(light_ids[i]);
       if (it != masks.end()) {
-        shadowed->push_back({0, 0, it->second});
+        shadowed->push_back({0, i, it->second});
         sources.push_back(i);
         has_map = true;
       }
@@ -110,7 +106,7 @@ uint32_t DirectLightPass::Order(const std::vector<GpuLight>& lights,
 absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view what,
                                   const GBuffer& gbuffer, const std::vector<GpuLight>& lights,
                                   const std::vector<std::string>& light_ids,
-                                  const ShadowMapPass::Maps* shadows,
+                                  ShadowMapCache* shadows,
                                   const std::map<std::string, const gpu::Image*>& masks,
                                   const gpu::Image& radiance) const {
   std::vector<GpuLight> ordered;
@@ -139,46 +135,69 @@ absl::Status DirectLightPass::Run(const gpu::Context& ctx, absl::string_view wha
   };
   ASSIGN_OR_RETURN(VkDescriptorSet set, pool.Allocate(layout_));
   bind_common(set).Update(ctx);
-  std::vector<VkDescriptorSet> shadowed_sets;
-  for (const Shadowed& s : shadowed) {
-    if (s.mask != nullptr) {
-      ASSIGN_OR_RETURN(VkDescriptorSet ms, pool.Allocate(masked_layout_));
-      bind_common(ms)
-          .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, s.mask->view(), VK_NULL_HANDLE,
-                     VK_IMAGE_LAYOUT_GENERAL)
-          .Update(ctx);
-      shadowed_sets.push_back(ms);
-      continue;
-    }
-    ASSIGN_OR_RETURN(VkDescriptorSet ss, pool.Allocate(shadowed_layout_));
-    bind_common(ss)
-        .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, shadows->maps[s.map].distance.view(),
-                   VK_NULL_HANDLE, VK_IMAGE_LAYOUT_GENERAL)
-        .BindBuffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, shadows->views.handle())
-        .Update(ctx);
-    shadowed_sets.push_back(ss);
-  }
   const uint32_t w = radiance.width(), h = radiance.height();
-  return ctx.Submit(absl::StrCat("direct light of ", what), [&](VkCommandBuffer cmd) {
-    gpu::DiscardToGeneral(cmd, radiance);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout(), 0, 1, &set, 0,
-                            nullptr);
-    // Batches in a fixed order; the first (possibly empty) one overwrites, so the sum is the
-    // same on every run.
-    uint32_t first = 0;
-    do {
-      const uint32_t count = std::min<uint32_t>(kLightsPerBatch, unshadowed - first);
-      const DirectPush push{static_cast<int32_t>(w), static_cast<int32_t>(h), first, count,
-                            first > 0 ? 1u : 0u};
-      if (first > 0) gpu::ComputeToComputeBarrier(cmd);
-      vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push),
-                         &push);
-      vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
-      first += count;
-    } while (first < unshadowed);
-    RecordShadowed(cmd, gbuffer, shadowed, shadowed_sets);
-  });
+  // The first submission overwrites `radiance` with the unshadowed batches; each adds the next
+  // group of shadowed lights, as many as the cache holds pinned at once.
+  size_t next = 0;
+  bool first = true;
+  do {
+    std::vector<Shadowed> group;
+    std::vector<VkDescriptorSet> sets;
+    for (; next < shadowed.size(); ++next) {
+      Shadowed s = shadowed[next];
+      if (s.mask != nullptr) {
+        ASSIGN_OR_RETURN(VkDescriptorSet ms, pool.Allocate(masked_layout_));
+        bind_common(ms)
+            .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, s.mask->view(), VK_NULL_HANDLE,
+                       VK_IMAGE_LAYOUT_GENERAL)
+            .Update(ctx);
+        sets.push_back(ms);
+        group.push_back(s);
+        continue;
+      }
+      ASSIGN_OR_RETURN(s.slot, shadows->Pin(light_ids[s.source]));
+      if (s.slot < 0) break;  // the pool is full of this group's maps
+      ASSIGN_OR_RETURN(VkDescriptorSet ss, pool.Allocate(shadowed_layout_));
+      bind_common(ss)
+          .BindImage(4, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, shadows->map(s.slot).view(),
+                     VK_NULL_HANDLE, VK_IMAGE_LAYOUT_GENERAL)
+          .BindBuffer(5, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, shadows->views().handle())
+          .Update(ctx);
+      sets.push_back(ss);
+      group.push_back(s);
+    }
+    if (!first && group.empty()) {
+      return absl::InternalError(
+          absl::StrCat("direct light of ", what, ": a shadow map does not fit an empty pool"));
+    }
+    const absl::Status submitted =
+        ctx.Submit(absl::StrCat("direct light of ", what), [&](VkCommandBuffer cmd) {
+          if (first) {
+            gpu::DiscardToGeneral(cmd, radiance);
+            vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
+            vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout(), 0, 1,
+                                    &set, 0, nullptr);
+            // Batches in a fixed order; the first (possibly empty) one overwrites, so the sum
+            // is the same on every run.
+            uint32_t batch = 0;
+            do {
+              const uint32_t count = std::min<uint32_t>(kLightsPerBatch, unshadowed - batch);
+              const DirectPush push{static_cast<int32_t>(w), static_cast<int32_t>(h), batch, count,
+                                    batch > 0 ? 1u : 0u};
+              if (batch > 0) gpu::ComputeToComputeBarrier(cmd);
+              vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
+                                 sizeof(push), &push);
+              vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
+              batch += count;
+            } while (batch < unshadowed);
+          }
+          RecordShadowed(cmd, gbuffer, group, sets);
+        });
+    if (shadows != nullptr) shadows->Unpin();
+    RETURN_IF_ERROR(submitted);
+    first = false;
+  } while (next < shadowed.size());
+  return absl::OkStatus();
 }
 
 void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, const GBuffer& gbuffer,
@@ -196,7 +215,7 @@ void DirectLightPass::RecordShadowed(VkCommandBuffer cmd, const GBuffer& gbuffer
                             static_cast<int32_t>(h),
                             gbuffer.origin,
                             shadowed[k].light,
-                            static_cast<uint32_t>(shadowed[k].map),
+                            static_cast<uint32_t>(std::max(shadowed[k].slot, 0)),
                             1u,
                             gbuffer.supersample};
     vkCmdPushConstants(cmd, pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);

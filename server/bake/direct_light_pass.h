@@ -13,7 +13,7 @@
 #include "absl/strings/string_view.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/lights.h"
-#include "server/bake/shadow_maps.h"
+#include "server/bake/shadow_cache.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 #include "server/gpu/resources.h"
@@ -30,34 +30,34 @@ class DirectLightPass {
 
   // Writes radiance (rgb cd/m^2, w = coverage) for every sample of `gbuffer` into `radiance`
   // (RGBA32F, same size, any layout before; GENERAL after). `what` names the model in errors.
-  // `light_ids[i]` names lights[i]; a light found in `shadows` (may be null) is shadowed by
-  // its map; one found in `masks` (light id -> R32F visibility per sample, gbuffer size,
+  // `light_ids[i]` names lights[i]; a light with a map in `shadows` (may be null) is shadowed
+  // by it; one found in `masks` (light id -> R32F visibility per sample, gbuffer size,
   // GENERAL) by its mask. Unshadowed lights go first in batches, then one dispatch per
   // shadowed or masked light in light order, all accumulated in that fixed order
-  // (deterministic, no atomics).
+  // (deterministic, no atomics). The shadowed dispatches are submitted in groups whose maps
+  // fit the cache's pool together.
   absl::Status Run(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
                    const std::vector<GpuLight>& lights, const std::vector<std::string>& light_ids,
-                   const ShadowMapPass::Maps* shadows,
-                   const std::map<std::string, const gpu::Image*>& masks,
+                   ShadowMapCache* shadows, const std::map<std::string, const gpu::Image*>& masks,
                    const gpu::Image& radiance) const;
   // The same without masks (suns unshadowed).
   absl::Status Run(const gpu::Context& ctx, absl::string_view what, const GBuffer& gbuffer,
                    const std::vector<GpuLight>& lights, const std::vector<std::string>& light_ids,
-                   const ShadowMapPass::Maps* shadows, const gpu::Image& radiance) const {
+                   ShadowMapCache* shadows, const gpu::Image& radiance) const {
     return Run(ctx, what, gbuffer, lights, light_ids, shadows, {}, radiance);
   }
 
  private:
   struct Shadowed {
     uint32_t light;                    // index into the uploaded light buffer
-    size_t map;                        // index into shadows->maps (when mask is null)
-    const gpu::Image* mask = nullptr;  // the light's visibility mask
+    size_t source;                     // index into light_ids
+    const gpu::Image* mask = nullptr;  // the light's visibility mask (else its map)
+    int slot = -1;                     // the map's slot in the cache, while pinned
   };
   // Upload order: unshadowed lights (batched) first, then the shadowed ones (one dispatch
   // each, `shadowed` filled with their indices). Returns the unshadowed count.
   static uint32_t Order(const std::vector<GpuLight>& lights,
-                        const std::vector<std::string>& light_ids,
-                        const ShadowMapPass::Maps* shadows,
+                        const std::vector<std::string>& light_ids, ShadowMapCache* shadows,
                         const std::map<std::string, const gpu::Image*>& masks,
                         std::vector<GpuLight>* ordered, std::vector<Shadowed>* shadowed);
   void RecordShadowed(VkCommandBuffer cmd, const GBuffer& gbuffer,

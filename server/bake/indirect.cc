@@ -347,7 +347,7 @@ KeptSurfels SplitKept(SurfelSet& set, const BakeInput& input, const TileScope::K
 
 absl::StatusOr<IndirectLight> IndirectLight::Compute(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-    TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+    TextureCache& textures, const BakeInput& input, ShadowMapCache& shadows,
     const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks, const TileScope* tile, std::map<size_t, RecordedModel>* recorded) {
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
@@ -438,12 +438,11 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
 absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
     TextureCache& textures, const BakeInput& input, const std::vector<std::vector<size_t>>& groups,
-    const ShadowsFn& shadows_for, const std::vector<int>& lightmap_sizes,
-    const BakeProgressFn& progress, const SunMaskFn& sun_masks) {
+    ShadowMapCache& shadows, const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
+    const SunMaskFn& sun_masks) {
   SurfelSet set;
+  const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
   for (const std::vector<size_t>& group : groups) {
-    ASSIGN_OR_RETURN(const ShadowMapPass::Maps shadows, shadows_for(group));
-    const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
     ASSIGN_OR_RETURN(const SurfelSet part,
                      MakeSurfelSet(ctx, passes, input, lightmap_sizes, group, kCoarseCloudScale));
     set.Append(part);

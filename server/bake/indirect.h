@@ -23,7 +23,7 @@
 #include "server/bake/direct_light_pass.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/octree/surfel.h"
-#include "server/bake/shadow_maps.h"
+#include "server/bake/shadow_cache.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 
@@ -147,20 +147,17 @@ class IndirectLight {
   // owned ones, else all) for the bake record (server/bake/incremental.h).
   static absl::StatusOr<IndirectLight> Compute(
       const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-      TextureCache& textures, const BakeInput& input, const ShadowMapPass::Maps& shadows,
+      TextureCache& textures, const BakeInput& input, ShadowMapCache& shadows,
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
       const SunMaskFn& sun_masks = nullptr, const TileScope* tile = nullptr,
       std::map<size_t, RecordedModel>* recorded = nullptr);
 
   // The coarse whole-scene cloud of a tiled bake: surfels of every model, made group by group
-  // (a tile's models, lit with the shadow maps `shadows_for` renders for the lights that reach
-  // them), then bounced together.
-  using ShadowsFn =
-      std::function<absl::StatusOr<ShadowMapPass::Maps>(const std::vector<size_t>& models)>;
+  // (a tile's models: the lamps that reach them are mostly the same), then bounced together.
   static absl::StatusOr<CoarseCloud> ComputeCoarse(
       const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
       TextureCache& textures, const BakeInput& input,
-      const std::vector<std::vector<size_t>>& groups, const ShadowsFn& shadows_for,
+      const std::vector<std::vector<size_t>>& groups, ShadowMapCache& shadows,
       const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
       const SunMaskFn& sun_masks = nullptr);
 

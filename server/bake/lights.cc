@@ -37,16 +37,4 @@ std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds,
   return out;
 }
 
-std::set<std::string> LightsReaching(const Scene& scene, const std::vector<Bounds>& bounds,
-                                     const std::vector<size_t>& models) {
-  std::set<std::string> out;
-  std::vector<std::string> ids;
-  for (const size_t m : models) {
-    ids.clear();
-    LightsFor(scene, bounds[m], &ids);
-    out.insert(ids.begin(), ids.end());
-  }
-  return out;
-}
-
 }  // namespace cloudgi

@@ -3,7 +3,6 @@
 #define CLOUDGI_SERVER_BAKE_LIGHTS_H_
 
 #include <glm/glm.hpp>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -33,10 +32,6 @@ Bounds WorldBounds(const std::vector<glm::vec3>& positions, const glm::mat4& wor
 // is given it receives the id of each returned light, in the same order.
 std::vector<GpuLight> LightsFor(const Scene& scene, const Bounds& bounds,
                                 std::vector<std::string>* ids = nullptr);
-
-// The ids of the lights LightsFor returns for any of `models` (indices into `bounds`).
-std::set<std::string> LightsReaching(const Scene& scene, const std::vector<Bounds>& bounds,
-                                     const std::vector<size_t>& models);
 
 }  // namespace cloudgi
 

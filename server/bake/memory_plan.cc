@@ -100,17 +100,17 @@ class Planner {
     }
   }
 
-  // The point and spot maps held at once for the lights in `only` (all when null): what
-  // ShadowMapPass::Render holds, capped by kShadowTexelBudget, plus the depth buffer of the
-  // largest while it renders.
-  int64_t ShadowBytes(const std::set<std::string>* only) const {
+  // The point and spot maps held at once (ShadowMapCache): untiled, every map as fitted into
+  // kShadowTexelBudget; tiled, at most the pool. Plus the depth buffer of the largest, which
+  // the cache keeps for the next render.
+  int64_t ShadowBytes(bool pooled) const {
     int64_t sum = 0, largest = 0;
     for (const auto& [id, bytes] : light_bytes_) {
-      if (only != nullptr && only->count(id) == 0) continue;
       sum += bytes;
       largest = std::max(largest, bytes);
     }
-    return std::min(sum, kShadowTexelBudget * 4) + largest;
+    const int64_t cap = pooled ? std::max(kShadowPoolBytes, largest) : kShadowTexelBudget * 4;
+    return std::min(sum, cap) + largest;
   }
 
   // The sun caches as planned under `cache_bytes` (shared equally, as RenderSuns shares it),
@@ -145,13 +145,7 @@ class Planner {
     MemoryEstimate e;
     e.runtime = kRuntimeBytes;
     e.scene = scene_;
-    // Untiled: every map for the whole bake. Tiled: per tile, the maps of the lights that reach
-    // its nearby models (the coarse cloud's groups, a tile's owned models, need no more).
-    if (!tiled) e.shadow_maps = ShadowBytes(nullptr);
-    for (size_t t = 0; tiled && t < tiles.size(); ++t) {
-      const std::set<std::string> only = LightsReaching(input_.scene, bounds_, tiles[t].nearby);
-      e.shadow_maps = std::max(e.shadow_maps, ShadowBytes(&only));
-    }
+    e.shadow_maps = ShadowBytes(tiled);
     e.lightmaps = lightmaps_;
     for (const ModelCost& c : costs_) e.raster = std::max(e.raster, c.raster);
     if (!NeedsIndirect(input_)) return e;

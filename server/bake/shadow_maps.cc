@@ -284,21 +284,12 @@ std::string MapKey(const Light& light, const ShadowPlan& plan, const CasterGeome
   return c.Finish();
 }
 
-// Two plans whose maps are the same texels (the casters' geometry being the bake's).
-bool SamePlan(const ShadowPlan& a, const ShadowPlan& b) {
-  return a.light_id == b.light_id && a.faces == b.faces && a.resolution == b.resolution &&
-         a.near_distance == b.near_distance && a.far_distance == b.far_distance &&
-         a.casters == b.casters && std::memcmp(&a.view, &b.view, sizeof(a.view)) == 0;
-}
-
 }  // namespace
 
 std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
-                                       std::vector<std::string>* over_budget,
-                                       const std::set<std::string>* only) {
+                                       std::vector<std::string>* over_budget) {
   std::vector<ShadowPlan> plans;
   for (const auto& [id, light] : scene.lights) {
-    if (only != nullptr && only->count(id) == 0) continue;
     ShadowPlan plan = PlanShadow(light, models);
     if (plan.faces > 0) plans.push_back(std::move(plan));
   }
@@ -319,67 +310,69 @@ void ShadowMapPass::Keep(Maps maps) const {
   }
 }
 
-absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(const gpu::Context& ctx,
-                                                          const Scene& scene,
-                                                          const CasterGeometry& casters,
-                                                          const std::vector<ModelExtent>& models,
-                                                          const std::set<std::string>* only,
-                                                          Maps* recycle) const {
-  Maps out;
-  std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget, only);
-  for (ShadowPlan& plan : plans) {
-    out.by_light[plan.light_id] = out.maps.size();
-    // Keyed only for a pass that keeps maps: hashing every caster key of every map is not free
-    // in a tiled bake (each tile plans its lamps again).
-    const std::string key =
-        keep_bytes_ > 0 ? MapKey(scene.lights.at(plan.light_id), plan, casters) : std::string();
-    out.maps.push_back({std::move(plan), gpu::Image(), key});
-  }
-  if (recycle) {  // take what matches, free the rest before rendering: one set of maps at a time
-    for (Map& map : out.maps) {
-      auto it = recycle->by_light.find(map.plan.light_id);
-      Map* old = it == recycle->by_light.end() ? nullptr : &recycle->maps[it->second];
-      if (old && SamePlan(old->plan, map.plan)) map.distance = std::move(old->distance);
-    }
-    *recycle = Maps();
-  }
-  for (Map& map : out.maps) {  // kept from an earlier bake
-    auto it = map.key.empty() ? kept_.end() : kept_.find(map.key);
-    if (map.distance.handle() != VK_NULL_HANDLE || it == kept_.end()) continue;
-    map.distance = std::move(it->second);
+std::string ShadowMapPass::KeyOf(const Scene& scene, const ShadowPlan& plan,
+                                 const CasterGeometry& casters) const {
+  return keep_bytes_ > 0 ? MapKey(scene.lights.at(plan.light_id), plan, casters) : std::string();
+}
+
+absl::StatusOr<bool> ShadowMapPass::RenderMap(const gpu::Context& ctx, const Scene& scene,
+                                              const CasterGeometry& casters, const ShadowPlan& plan,
+                                              const std::string& key, gpu::Image* distance,
+                                              gpu::Image* depth) const {
+  if (auto it = key.empty() ? kept_.end() : kept_.find(key); it != kept_.end()) {
+    *distance = std::move(it->second);
     kept_.erase(it);
     ++kept_taken_;
+    return true;
   }
-  const VkDeviceSize view_bytes = std::max<size_t>(1, out.maps.size()) * sizeof(GpuShadowView);
+  const uint32_t res = static_cast<uint32_t>(plan.resolution);
+  const uint32_t width = res * static_cast<uint32_t>(plan.faces);
+  // Images of the same extent are used again as they are: a tiled bake renders thousands of
+  // maps of a few sizes, and allocating each anew fragments the heap that holds them.
+  if (distance->width() != width || distance->height() != res) {
+    *distance = gpu::Image();
+    ASSIGN_OR_RETURN(*distance, gpu::Image::Create(ctx, width, res, kDistanceFormat,
+                                                   VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT |
+                                                       VK_IMAGE_USAGE_STORAGE_BIT));
+  }
+  if (depth->width() != width || depth->height() != res) {
+    *depth = gpu::Image();
+    ASSIGN_OR_RETURN(*depth, gpu::Image::Create(ctx, width, res, kDepthFormat,
+                                                VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
+  }
+  const Light& light = scene.lights.at(plan.light_id);
+  std::vector<ShadowFace> faces;
+  for (int f = 0; f < plan.faces; ++f) {
+    // Each face has its own viewport: clipping to the face frustum keeps faces apart.
+    faces.push_back({plan.view.view_proj[f], res * static_cast<uint32_t>(f), 0, res, res});
+  }
+  ShadowMetric metric;
+  metric.origin = light.position;
+  metric.far_distance = plan.far_distance;
+  RETURN_IF_ERROR(ctx.Submit(
+      absl::StrCat("shadow map of light '", plan.light_id, "'"), [&](VkCommandBuffer cmd) {
+        RecordFaces(cmd, faces, metric, casters, plan.casters, *distance, *depth);
+      }));
+  return false;
+}
+
+absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
+    const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
+    const std::vector<ModelExtent>& models) const {
+  Maps out;
+  std::vector<ShadowPlan> plans = PlanShadowMaps(scene, models, &out.over_budget);
+  const VkDeviceSize view_bytes = std::max<size_t>(1, plans.size()) * sizeof(GpuShadowView);
   ASSIGN_OR_RETURN(out.views,
                    gpu::Buffer::Create(ctx, view_bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
-  if (out.maps.empty()) return out;
-  for (size_t i = 0; i < out.maps.size(); ++i) {
-    Map& map = out.maps[i];
-    const ShadowPlan& plan = map.plan;
-    out.views.Upload(&plan.view, sizeof(GpuShadowView), i * sizeof(GpuShadowView));
-    if (map.distance.handle() != VK_NULL_HANDLE) continue;  // recycled
-    const uint32_t res = static_cast<uint32_t>(plan.resolution);
-    const uint32_t width = res * static_cast<uint32_t>(plan.faces);
-    ASSIGN_OR_RETURN(map.distance, gpu::Image::Create(ctx, width, res, kDistanceFormat,
-                                                      VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT |
-                                                          VK_IMAGE_USAGE_STORAGE_BIT));
-    ASSIGN_OR_RETURN(const gpu::Image depth,
-                     gpu::Image::Create(ctx, width, res, kDepthFormat,
-                                        VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT));
-    const Light& light = scene.lights.at(plan.light_id);
-    std::vector<ShadowFace> faces;
-    for (int f = 0; f < plan.faces; ++f) {
-      // Each face has its own viewport: clipping to the face frustum keeps faces apart.
-      faces.push_back({plan.view.view_proj[f], res * static_cast<uint32_t>(f), 0, res, res});
-    }
-    ShadowMetric metric;
-    metric.origin = light.position;
-    metric.far_distance = plan.far_distance;
-    RETURN_IF_ERROR(ctx.Submit(
-        absl::StrCat("shadow map of light '", plan.light_id, "'"), [&](VkCommandBuffer cmd) {
-          RecordFaces(cmd, faces, metric, casters, plan.casters, map.distance, depth);
-        }));
+  gpu::Image depth;
+  for (ShadowPlan& plan : plans) {
+    out.views.Upload(&plan.view, sizeof(GpuShadowView), out.maps.size() * sizeof(GpuShadowView));
+    out.by_light[plan.light_id] = out.maps.size();
+    Map map{std::move(plan), gpu::Image(), ""};
+    map.key = KeyOf(scene, map.plan, casters);
+    RETURN_IF_ERROR(
+        RenderMap(ctx, scene, casters, map.plan, map.key, &map.distance, &depth).status());
+    out.maps.push_back(std::move(map));
   }
   return out;
 }

@@ -1,15 +1,15 @@
-// Shadow maps for point and spot lights (issue 3), rendered once per Bake from every caster and
-// shared by all receiver models. Each texel stores the Euclidean distance (metres) from the
-// light to the nearest caster along the texel centre's ray. A point light (or a spot wider than
-// kMaxSpotHalfAngle) gets a cube: six 90-degree faces side by side in one (6 res) x res image,
-// ordered +X -X +Y -Y +Z -Z; a spot light gets one perspective face covering its outer cone.
+// Shadow maps for point and spot lights (issue 3), rendered from every caster in range and
+// shared by all receiver models (a bake reads them through ShadowMapCache, shadow_cache.h). Each
+// texel stores the Euclidean distance (metres) from the light to the nearest caster along the texel
+// centre's ray. A point light (or a spot wider than kMaxSpotHalfAngle) gets a cube: six 90-degree
+// faces side by side in one (6 res) x res image, ordered +X -X +Y -Y +Z -Z; a spot light gets one
+// perspective face covering its outer cone.
 #ifndef CLOUDGI_SERVER_BAKE_SHADOW_MAPS_H_
 #define CLOUDGI_SERVER_BAKE_SHADOW_MAPS_H_
 
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <map>
-#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -32,7 +32,8 @@ inline constexpr int kMaxSpotShadowResolution = 2048;   // one face
 inline constexpr int kMaxCubeShadowResolution = 1024;   // six faces: 6144 x 1024 texels
 inline constexpr float kShadowOversample = 2.0f;        // shadow texels per lightmap texel
 inline constexpr float kMaxSpotHalfAngle = 1.0471976f;  // 60 degrees; wider spots use a cube
-// All of a bake's shadow maps live until its last model is lit: 64 Mi texels (256 MiB of R32F).
+// An untiled bake's shadow maps live until its last model is lit: 64 Mi texels (256 MiB of
+// R32F). A tiled bake holds at most kShadowPoolBytes of maps instead.
 inline constexpr int64_t kShadowTexelBudget = int64_t{64} << 20;
 
 // What the shadow planning needs to know about one model.
@@ -76,12 +77,10 @@ std::vector<std::string> FitShadowBudget(std::vector<ShadowPlan>& plans, int64_t
 // directional light, casts_shadows off, no caster in range or no receiver it reaches).
 ShadowPlan PlanShadow(const Light& light, const std::vector<ModelExtent>& models);
 
-// Every point/spot light's plan (those in `only` when given) fitted into kShadowTexelBudget
-// (what Render renders); the lights left unshadowed go to `over_budget`. A light's plan does not
-// depend on `only`: the same light gets the same map in every tile (unless over the budget).
+// Every point/spot light's plan fitted into kShadowTexelBudget together (an untiled bake's
+// maps, and what Render renders); the lights left unshadowed go to `over_budget`.
 std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
-                                       std::vector<std::string>* over_budget,
-                                       const std::set<std::string>* only = nullptr);
+                                       std::vector<std::string>* over_budget);
 
 // One draw of caster triangles: the opaque triangles of a model together, or one alpha-tested
 // (MASK) or translucent (BLEND) primitive with its base colour texture.
@@ -161,14 +160,24 @@ class ShadowMapPass {
   // kShadowTexelBudget, every resolution is halved (not below kMinShadowResolution) until the
   // maps fit; lights that still do not fit (the last in scene order) stay unshadowed and are
   // listed in `over_budget`.
-  // With `only`: the maps of those lights (a tile's, server/bake/tiles.h). With `recycle`: a
-  // map planned exactly as one of those is taken from it instead of rendered again (a map
-  // depends only on its plan and the casters, which are the bake's).
-  // A map kept from an earlier bake (Keep) under the same key is taken too.
+  // A map kept from an earlier bake (Keep) under the same key is taken instead of rendered.
+  // A bake reads its maps through a ShadowMapCache (shadow_cache.h), which renders them with
+  // RenderMap as they are needed.
   absl::StatusOr<Maps> Render(const gpu::Context& ctx, const Scene& scene,
-                              const CasterGeometry& casters, const std::vector<ModelExtent>& models,
-                              const std::set<std::string>* only = nullptr,
-                              Maps* recycle = nullptr) const;
+                              const CasterGeometry& casters,
+                              const std::vector<ModelExtent>& models) const;
+
+  // Renders `plan`'s map into `*distance` (made anew unless it already has the plan's extent)
+  // with `*depth` as its depth buffer (the same), or moves in the map kept from an earlier bake
+  // under `key` (when non-empty; KeyOf). Returns whether it was taken from the kept ones.
+  absl::StatusOr<bool> RenderMap(const gpu::Context& ctx, const Scene& scene,
+                                 const CasterGeometry& casters, const ShadowPlan& plan,
+                                 const std::string& key, gpu::Image* distance,
+                                 gpu::Image* depth) const;
+  // What a map's texels depend on (the light, the plan, its casters' keys); empty unless this
+  // pass keeps maps (KeepMaps): hashing every caster key of every map is not free.
+  std::string KeyOf(const Scene& scene, const ShadowPlan& plan,
+                    const CasterGeometry& casters) const;
 
   // After KeepMaps, Render keys its maps, and Keep holds the keyed maps of `maps`, in order, up
   // to `max_bytes`, for the next bake on this pass (a warm device's bakes follow each other: an

@@ -17,7 +17,7 @@ struct SurfelPasses {
   const GBufferPass& gbuffer;
   const DirectLightPass& direct;
   TextureCache& textures;
-  const ShadowMapPass::Maps& shadows;
+  ShadowMapCache& shadows;
   const SunMaskFn& sun_masks;
 };
 

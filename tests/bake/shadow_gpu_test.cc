@@ -16,6 +16,7 @@
 #include "server/bake/bake.h"
 #include "server/bake/bake_model.h"
 #include "server/bake/gbuffer_pass.h"
+#include "server/bake/shadow_cache.h"
 #include "server/bake/shadow_maps.h"
 #include "server/gpu/commands.h"
 #include "server/gpu/context.h"
@@ -284,15 +285,31 @@ TEST(ShadowTest, ManyLightsAccumulateDeterministically) {
   }
 }
 
-// Tiles hand their point and spot maps on (ShadowMapPass::Render's `recycle`): a map planned
-// alike is taken, texel for texel what rendering it again gives, and the rest are freed.
-TEST(ShadowTest, RecycledMapsAreTheMapsRenderedAgain) {
+BakeInput ThreeBulbBox() {
   BakeInput in = BoxScene(/*with_ceiling=*/false);
   for (const char* id : {"bulb2", "bulb3"}) {
     Light& l = AddLight(in, id, LightType::kPoint);
     l.position = {id[4] == '2' ? -0.3f : 0.3f, 2.0f, 0.3f};
     l.intensity = 50.0f;
   }
+  return in;
+}
+
+std::vector<float> MapTexels(const gpu::Context& ctx, const gpu::Image& map) {
+  std::vector<float> t(size_t{map.width()} * map.height());
+  EXPECT_TRUE(gpu::DownloadImage(ctx, map, VK_IMAGE_LAYOUT_GENERAL,
+                                 VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, t.data(),
+                                 t.size() * sizeof(float))
+                  .ok());
+  return t;
+}
+
+// The pool of a tiled bake (ShadowMapCache) holds one map here: a second light cannot come in
+// while the first is pinned, and once unpinned it takes the first one's image. A map evicted
+// and rendered again holds texel for texel what rendering all maps at once gives.
+TEST(ShadowMapCacheTest, AMapEvictedAndRenderedAgainHoldsTheSameTexels) {
+  BakeInput in = ThreeBulbBox();
+  AddLight(in, "unshadowed", LightType::kPoint).casts_shadows = false;
   absl::StatusOr<gpu::Context> ctx = gpu::Context::Create();
   ASSERT_TRUE(ctx.ok()) << ctx.status();
   absl::StatusOr<ShadowMapPass> pass = ShadowMapPass::Create(*ctx);
@@ -306,29 +323,69 @@ TEST(ShadowTest, RecycledMapsAreTheMapsRenderedAgain) {
   absl::StatusOr<CasterGeometry> casters =
       pass->BuildCasters(*ctx, in.scene, in.meshes, in.textures, *textures, extents);
   ASSERT_TRUE(casters.ok()) << casters.status();
-  const std::set<std::string> first{"bulb", "bulb2"}, next{"bulb2", "bulb3"};
-  auto earlier = pass->Render(*ctx, in.scene, *casters, extents, &first);
-  ASSERT_TRUE(earlier.ok()) << earlier.status();
-  const VkImage taken = earlier->maps[earlier->by_light.at("bulb2")].distance.handle();
-  auto recycled = pass->Render(*ctx, in.scene, *casters, extents, &next, &*earlier);
-  auto fresh = pass->Render(*ctx, in.scene, *casters, extents, &next);
-  ASSERT_TRUE(recycled.ok() && fresh.ok());
-  EXPECT_TRUE(earlier->maps.empty()) << "what was not taken is freed";
-  EXPECT_EQ(recycled->maps[recycled->by_light.at("bulb2")].distance.handle(), taken);
-  ASSERT_EQ(recycled->maps.size(), 2u);
-  ASSERT_EQ(fresh->maps.size(), 2u);
-  for (size_t i = 0; i < 2; ++i) {
-    const gpu::Image& a = recycled->maps[i].distance;
-    const gpu::Image& b = fresh->maps[i].distance;
-    ASSERT_EQ(a.width(), b.width());
-    std::vector<float> ta(size_t{a.width()} * a.height()), tb(ta.size());
-    for (auto [image, texels] : {std::pair{&a, &ta}, std::pair{&b, &tb}}) {
-      ASSERT_TRUE(gpu::DownloadImage(*ctx, *image, VK_IMAGE_LAYOUT_GENERAL,
-                                     VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
-                                     texels->data(), texels->size() * sizeof(float))
-                      .ok());
-    }
-    EXPECT_EQ(ta, tb) << recycled->maps[i].plan.light_id;
+  absl::StatusOr<ShadowMapPass::Maps> all = pass->Render(*ctx, in.scene, *casters, extents);
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->maps.size(), 3u);
+  const auto want = [&](const std::string& light) {
+    return MapTexels(*ctx, all->maps[all->by_light.at(light)].distance);
+  };
+  absl::StatusOr<ShadowMapCache> cache =
+      ShadowMapCache::Create(*ctx, *pass, in.scene, *casters, extents, nullptr, /*capacity=*/1);
+  ASSERT_TRUE(cache.ok()) << cache.status();
+  const gpu::Image& first = all->maps[0].distance;
+  const int64_t one_map = int64_t{first.width()} * first.height() * 4;
+  EXPECT_EQ(cache->capacity(), one_map) << "raised to the largest map";
+  EXPECT_TRUE(cache->Has("bulb2"));
+  EXPECT_FALSE(cache->Has("unshadowed"));
+
+  absl::StatusOr<int> bulb = cache->Pin("bulb");
+  ASSERT_TRUE(bulb.ok()) << bulb.status();
+  ASSERT_EQ(*bulb, 0);
+  const VkImage image = cache->map(*bulb).handle();
+  EXPECT_EQ(MapTexels(*ctx, cache->map(*bulb)), want("bulb"));
+  absl::StatusOr<int> blocked = cache->Pin("bulb2");
+  ASSERT_TRUE(blocked.ok());
+  EXPECT_EQ(*blocked, -1) << "bulb is pinned and the pool holds one map";
+  cache->Unpin();
+  absl::StatusOr<int> bulb2 = cache->Pin("bulb2");
+  ASSERT_TRUE(bulb2.ok() && *bulb2 == 0);
+  EXPECT_EQ(cache->map(*bulb2).handle(), image) << "the evicted map's image, rendered into";
+  EXPECT_EQ(MapTexels(*ctx, cache->map(*bulb2)), want("bulb2"));
+  cache->Unpin();
+  absl::StatusOr<int> again = cache->Pin("bulb");
+  ASSERT_TRUE(again.ok() && *again == 0);
+  EXPECT_EQ(MapTexels(*ctx, cache->map(*again)), want("bulb"));
+  absl::StatusOr<int> still = cache->Pin("bulb");  // resident: not rendered again
+  ASSERT_TRUE(still.ok() && *still == 0);
+  EXPECT_EQ(cache->renders(), 3);
+  EXPECT_EQ(cache->peak_bytes(), one_map);
+  EXPECT_FALSE(cache->Pin("unshadowed").ok());
+}
+
+// End to end: a tiled bake whose pool holds one map at a time (every model is reached by three
+// lamps, so each direct-light dispatch is split in three groups, each rendering its map again)
+// gives bit for bit the lightmaps of a pool that holds them all.
+TEST(ShadowMapCacheTest, ATiledBakeLightsTheSameWithAPoolOfOneMap) {
+  BakeInput in = ThreeBulbBox();
+  in.settings.bounces = 1;  // surfels are lit through the pool too
+  in.settings.tile_size = 0.5f;
+  in.settings.tile_margin = 0.25f;
+  BakeInput small = in;
+  small.settings.shadow_pool_bytes = 1;
+  absl::StatusOr<BakeOutput> a = Bake(in, nullptr, nullptr);
+  absl::StatusOr<BakeOutput> b = Bake(small, nullptr, nullptr);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  ASSERT_TRUE(a->plan.tiled);
+  EXPECT_GT(a->plan.tiles, 1);
+  EXPECT_EQ(a->plan.shadow_renders, 3) << "every map fits: each rendered once";
+  EXPECT_GT(b->plan.shadow_renders, a->plan.shadow_renders);
+  // One map at a time (the largest) against all three.
+  EXPECT_LT(b->plan.shadow_peak_bytes, a->plan.shadow_peak_bytes);
+  ASSERT_EQ(a->lightmaps.size(), b->lightmaps.size());
+  for (size_t i = 0; i < a->lightmaps.size(); ++i) {
+    EXPECT_EQ(a->lightmaps[i].model_id, b->lightmaps[i].model_id);
+    EXPECT_TRUE(a->lightmaps[i].texels == b->lightmaps[i].texels) << a->lightmaps[i].model_id;
   }
 }
 

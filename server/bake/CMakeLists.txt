@@ -6,6 +6,7 @@ add_library(cloudgi_bake STATIC
   change_bound.cc
   chunks.cc
   shadow_cache.cc
+  temp_file.cc
   shadow_maps.cc
   surfels.cc
   sun_shadow.cc

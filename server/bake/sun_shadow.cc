@@ -1,13 +1,7 @@
 #include "server/bake/sun_shadow.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstdlib>
-#include <cstring>
 #include <limits>
 #include <optional>
 #include <utility>
@@ -194,42 +188,18 @@ absl::StatusOr<DepthStore> DepthStore::Create(int width, int height, bool on_dis
     return d;
   }
   d.on_file_.assign(blocks, false);
-  const char* env = std::getenv("TMPDIR");
-  std::string path = absl::StrCat(env && *env ? env : "/tmp", "/cloudgi-sun-XXXXXX");
-  d.fd_ = mkstemp(path.data());
-  if (d.fd_ < 0) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "sun shadow cache: cannot create a temporary file in ", path, ": ", std::strerror(errno)));
-  }
-  unlink(path.c_str());  // gone when closed, whatever happens to the bake
+  ASSIGN_OR_RETURN(d.file_, TempFile::Create("sun shadow cache"));
   return d;
 }
 
-DepthStore::DepthStore(DepthStore&& other) noexcept { *this = std::move(other); }
-
-DepthStore& DepthStore::operator=(DepthStore&& other) noexcept {
-  if (this != &other) {
-    if (fd_ >= 0) close(fd_);
-    width_ = other.width_, height_ = other.height_, blocks_x_ = other.blocks_x_;
-    memory_ = std::move(other.memory_);
-    on_file_ = std::move(other.on_file_);
-    fd_ = std::exchange(other.fd_, -1);
-  }
-  return *this;
-}
-
-DepthStore::~DepthStore() {
-  if (fd_ >= 0) close(fd_);
-}
-
 bool DepthStore::TakeBlock(size_t index, std::vector<float>* block) {
-  if (fd_ >= 0 || index >= memory_.size() || block->size() != kBlockFloats) return false;
+  if (file_.open() || index >= memory_.size() || block->size() != kBlockFloats) return false;
   memory_[index] = std::move(*block);
   return true;
 }
 
 std::vector<float> DepthStore::ReleaseBlock(size_t index) {
-  if (fd_ >= 0 || index >= memory_.size()) return {};
+  if (file_.open() || index >= memory_.size()) return {};
   return std::move(memory_[index]);
 }
 
@@ -261,7 +231,7 @@ absl::Status DepthStore::Write(int x, int y, int w, int h, const float* data) {
     const int x0 = bx + static_cast<int>(block % blocks_x_) * kBlock;
     const int y0 = by + static_cast<int>(block / blocks_x_) * kBlock;
     const float* from = data + static_cast<size_t>(y0 - y) * w + (x0 - x);
-    if (fd_ < 0) {
+    if (!file_.open()) {
       std::vector<float>& b = memory_[block];
       if (b.empty()) b.assign(kBlockFloats, kNothing);
       for (int j = 0; j < bh; ++j) {
@@ -276,21 +246,13 @@ absl::Status DepthStore::Write(int x, int y, int w, int h, const float* data) {
     const int r0 = fresh ? 0 : by, r1 = fresh ? kBlock : by + bh;
     scratch.assign(static_cast<size_t>(r1 - r0) * kBlock, kNothing);
     const size_t bytes = scratch.size() * sizeof(float);
-    const off_t at = static_cast<off_t>((block * kBlockFloats + size_t(r0) * kBlock) * 4);
-    if (!fresh && bw < kBlock &&
-        pread(fd_, scratch.data(), bytes, at) != static_cast<ssize_t>(bytes)) {
-      return absl::InternalError(absl::StrCat(
-          "sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
-    }
+    const int64_t at = static_cast<int64_t>((block * kBlockFloats + size_t(r0) * kBlock) * 4);
+    if (!fresh && bw < kBlock) RETURN_IF_ERROR(file_.Read(at, scratch.data(), bytes));
     for (int j = 0; j < bh; ++j) {
       std::copy_n(from + static_cast<size_t>(j) * w, bw,
                   &scratch[static_cast<size_t>(by + j - r0) * kBlock + bx]);
     }
-    if (pwrite(fd_, scratch.data(), bytes, at) != static_cast<ssize_t>(bytes)) {
-      return absl::ResourceExhaustedError(
-          absl::StrCat("sun shadow cache: writing the temporary file failed (disk full?): ",
-                       std::strerror(errno)));
-    }
+    RETURN_IF_ERROR(file_.Write(at, scratch.data(), bytes));
     on_file_[block] = true;
     return absl::OkStatus();
   });
@@ -303,16 +265,13 @@ absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
     const int y0 = by + static_cast<int>(block / blocks_x_) * kBlock;
     float* to = data + static_cast<size_t>(y0 - y) * w + (x0 - x);
     const float* rows = nullptr;  // the block's row `by` on, stride kBlock; null = nothing
-    if (fd_ < 0) {
+    if (!file_.open()) {
       if (!memory_[block].empty()) rows = &memory_[block][static_cast<size_t>(by) * kBlock];
     } else if (on_file_[block]) {
       scratch.resize(static_cast<size_t>(bh) * kBlock);
       const size_t bytes = scratch.size() * sizeof(float);
-      const off_t at = static_cast<off_t>((block * kBlockFloats + size_t(by) * kBlock) * 4);
-      if (pread(fd_, scratch.data(), bytes, at) != static_cast<ssize_t>(bytes)) {
-        return absl::InternalError(absl::StrCat(
-            "sun shadow cache: reading the temporary file failed: ", std::strerror(errno)));
-      }
+      const int64_t at = static_cast<int64_t>((block * kBlockFloats + size_t(by) * kBlock) * 4);
+      RETURN_IF_ERROR(file_.Read(at, scratch.data(), bytes));
       rows = scratch.data();
     }
     for (int j = 0; j < bh; ++j) {

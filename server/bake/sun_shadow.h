@@ -19,6 +19,7 @@
 #include "common/scene.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/shadow_maps.h"
+#include "server/bake/temp_file.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 #include "server/gpu/resources.h"
@@ -91,18 +92,14 @@ class DepthStore {
  public:
   // Reads 1e30 until written. `on_disk`: in a temporary file under $TMPDIR (else /tmp).
   static absl::StatusOr<DepthStore> Create(int width, int height, bool on_disk);
-  DepthStore() = default;
-  DepthStore(DepthStore&& other) noexcept;
-  DepthStore& operator=(DepthStore&& other) noexcept;
-  ~DepthStore();
 
   // Writes / reads the w x h rectangle at (x, y), rows of w floats packed in `data`.
   absl::Status Write(int x, int y, int w, int h, const float* data);
   absl::Status Read(int x, int y, int w, int h, float* data) const;
-  bool on_disk() const { return fd_ >= 0; }
+  bool on_disk() const { return file_.open(); }
   // Bytes of the blocks written so far.
   int64_t BytesHeld() const;
-  size_t Blocks() const { return fd_ >= 0 ? on_file_.size() : memory_.size(); }
+  size_t Blocks() const { return file_.open() ? on_file_.size() : memory_.size(); }
   // In memory only: moves a whole block (kBlock² floats, row-major) in (false: not taken) or
   // out (empty when not held; the block then reads "nothing").
   bool TakeBlock(size_t index, std::vector<float>* block);
@@ -119,7 +116,7 @@ class DepthStore {
   int width_ = 0, height_ = 0, blocks_x_ = 0;
   std::vector<std::vector<float>> memory_;  // per block (row-major, stride kBlock); empty = 1e30
   std::vector<bool> on_file_;               // per block, written to the file
-  int fd_ = -1;
+  TempFile file_;
 };
 
 struct SunShadowMap {

@@ -302,6 +302,8 @@ int RunCase(const Flags& f) {
   j["coarse_cloud_bytes"] = plan.coarse_cloud_bytes;
   j["coarse_cloud_mib"] = static_cast<double>(plan.coarse_cloud_bytes) / kMiB;
   j["coarse_bytes_per_m2"] = static_cast<double>(plan.coarse_cloud_bytes) / area;
+  j["shadow_maps_rendered"] = plan.shadow_renders;
+  j["shadow_maps_peak_mib"] = static_cast<double>(plan.shadow_peak_bytes) / kMiB;
   AddStageTimes(events, plan.tiled, t1, t2, j);
   j["warnings"] = out->warnings.size();
   if (!out->warnings.empty())

@@ -5,6 +5,7 @@ add_library(cloudgi_bake STATIC
   bake_record.cc
   change_bound.cc
   chunks.cc
+  lightmap_spill.cc
   shadow_cache.cc
   temp_file.cc
   shadow_maps.cc

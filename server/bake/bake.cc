@@ -6,6 +6,8 @@
 // its own or on a warm device's (WarmDevice: its passes, kernels and kept shadow maps).
 #include "server/bake/bake.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -21,6 +23,7 @@
 #include "server/bake/gutter_pass.h"
 #include "server/bake/incremental.h"
 #include "server/bake/indirect.h"
+#include "server/bake/lightmap_spill.h"
 #include "server/bake/lights.h"
 #include "server/bake/memory_plan.h"
 #include "server/bake/seams.h"
@@ -33,6 +36,15 @@
 #include "server/gpu/commands.h"
 
 namespace cloudgi {
+namespace {
+
+// Gives the heap's free pages back to the kernel (glibc keeps them resident). Between the
+// stages of a tiled bake, each tile frees its surfels, octrees and gather buffers in a heap that
+// the lightmaps and records made meanwhile have fragmented; without this the next tile's peak
+// stacks on pages nothing uses (measured at 1 km²: a peak of 227 MiB against 242, docs/tiles.md).
+void ReturnFreeHeap() { malloc_trim(0); }
+
+}  // namespace
 
 absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& report_progress,
                                 WarmDevice* device) {
@@ -186,6 +198,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     }
     return absl::OkStatus();
   };
+  ReturnFreeHeap();  // the sun maps' rendering
   const bool indirect = NeedsIndirect(input);
   std::optional<CoarseCloud> coarse;
   if (plan.tiled && !reuse) {
@@ -196,8 +209,14 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                                                           shadows, sizes, progress, sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
+    ReturnFreeHeap();
   }
   std::vector<std::optional<Lightmap>> lightmaps(count);
+  // A tiled bake's finished lightmaps wait in a file for the end (lightmap_spill.h).
+  std::optional<LightmapSpill> spill;
+  if (plan.tiled) {
+    ASSIGN_OR_RETURN(spill, LightmapSpill::Create());
+  }
   std::map<size_t, RecordedModel> recorded;  // surfels of the models baked, by scene index
   BakeRecord now;                            // the record entries of the models baked so far
   size_t baked = 0;
@@ -282,12 +301,17 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
         }
         entry.bounds = bounds[index];
         entry.mean_irradiance = MeanIrradiance(*lightmaps[index]);
+        if (spill) {
+          RETURN_IF_ERROR(spill->Put(index, *lightmaps[index]));
+          lightmaps[index].reset();
+        }
         // Its kept surfels' light is as old as their drift says.
         entry.reuse_bound = 0;
         for (const float d : entry.drift)
           entry.reuse_bound = std::max<double>(entry.reuse_bound, d);
       }
       if (scoped) ++tiles_done;
+      ReturnFreeHeap();
     }
     recorded.clear();  // the surfels of nearby models no tile here owned
     return absl::OkStatus();
@@ -343,6 +367,10 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   std::vector<Lightmap> all(count);
   std::vector<bool> fixed(count, false);
   for (size_t i = 0; i < count; ++i) {
+    if (spill && spill->Has(i)) {
+      ASSIGN_OR_RETURN(all[i], spill->Get(i));
+      continue;
+    }
     if (lightmaps[i]) all[i] = std::move(*lightmaps[i]);
     fixed[i] = !lightmaps[i].has_value();
   }

@@ -447,6 +447,7 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
                      MakeSurfelSet(ctx, passes, input, lightmap_sizes, group, kCoarseCloudScale));
     set.Append(part);
   }
+  shadows.Evict();  // the bounces read no shadow map
   std::vector<bool> inside;
   PerBounce seen;
   RETURN_IF_ERROR(

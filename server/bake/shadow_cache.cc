@@ -120,6 +120,16 @@ void ShadowMapCache::Unpin() {
   for (Slot& s : slots_) s.pinned = false;
 }
 
+void ShadowMapCache::Evict() {
+  for (Slot& s : slots_) {
+    if (s.light.empty() || s.pinned) continue;
+    resident_.erase(s.light);
+    held_ -= s.bytes;
+    s = Slot();
+  }
+  depth_ = gpu::Image();
+}
+
 ShadowMapPass::Maps ShadowMapCache::Release() && {
   ShadowMapPass::Maps out;
   for (auto& [light, index] : resident_) {  // light order, as Render makes them

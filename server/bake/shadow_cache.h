@@ -48,6 +48,8 @@ class ShadowMapCache {
   // nothing pinned every map fits).
   absl::StatusOr<int> Pin(const std::string& light);
   void Unpin();
+  // Frees every unpinned map: a stage that reads none (a gather) takes their memory meanwhile.
+  void Evict();
 
   const gpu::Image& map(int slot) const { return slots_[static_cast<size_t>(slot)].distance; }
   const gpu::Buffer& views() const { return views_; }  // GpuShadowView per slot

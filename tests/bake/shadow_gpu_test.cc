@@ -378,7 +378,9 @@ TEST(ShadowMapCacheTest, ATiledBakeLightsTheSameWithAPoolOfOneMap) {
   ASSERT_TRUE(b.ok()) << b.status();
   ASSERT_TRUE(a->plan.tiled);
   EXPECT_GT(a->plan.tiles, 1);
-  EXPECT_EQ(a->plan.shadow_renders, 3) << "every map fits: each rendered once";
+  // Every map fits: each rendered once for the coarse cloud's surfels and once more for the
+  // tiles (the pool is emptied while the coarse cloud bounces).
+  EXPECT_EQ(a->plan.shadow_renders, 6);
   EXPECT_GT(b->plan.shadow_renders, a->plan.shadow_renders);
   // One map at a time (the largest) against all three.
   EXPECT_LT(b->plan.shadow_peak_bytes, a->plan.shadow_peak_bytes);

@@ -42,7 +42,11 @@ namespace {
 // stages of a tiled bake, each tile frees its surfels, octrees and gather buffers in a heap that
 // the lightmaps and records made meanwhile have fragmented; without this the next tile's peak
 // stacks on pages nothing uses (measured at 1 km²: a peak of 227 MiB against 242, docs/tiles.md).
-void ReturnFreeHeap() { malloc_trim(0); }
+// Tiled bakes only: in a warm server's large heap each call costs more than it gives (an
+// incremental bake of bench_minpatch took 0.74 s with it, 0.56 s without).
+void ReturnFreeHeap(bool tiled) {
+  if (tiled) malloc_trim(0);
+}
 
 }  // namespace
 
@@ -198,7 +202,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     }
     return absl::OkStatus();
   };
-  ReturnFreeHeap();  // the sun maps' rendering
+  ReturnFreeHeap(plan.tiled);  // the sun maps' rendering
   const bool indirect = NeedsIndirect(input);
   std::optional<CoarseCloud> coarse;
   if (plan.tiled && !reuse) {
@@ -209,7 +213,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                                                           shadows, sizes, progress, sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
-    ReturnFreeHeap();
+    ReturnFreeHeap(plan.tiled);
   }
   std::vector<std::optional<Lightmap>> lightmaps(count);
   // A tiled bake's finished lightmaps wait in a file for the end (lightmap_spill.h).
@@ -311,7 +315,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
           entry.reuse_bound = std::max<double>(entry.reuse_bound, d);
       }
       if (scoped) ++tiles_done;
-      ReturnFreeHeap();
+      ReturnFreeHeap(plan.tiled);
     }
     recorded.clear();  // the surfels of nearby models no tile here owned
     return absl::OkStatus();

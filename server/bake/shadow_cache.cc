@@ -101,8 +101,7 @@ absl::StatusOr<int> ShadowMapCache::Pin(const std::string& light) {
   slot.key = pass_->KeyOf(*scene_, slot.plan, *casters_);
   slot.distance = std::move(reuse);
   RETURN_IF_ERROR(
-      pass_->RenderMap(*ctx_, *scene_, *casters_, slot.plan, slot.key, &slot.distance, &depth_)
-          .status());
+      pass_->RenderMap(*ctx_, *scene_, *casters_, slot.plan, slot.key, &slot.distance, &depth_));
   views_.Upload(&slot.plan.view, sizeof(GpuShadowView),
                 static_cast<size_t>(index) * sizeof(GpuShadowView));
   slot.light = light;

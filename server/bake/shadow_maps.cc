@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 #include <utility>
 
@@ -315,15 +314,15 @@ std::string ShadowMapPass::KeyOf(const Scene& scene, const ShadowPlan& plan,
   return keep_bytes_ > 0 ? MapKey(scene.lights.at(plan.light_id), plan, casters) : std::string();
 }
 
-absl::StatusOr<bool> ShadowMapPass::RenderMap(const gpu::Context& ctx, const Scene& scene,
-                                              const CasterGeometry& casters, const ShadowPlan& plan,
-                                              const std::string& key, gpu::Image* distance,
-                                              gpu::Image* depth) const {
+absl::Status ShadowMapPass::RenderMap(const gpu::Context& ctx, const Scene& scene,
+                                      const CasterGeometry& casters, const ShadowPlan& plan,
+                                      const std::string& key, gpu::Image* distance,
+                                      gpu::Image* depth) const {
   if (auto it = key.empty() ? kept_.end() : kept_.find(key); it != kept_.end()) {
     *distance = std::move(it->second);
     kept_.erase(it);
     ++kept_taken_;
-    return true;
+    return absl::OkStatus();
   }
   const uint32_t res = static_cast<uint32_t>(plan.resolution);
   const uint32_t width = res * static_cast<uint32_t>(plan.faces);
@@ -353,7 +352,7 @@ absl::StatusOr<bool> ShadowMapPass::RenderMap(const gpu::Context& ctx, const Sce
       absl::StrCat("shadow map of light '", plan.light_id, "'"), [&](VkCommandBuffer cmd) {
         RecordFaces(cmd, faces, metric, casters, plan.casters, *distance, *depth);
       }));
-  return false;
+  return absl::OkStatus();
 }
 
 absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
@@ -370,8 +369,7 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
     out.by_light[plan.light_id] = out.maps.size();
     Map map{std::move(plan), gpu::Image(), ""};
     map.key = KeyOf(scene, map.plan, casters);
-    RETURN_IF_ERROR(
-        RenderMap(ctx, scene, casters, map.plan, map.key, &map.distance, &depth).status());
+    RETURN_IF_ERROR(RenderMap(ctx, scene, casters, map.plan, map.key, &map.distance, &depth));
     out.maps.push_back(std::move(map));
   }
   return out;

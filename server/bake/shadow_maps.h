@@ -169,11 +169,10 @@ class ShadowMapPass {
 
   // Renders `plan`'s map into `*distance` (made anew unless it already has the plan's extent)
   // with `*depth` as its depth buffer (the same), or moves in the map kept from an earlier bake
-  // under `key` (when non-empty; KeyOf). Returns whether it was taken from the kept ones.
-  absl::StatusOr<bool> RenderMap(const gpu::Context& ctx, const Scene& scene,
-                                 const CasterGeometry& casters, const ShadowPlan& plan,
-                                 const std::string& key, gpu::Image* distance,
-                                 gpu::Image* depth) const;
+  // under `key` (when non-empty; KeyOf).
+  absl::Status RenderMap(const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
+                         const ShadowPlan& plan, const std::string& key, gpu::Image* distance,
+                         gpu::Image* depth) const;
   // What a map's texels depend on (the light, the plan, its casters' keys); empty unless this
   // pass keeps maps (KeepMaps): hashing every caster key of every map is not free.
   std::string KeyOf(const Scene& scene, const ShadowPlan& plan,

@@ -1,5 +1,6 @@
 // Times BuildOctree (GPU, lavapipe here) and the CPU reference on random surfels; prints JSON.
 // Usage: octree_build [surfels=1000000]
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -50,6 +51,8 @@ int main(int argc, char** argv) {
       "{\"device\": \"%s\", \"surfels\": %zu, \"nodes\": %zu, \"leaves\": %u, "
       "\"gpu_build_s\": %.3f, \"cpu_reference_s\": %.3f}\n",
       ctx->device_name().c_str(), n, gpu_tree->nodes.size(),
-      gpu_tree->level_offset[kOctreeLevels] - gpu_tree->level_offset[kOctreeDepth], gpu_s, cpu_s);
+      uint32_t(std::count_if(gpu_tree->nodes.begin(), gpu_tree->nodes.end(),
+                             [](const OctreeNode& node) { return node.is_leaf(); })),
+      gpu_s, cpu_s);
   return 0;
 }

@@ -33,7 +33,6 @@ void ExpectClose(float gpu, float cpu, float scale, const char* what, size_t nod
 void ExpectMatchesReference(const Octree& g, const Octree& c) {
   ASSERT_EQ(g.surfel_order, c.surfel_order);
   ASSERT_EQ(g.surfel_keys, c.surfel_keys);
-  ASSERT_EQ(g.level_offset, c.level_offset);
   ASSERT_EQ(g.nodes.size(), c.nodes.size());
   for (size_t j = 0; j < g.nodes.size(); ++j) {
     const OctreeNode& a = g.nodes[j];
@@ -81,7 +80,9 @@ TEST(OctreeGpuTest, SortedOrderEqualsStableSortByKey) {
                    [&](uint32_t a, uint32_t b) { return keys[a] < keys[b]; });
   EXPECT_EQ(g->surfel_order, order);
   // 7 leaves of ~4300 surfels: leaf aggregation runs in several chunked dispatches.
-  EXPECT_EQ(g->level_offset[kOctreeLevels] - g->level_offset[kOctreeDepth], 7u);
+  EXPECT_EQ(std::count_if(g->nodes.begin(), g->nodes.end(),
+                          [](const OctreeNode& node) { return node.is_leaf(); }),
+            7);
   absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
   ASSERT_TRUE(c.ok()) << c.status();
   ExpectWellFormed(*g, s);

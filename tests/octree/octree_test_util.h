@@ -34,45 +34,55 @@ inline std::vector<Surfel> RandomSurfels(size_t n, const Bounds& bounds, uint32_
   return out;
 }
 
-// Parent links, leaf ranges, per-level area sums and level sizes.
+// The folded breadth-first layout (octree.h): every surfel in exactly one leaf of its key,
+// children after their parent, in key order, inside the parent's cell and at least two per
+// inner node; each inner node's area the sum of its children's, the root's the sum of all.
 inline void ExpectWellFormed(const Octree& tree, const std::vector<Surfel>& surfels) {
   ASSERT_EQ(tree.surfel_order.size(), surfels.size());
   if (surfels.empty()) {
     EXPECT_TRUE(tree.nodes.empty());
     return;
   }
-  ASSERT_EQ(tree.level_offset[0], 0u);
-  ASSERT_EQ(tree.level_offset[1], 1u) << "one root";
-  ASSERT_EQ(tree.level_offset[kOctreeLevels], tree.nodes.size());
+  ASSERT_FALSE(tree.nodes.empty());
   double total = 0.0;
   for (const Surfel& s : surfels) total += s.area;
+  EXPECT_NEAR(tree.nodes[0].area, total, 1e-4 * total) << "root";
   std::vector<int> seen(surfels.size(), 0);
-  for (int level = 0; level < kOctreeLevels; ++level) {
-    double level_area = 0.0;
-    for (uint32_t j = tree.level_offset[level]; j < tree.level_offset[level + 1]; ++j) {
-      const OctreeNode& node = tree.nodes[j];
-      ASSERT_EQ(node.level, uint32_t(level)) << "node " << j;
-      ASSERT_GT(node.count, 0u) << "node " << j;
-      level_area += node.area;
-      if (j > tree.level_offset[level]) {
-        ASSERT_LT(tree.nodes[j - 1].key, node.key) << "node " << j;
+  std::vector<int> parents(tree.nodes.size(), 0);
+  for (uint32_t j = 0; j < tree.nodes.size(); ++j) {
+    const OctreeNode& node = tree.nodes[j];
+    ASSERT_LE(node.level, uint32_t(kOctreeDepth)) << "node " << j;
+    ASSERT_GT(node.count, 0u) << "node " << j;
+    if (node.is_leaf()) {
+      for (uint32_t i = node.first; i < node.first + node.count; ++i) {
+        ASSERT_LT(i, surfels.size()) << "leaf " << j;
+        ASSERT_EQ(tree.surfel_keys[i], node.key) << "leaf " << j << " surfel " << i;
+        ++seen[tree.surfel_order[i]];
       }
-      if (node.is_leaf()) {
-        for (uint32_t i = node.first; i < node.first + node.count; ++i) {
-          ASSERT_EQ(tree.surfel_keys[i], node.key) << "leaf " << j << " surfel " << i;
-          ++seen[tree.surfel_order[i]];
-        }
-        continue;
-      }
-      ASSERT_LE(node.count, 8u);
-      ASSERT_GE(node.first, tree.level_offset[level + 1]);
-      ASSERT_LE(node.first + node.count, tree.level_offset[level + 2]);
-      for (uint32_t c = node.first; c < node.first + node.count; ++c) {
-        ASSERT_EQ(tree.nodes[c].key >> 3, node.key) << "child " << c << " of node " << j;
-      }
+      continue;
     }
-    EXPECT_NEAR(level_area, total, 1e-4 * total) << "level " << level;
+    ASSERT_GE(node.count, 2u) << "node " << j << " has one child: it should be folded";
+    ASSERT_LE(node.count, 8u) << "node " << j;
+    ASSERT_GT(node.first, j) << "node " << j;
+    ASSERT_LE(node.first + node.count, tree.nodes.size()) << "node " << j;
+    double area = 0.0;
+    for (uint32_t c = node.first; c < node.first + node.count; ++c) {
+      const OctreeNode& child = tree.nodes[c];
+      ++parents[c];
+      ASSERT_GT(child.level, node.level) << "child " << c << " of node " << j;
+      ASSERT_EQ(child.key >> (3 * (child.level - node.level)), node.key)
+          << "child " << c << " of node " << j;
+      if (c > node.first) {
+        const OctreeNode& prev = tree.nodes[c - 1];
+        ASSERT_LT(prev.key >> (3 * (prev.level - node.level - 1)),
+                  child.key >> (3 * (child.level - node.level - 1)))
+            << "children of node " << j << " out of key order";
+      }
+      area += child.area;
+    }
+    EXPECT_NEAR(node.area, area, 1e-4 * std::max(area, 1e-6)) << "node " << j;
   }
+  for (size_t c = 1; c < parents.size(); ++c) ASSERT_EQ(parents[c], 1) << "node " << c;
   for (size_t i = 0; i < seen.size(); ++i) ASSERT_EQ(seen[i], 1) << "surfel " << i;
 }
 

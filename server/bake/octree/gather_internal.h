@@ -28,11 +28,9 @@ struct Setup {
   float offset = 0.0f;  // origin offset along the normal, m
   float max_solid_angle = 0.0f;
   float far_d2 = 0.0f;  // GatherOptions::far_distance², m²; 0 = never
-  // The tree the gather walks: `tree.nodes` with every chain of single-child inner nodes
-  // replaced by its last node (the same surfels, so the same cut, in ~1/3 of the visits on
-  // sparse surfaces), in breadth-first order, root first; inner nodes' children are
-  // nodes[first .. first+count) of this vector, leaves keep their surfel ranges.
-  std::vector<OctreeNode> nodes;
+  // The tree the gather walks (Octree::nodes, chains already folded): MakeSetup's `tree`, which
+  // must outlive the setup.
+  const std::vector<OctreeNode>* nodes = nullptr;
 };
 
 // A receiver as the gather uses it: offset origin and tangent frame.
@@ -56,6 +54,7 @@ struct Element {
 };
 
 // Validates the options, receivers and tree/surfel agreement; builds the direction tables.
+// The setup refers to `tree`'s nodes.
 absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& surfels,
                                 const std::vector<Receiver>& receivers,
                                 const GatherOptions& options);

@@ -77,26 +77,6 @@ std::vector<int> MortonCellOrder(int res) {
   return out;
 }
 
-// Setup::nodes: breadth first, each inner node's children appended contiguously after jumping
-// every single-child chain to its end.
-std::vector<OctreeNode> CollapseChains(const Octree& tree) {
-  std::vector<OctreeNode> out;
-  if (tree.nodes.empty()) return out;
-  const auto chain_end = [&tree](uint32_t i) {
-    while (!tree.nodes[i].is_leaf() && tree.nodes[i].count == 1) i = tree.nodes[i].first;
-    return i;
-  };
-  out.reserve(tree.nodes.size());
-  out.push_back(tree.nodes[chain_end(0)]);
-  for (size_t k = 0; k < out.size(); ++k) {
-    if (out[k].is_leaf()) continue;
-    const uint32_t first = out[k].first, count = out[k].count;
-    out[k].first = uint32_t(out.size());
-    for (uint32_t c = first; c < first + count; ++c) out.push_back(tree.nodes[chain_end(c)]);
-  }
-  return out;
-}
-
 }  // namespace
 
 glm::vec3 ConcentricHemisphere(float u, float v) {
@@ -149,7 +129,7 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   if (options.pad_area > 0.0f) max_area = std::min(max_area, options.pad_area);
   s.pad = options.disk_factor * std::sqrt(max_area / kPi);
   s.offset = options.offset_factor * s.pad;
-  s.nodes = CollapseChains(tree);
+  s.nodes = &tree.nodes;
   std::mt19937 rng(kJitterSeed);
   const auto unit = [&rng] { return float(rng() >> 8) * (1.0f / 16777216.0f); };
   s.dirs.reserve(size_t(s.patterns) * s.cells);
@@ -301,7 +281,7 @@ namespace {
 
 void Cut(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
          std::vector<Element>* out) {
-  const OctreeNode& node = s.nodes[index];
+  const OctreeNode& node = (*s.nodes)[index];
   const NodeAction action = ClassifyNode(node, f, s);
   if (action == NodeAction::kCull) return;
   Element e;
@@ -322,7 +302,7 @@ void Cut(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, cons
 
 void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f,
                 std::vector<Element>* out) {
-  if (!s.nodes.empty()) Cut(s, sorted, 0, f, out);
+  if (!s.nodes->empty()) Cut(s, sorted, 0, f, out);
 }
 
 std::vector<Surfel> SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels) {

@@ -25,7 +25,7 @@ inline constexpr uint32_t kMaxOctreeSurfels = (128u << 20) / (3 * kShCoeffs * 4)
 
 struct OctreeNode {
   uint32_t key = 0;    // the node's cell: Morton key >> 3·(kOctreeDepth − level)
-  uint32_t level = 0;  // 0 = root .. kOctreeDepth = leaf
+  uint32_t level = 0;  // 0 = root cell .. kOctreeDepth = leaf
   // Inner nodes: children are nodes[first .. first+count). Leaves: surfels
   // surfel_order[first .. first+count) (indices into the input vector).
   uint32_t first = 0;
@@ -42,10 +42,13 @@ struct OctreeNode {
 
 struct Octree {
   Bounds bounds;  // as given; keys quantise the cube of side max extent anchored at bounds.lo
-  // All levels concatenated, root first: level L is nodes[level_offset[L] .. level_offset[L+1]),
-  // sorted by key within a level. Empty (and level_offset all 0) for no surfels.
+  // Breadth first from the root, each inner node's children contiguous and in key order. A cell
+  // with one child cell is folded into it: the child holds the same surfels and the same sums,
+  // so every inner node has 2..8 children, and its children may lie several levels below it.
+  // Surfels sparser than the key grid (a world-wide cloud, 16 m apart on a 1 m grid) would
+  // otherwise sit at the end of a chain of single-child cells: ~4 nodes per surfel instead of
+  // ~1.4 (docs/indirect.md). Empty for no surfels.
   std::vector<OctreeNode> nodes;
-  std::array<uint32_t, kOctreeLevels + 1> level_offset{};
   std::vector<uint32_t> surfel_order;  // input indices sorted by (key, index)
   std::vector<uint32_t> surfel_keys;   // leaf key of surfel_order[i]
 };

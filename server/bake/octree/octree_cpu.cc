@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
+#include "common/status_macros.h"
 #include "server/bake/octree/octree.h"
 #include "server/bake/octree/octree_internal.h"
 
@@ -134,24 +135,74 @@ absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bound
   return absl::OkStatus();
 }
 
-Octree AssembleLevels(const Bounds& bounds, std::vector<std::vector<OctreeNode>> levels) {
-  Octree tree;
-  tree.bounds = bounds;
-  uint32_t offset = 0;
-  for (int level = 0; level < kOctreeLevels; ++level) {
-    tree.level_offset[level] = offset;
-    offset += static_cast<uint32_t>(levels[level].size());
+void FoldedTree::BeginLevel(size_t count) {
+  below_.swap(standing_);
+  standing_.clear();
+  standing_.reserve(count);
+  // The leaves come first: the kept inner nodes, each with 2+ children, are fewer than them.
+  if (kept_.empty()) kept_.reserve(2 * count);
+}
+
+void FoldedTree::Add(const OctreeNode& node) {
+  if (!node.is_leaf() && node.count == 1) {  // the cell holds what its one child holds
+    standing_.push_back(below_[node.first]);
+    return;
   }
-  tree.level_offset[kOctreeLevels] = offset;
-  tree.nodes.reserve(offset);
-  for (int level = 0; level < kOctreeLevels; ++level) {
-    for (OctreeNode& node : levels[level]) {
-      if (level < kOctreeDepth)
-        node.first += tree.level_offset[level + 1];  // level-local -> global
-      tree.nodes.push_back(node);
+  standing_.push_back(static_cast<uint32_t>(kept_.size()));
+  kept_.push_back(node);
+  if (node.is_leaf()) return;
+  kept_.back().first = static_cast<uint32_t>(children_.size());
+  for (uint32_t c = node.first; c < node.first + node.count; ++c) children_.push_back(below_[c]);
+}
+
+void FoldedTree::AddLevel(const std::vector<OctreeNode>& level) {
+  BeginLevel(level.size());
+  for (const OctreeNode& node : level) Add(node);
+}
+
+absl::StatusOr<std::vector<OctreeNode>> FoldedTree::Finish() {
+  std::vector<OctreeNode> out;
+  if (kept_.empty()) return out;
+  if (standing_.size() != 1) {
+    return absl::InternalError(absl::StrCat("octree build: ", standing_.size(), " roots"));
+  }
+  // Breadth first: order[k] is the kept_ node that goes to position k; first[k] its first
+  // child's position.
+  std::vector<uint32_t> order, first(kept_.size(), 0);
+  order.reserve(kept_.size());
+  order.push_back(standing_[0]);
+  for (size_t k = 0; k < order.size(); ++k) {
+    const OctreeNode& node = kept_[order[k]];
+    if (node.is_leaf()) continue;
+    first[k] = static_cast<uint32_t>(order.size());
+    for (uint32_t c = node.first; c < node.first + node.count; ++c) {
+      order.push_back(children_[c]);
     }
   }
-  return tree;
+  if (order.size() != kept_.size()) {
+    return absl::InternalError(
+        absl::StrCat("octree build: ", kept_.size() - order.size(), " nodes not under the root"));
+  }
+  // Permuted in place, cycle by cycle (a copy would fault in the tree's size again).
+  std::vector<bool> placed(kept_.size(), false);
+  for (size_t start = 0; start < kept_.size(); ++start) {
+    if (placed[start]) continue;
+    const OctreeNode held = kept_[start];
+    size_t k = start;
+    while (order[k] != start) {
+      kept_[k] = kept_[order[k]];
+      placed[k] = true;
+      k = order[k];
+    }
+    kept_[k] = held;
+    placed[k] = true;
+  }
+  for (size_t k = 0; k < kept_.size(); ++k) {
+    if (!kept_[k].is_leaf()) kept_[k].first = first[k];
+  }
+  out.swap(kept_);
+  children_.clear(), below_.clear(), standing_.clear();
+  return out;
 }
 
 absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const Bounds& bounds) {
@@ -191,10 +242,13 @@ absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const 
   }
   for (OctreeNode& leaf : levels[kOctreeDepth]) AggregateLeaf(surfels, order, &leaf);
   for (int level = kOctreeDepth - 1; level >= 0; --level) {
-    // Children indices stay level-local until AssembleLevels.
     for (OctreeNode& node : levels[level]) AggregateInner(levels[level + 1], &node);
   }
-  Octree tree = AssembleLevels(bounds, std::move(levels));
+  FoldedTree folded;
+  for (int level = kOctreeDepth; level >= 0; --level) folded.AddLevel(levels[level]);
+  Octree tree;
+  tree.bounds = bounds;
+  ASSIGN_OR_RETURN(tree.nodes, folded.Finish());
   tree.surfel_order = std::move(order);
   tree.surfel_keys = std::move(sorted);
   return tree;

@@ -1,6 +1,7 @@
 // BuildOctree on the GPU (docs/indirect.md): one submission for keys + radix sort + the leaf
-// level's unique/compact, one per parent level (its node count sizes the next), one for the
-// node aggregation, then read-back.
+// level's unique/compact, one per parent level (its node count sizes the next), then the node
+// aggregation level by level from the leaves up, each level read back and folded (FoldedTree)
+// as soon as the level above is summed.
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
@@ -66,56 +67,76 @@ absl::Status AllocateNodes(const gpu::Context& ctx, Level* level) {
   return absl::OkStatus();
 }
 
-// Leaves in chunks of kLeafChunk surfels, then each inner level from the leaves up.
-absl::Status Aggregate(const gpu::Context& ctx, const octree::OctreeKernels& k,
-                       const gpu::Buffer& surfels, const gpu::Buffer& order, uint32_t max_leaf,
-                       std::vector<Level>& levels) {
-  const uint32_t chunks = std::max(1u, DivUp(max_leaf, kLeafChunk));
-  ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, chunks + kOctreeLevels));
+// Hands one level's nodes to `folded` (inner `first` indices level-local), read back a slice
+// at a time.
+void ReadLevel(const Level& level, FoldedTree* folded) {
+  constexpr uint32_t kSlice = 1024;
+  std::vector<GpuNode> gpu(kSlice);
+  std::vector<float> area(kSlice * kShCoeffs), power(kSlice * 27);
+  folded->BeginLevel(level.count);
+  for (uint32_t begin = 0; begin < level.count; begin += kSlice) {
+    const uint32_t n = std::min(kSlice, level.count - begin);
+    level.nodes.Download(gpu.data(), n * sizeof(GpuNode), uint64_t{begin} * sizeof(GpuNode));
+    level.sh_area.Download(area.data(), n * kShCoeffs * 4, uint64_t{begin} * kShCoeffs * 4);
+    level.sh_power.Download(power.data(), n * 27 * 4, uint64_t{begin} * 27 * 4);
+    for (uint32_t j = 0; j < n; ++j) {
+      OctreeNode node;
+      const GpuNode& g = gpu[j];
+      node.key = g.info.x;
+      node.level = g.info.y;
+      node.first = g.info.z;
+      node.count = g.info.w;
+      node.area = g.lo_area.w;
+      node.lo = glm::vec3(g.lo_area);
+      node.hi = glm::vec3(g.hi);
+      node.mean_position = glm::vec3(g.mean_pos);
+      node.mean_normal = glm::vec3(g.mean_nrm);
+      std::copy_n(area.begin() + size_t{j} * kShCoeffs, kShCoeffs, node.sh_area.begin());
+      std::copy_n(power.begin() + size_t{j} * 27, 27, node.sh_power.begin());
+      folded->Add(node);
+    }
+  }
+}
+
+// Aggregates the leaves (in chunks of kLeafChunk surfels), then each inner level from the one
+// below, one submission per level: a level is read back into `folded` and its buffers freed
+// once the level above holds its sums, so the device holds two levels' nodes at a time, not all
+// of them (~4 nodes per surfel in a sparse cloud).
+absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKernels& k,
+                              const gpu::Buffer& surfels, const gpu::Buffer& order,
+                              uint32_t max_leaf, std::vector<Level>& levels, FoldedTree* folded) {
   Level& leaves = levels[kOctreeDepth];
-  for (uint32_t c = 0; c < chunks; ++c) {
-    const uint32_t push[5] = {leaves.count, c * kLeafChunk, kLeafChunk, c + 1 == chunks ? 1u : 0u,
-                              uint32_t(kOctreeDepth)};
-    RETURN_IF_ERROR(rec.Dispatch(k.leaf_accum,
-                                 {&surfels, &order, &leaves.keys, &leaves.first, &leaves.nodes,
-                                  &leaves.sh_area, &leaves.sh_power},
-                                 push, 20, DivUp(leaves.count, 64)));
+  RETURN_IF_ERROR(AllocateNodes(ctx, &leaves));
+  const uint32_t chunks = std::max(1u, DivUp(max_leaf, kLeafChunk));
+  {
+    ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, chunks));
+    for (uint32_t c = 0; c < chunks; ++c) {
+      const uint32_t push[5] = {leaves.count, c * kLeafChunk, kLeafChunk, c + 1 == chunks ? 1u : 0u,
+                                uint32_t(kOctreeDepth)};
+      RETURN_IF_ERROR(rec.Dispatch(k.leaf_accum,
+                                   {&surfels, &order, &leaves.keys, &leaves.first, &leaves.nodes,
+                                    &leaves.sh_area, &leaves.sh_power},
+                                   push, 20, DivUp(leaves.count, 64)));
+    }
+    RETURN_IF_ERROR(rec.Submit("octree leaf aggregation"));
   }
   for (int l = kOctreeDepth - 1; l >= 0; --l) {
-    const Level& c = levels[l + 1];
+    Level& c = levels[l + 1];
     Level& p = levels[l];
+    RETURN_IF_ERROR(AllocateNodes(ctx, &p));
+    ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, 1));
     const uint32_t push[2] = {p.count, uint32_t(l)};
     RETURN_IF_ERROR(rec.Dispatch(
         k.inner,
         {&p.keys, &p.first, &c.nodes, &c.sh_area, &c.sh_power, &p.nodes, &p.sh_area, &p.sh_power},
         push, 8, DivUp(p.count, 64)));
+    RETURN_IF_ERROR(rec.Submit(absl::StrCat("octree level ", l, " aggregation")));
+    ReadLevel(c, folded);
+    c = Level{};
   }
-  return rec.Submit("octree node aggregation");
-}
-
-// Converts one level's nodes into `out` (level.count entries); inner `first` indices become
-// global by adding `child_offset`.
-void ReadLevel(const Level& level, uint32_t child_offset, OctreeNode* out) {
-  std::vector<GpuNode> gpu(level.count);
-  std::vector<float> area(size_t{level.count} * kShCoeffs), power(size_t{level.count} * 27);
-  level.nodes.Download(gpu.data(), gpu.size() * sizeof(GpuNode));
-  level.sh_area.Download(area.data(), area.size() * 4);
-  level.sh_power.Download(power.data(), power.size() * 4);
-  for (uint32_t j = 0; j < level.count; ++j) {
-    OctreeNode& n = out[j];
-    const GpuNode& g = gpu[j];
-    n.key = g.info.x;
-    n.level = g.info.y;
-    n.first = g.info.z + (n.level < kOctreeDepth ? child_offset : 0);
-    n.count = g.info.w;
-    n.area = g.lo_area.w;
-    n.lo = glm::vec3(g.lo_area);
-    n.hi = glm::vec3(g.hi);
-    n.mean_position = glm::vec3(g.mean_pos);
-    n.mean_normal = glm::vec3(g.mean_nrm);
-    std::copy_n(area.begin() + size_t{j} * kShCoeffs, kShCoeffs, n.sh_area.begin());
-    std::copy_n(power.begin() + size_t{j} * 27, 27, n.sh_power.begin());
-  }
+  ReadLevel(levels[0], folded);
+  levels[0] = Level{};
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -124,7 +145,7 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
                                    const Bounds& bounds) {
   RETURN_IF_ERROR(ValidateOctreeInput(surfels, bounds));
   const uint32_t n = static_cast<uint32_t>(surfels.size());
-  if (n == 0) return AssembleLevels(bounds, std::vector<std::vector<OctreeNode>>(kOctreeLevels));
+  if (n == 0) return Octree{bounds, {}, {}, {}};
   ASSIGN_OR_RETURN(const octree::OctreeKernels* kernels,
                    ctx.Cached<octree::OctreeKernels>(
                        "octree build", [&] { return octree::OctreeKernels::Create(ctx); }));
@@ -173,18 +194,11 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
   if (levels[0].count != 1) {
     return absl::InternalError(absl::StrCat("octree build: ", levels[0].count, " roots"));
   }
-  for (Level& level : levels) RETURN_IF_ERROR(AllocateNodes(ctx, &level));
-  RETURN_IF_ERROR(Aggregate(ctx, k, surfel_buf, order, ReadMeta(meta, 1), levels));
-
+  FoldedTree folded;
+  RETURN_IF_ERROR(AggregateAndRead(ctx, k, surfel_buf, order, ReadMeta(meta, 1), levels, &folded));
   Octree tree;
   tree.bounds = bounds;
-  for (int l = 0; l < kOctreeLevels; ++l) {
-    tree.level_offset[l + 1] = tree.level_offset[l] + levels[l].count;
-  }
-  tree.nodes.resize(tree.level_offset[kOctreeLevels]);
-  for (int l = 0; l < kOctreeLevels; ++l) {
-    ReadLevel(levels[l], tree.level_offset[l + 1], &tree.nodes[tree.level_offset[l]]);
-  }
+  ASSIGN_OR_RETURN(tree.nodes, folded.Finish());
   tree.surfel_order.resize(n);
   tree.surfel_keys.resize(n);
   order.Download(tree.surfel_order.data(), uint64_t{n} * 4);

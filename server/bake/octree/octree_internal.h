@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "server/bake/octree/octree.h"
 
 namespace cloudgi {
@@ -14,9 +15,26 @@ float MortonScale(const Bounds& bounds);
 // Sets the means from the area-weighted sums (box centre and zero normal for zero area).
 void FinishMeans(const glm::vec3& wpos, const glm::vec3& wnrm, OctreeNode* node);
 
-// Concatenates per-level nodes (index = level, `first` of inner nodes level-local) root first,
-// making inner `first` indices global.
-Octree AssembleLevels(const Bounds& bounds, std::vector<std::vector<OctreeNode>> levels);
+// Folds a tree given level by level into Octree::nodes' layout. It stores only the nodes the
+// folded tree keeps (leaves, and inner nodes of 2+ children) and lays them out in place, so a
+// builder can hand it each level's nodes one by one and free the level.
+class FoldedTree {
+ public:
+  // Starts the next level, from the leaves (kOctreeDepth, the first call) up to the root (0).
+  void BeginLevel(size_t count);
+  // The level's next node, in key order; an inner node's `first` indexes the level before.
+  void Add(const OctreeNode& node);
+  void AddLevel(const std::vector<OctreeNode>& level);  // BeginLevel + Add of each node
+  // The nodes breadth first from the root; empty when no node was added. InternalError when
+  // the top level does not hold exactly one node.
+  absl::StatusOr<std::vector<OctreeNode>> Finish();
+
+ private:
+  std::vector<OctreeNode> kept_;    // leaves and nodes of 2+ children; inner `first` into children_
+  std::vector<uint32_t> children_;  // kept_ indices
+  std::vector<uint32_t> below_;     // the kept_ node standing for each node of the level before
+  std::vector<uint32_t> standing_;  // the same for the level being added
+};
 
 }  // namespace cloudgi
 

@@ -6,8 +6,6 @@
 // its own or on a warm device's (WarmDevice: its passes, kernels and kept shadow maps).
 #include "server/bake/bake.h"
 
-#include <malloc.h>
-
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -19,6 +17,7 @@
 #include "common/status_macros.h"
 #include "server/bake/bake_model.h"
 #include "server/bake/direct_light_pass.h"
+#include "server/bake/free_heap.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/gutter_pass.h"
 #include "server/bake/incremental.h"
@@ -36,19 +35,6 @@
 #include "server/gpu/commands.h"
 
 namespace cloudgi {
-namespace {
-
-// Gives the heap's free pages back to the kernel (glibc keeps them resident). Between the
-// stages of a tiled bake, each tile frees its surfels, octrees and gather buffers in a heap that
-// the lightmaps and records made meanwhile have fragmented; without this the next tile's peak
-// stacks on pages nothing uses (measured at 1 km²: a peak of 227 MiB against 242, docs/tiles.md).
-// Tiled bakes only: in a warm server's large heap each call costs more than it gives (an
-// incremental bake of bench_minpatch took 0.74 s with it, 0.56 s without).
-void ReturnFreeHeap(bool tiled) {
-  if (tiled) malloc_trim(0);
-}
-
-}  // namespace
 
 absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& report_progress,
                                 WarmDevice* device) {
@@ -313,6 +299,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
         entry.reuse_bound = 0;
         for (const float d : entry.drift)
           entry.reuse_bound = std::max<double>(entry.reuse_bound, d);
+        // An incremental bake's later rounds read the entries of the models baked so far.
+        if (spill && !reuse) {
+          auto node = now.models.extract(model.id);
+          RETURN_IF_ERROR(spill->PutRecord(index, model.id, std::move(node.mapped())));
+        }
       }
       if (scoped) ++tiles_done;
       ReturnFreeHeap(plan.tiled);
@@ -359,8 +350,18 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   // A warm device's next bake takes the maps whose light and casters it shares (shadow_maps.h).
   out.plan.shadow_renders = shadows.renders();
   out.plan.shadow_peak_bytes = shadows.peak_bytes();
-  if (device) passes.shadow.Keep(std::move(shadows).Release());
-  if (device) passes.sun.Keep(suns);
+  if (device) {
+    passes.shadow.Keep(std::move(shadows).Release());
+    passes.sun.Keep(suns);
+  } else {
+    shadows.Evict();
+  }
+  // The seams read only the lightmaps: what lit them leaves first (what a warm device keeps is
+  // its own). At 1 km² the pool's 32 MiB were held through the seams, whose peak matched the
+  // tiles'.
+  suns.clear();
+  coarse.reset();
+  ReturnFreeHeap(plan.tiled);
   for (const std::string& id : unshadowed) {
     out.warnings.push_back({id, absl::StrCat("light is baked unshadowed: the shadow maps of "
                                              "the bake exceed the budget of ",
@@ -401,6 +402,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       out.reused.push_back({id, entry.baked_in, entry.reuse_bound});
       out.record.models.emplace(id, std::move(entry));
       continue;
+    }
+    if (spill && spill->HasRecord(i)) {
+      ASSIGN_OR_RETURN(now.models[id], spill->GetRecord(i));
     }
     RecordedModel& entry = now.models.at(id);
     entry.mean_irradiance = MeanIrradiance(all[i]);  // after stitching

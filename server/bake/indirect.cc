@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
 #include "server/bake/far_field.h"
+#include "server/bake/free_heap.h"
 #include "server/bake/octree/gather.h"
 #include "server/bake/octree/octree.h"
 #include "server/bake/surfel_set.h"
@@ -447,7 +448,10 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
                      MakeSurfelSet(ctx, passes, input, lightmap_sizes, group, kCoarseCloudScale));
     set.Append(part);
   }
-  shadows.Evict();  // the bounces read no shadow map
+  // The bounces read no shadow map, and the maps' freed pages would stay resident under the
+  // solve (the 1 km² city: 183 MiB at its start, 119 with them returned).
+  shadows.Evict();
+  ReturnFreeHeap(true);  // a coarse cloud is made in tiled bakes only
   std::vector<bool> inside;
   PerBounce seen;
   RETURN_IF_ERROR(

@@ -1,7 +1,8 @@
-// The finished lightmaps of a tiled bake, held in a temporary file from their tile to the end
-// of the bake (the seams, then the output). The lightmaps baked so far grow with the world (11 MiB
-// at 1 km² and 0.5 texels/m by the last tile); in the file they are not resident while the later
-// tiles bake, and the peak memory stays the tiles' own.
+// The finished models of a tiled bake, held in a temporary file from their tile to the end of
+// the bake: their lightmaps (for the seams, then the output) and their bake record entries (for
+// the output). Both grow with the world (at 1 km² and 0.5 texels/m by the last tile: 11 MiB of
+// lightmaps, ~10 MiB of record surfels); in the file they are not resident while the later tiles
+// bake, and the tiles' peak memory stays their own.
 #ifndef CLOUDGI_SERVER_BAKE_LIGHTMAP_SPILL_H_
 #define CLOUDGI_SERVER_BAKE_LIGHTMAP_SPILL_H_
 
@@ -12,6 +13,7 @@
 
 #include "absl/status/statusor.h"
 #include "common/lightmap.h"
+#include "server/bake/bake_record.h"
 #include "server/bake/temp_file.h"
 
 namespace cloudgi {
@@ -22,18 +24,27 @@ class LightmapSpill {
 
   // Writes model `index`'s lightmap (EncodeLightmap's bytes) at the end of the file.
   absl::Status Put(size_t index, const Lightmap& lightmap);
-  bool Has(size_t index) const { return where_.count(index) > 0; }
+  bool Has(size_t index) const { return lightmaps_.count(index) > 0; }
   // Reads it back, bit for bit what Put wrote; it stays in the file.
   absl::StatusOr<Lightmap> Get(size_t index) const;
+
+  // The same for model `index`'s record entry (EncodeBakeRecord's bytes of it alone).
+  absl::Status PutRecord(size_t index, std::string id, RecordedModel entry);
+  bool HasRecord(size_t index) const { return records_.count(index) > 0; }
+  absl::StatusOr<RecordedModel> GetRecord(size_t index) const;
 
  private:
   struct Entry {
     int64_t offset = 0, bytes = 0;
     std::string model_id;
   };
+  absl::StatusOr<Entry> Append(const std::string& bytes, std::string model_id);
+  absl::StatusOr<std::string> Read(const std::map<size_t, Entry>& entries, size_t index,
+                                   const char* what) const;
+
   TempFile file_;
   int64_t end_ = 0;
-  std::map<size_t, Entry> where_;
+  std::map<size_t, Entry> lightmaps_, records_;
 };
 
 }  // namespace cloudgi

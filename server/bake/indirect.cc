@@ -91,9 +91,7 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   std::vector<Surfel>& surfels = set.surfels;
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
   if (surfels.empty()) return e_in;
-  std::vector<Surfel> everything = surfels;
-  if (fixed) everything.insert(everything.end(), fixed->begin(), fixed->end());
-  const Bounds bounds = SurfelBounds(everything);
+  const Bounds bounds = SurfelBounds(surfels, fixed);
   std::vector<Receiver> all, coarse;
   std::vector<uint32_t> all_index, coarse_index;
   for (uint32_t i = 0; i < surfels.size(); ++i) {
@@ -139,7 +137,8 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
       progress({"octree", 0.0,
                 absl::StrCat("bounce ", k, " of ", gathers, ": ", sources.size(), " surfels")});
     }
-    ASSIGN_OR_RETURN(const Octree tree, BuildOctree(ctx, sources, bounds));
+    ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds));
+    SortSurfelsLikeTree(&tree, &sources);  // the gather reads them in place
     if (progress) {
       progress({"gather", 0.0,
                 absl::StrCat("bounce ", k, " of ", gathers, ": ", receivers.size(), " receivers")});

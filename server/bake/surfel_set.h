@@ -43,8 +43,9 @@ struct SurfelSet {
   }
 };
 
-// Bounds of the surfel positions, padded so none sits on the quantisation cube's far faces.
-Bounds SurfelBounds(const std::vector<Surfel>& surfels);
+// Bounds of the surfel positions (of `surfels`, non-empty, and `more`), padded so none sits on
+// the quantisation cube's far faces.
+Bounds SurfelBounds(const std::vector<Surfel>& surfels, const std::vector<Surfel>* more = nullptr);
 
 // Surfels of the models `which` (scene-order indices; empty = all) on rasters of `scale` × each
 // model's indirect raster side (never below 4, nor above that side); with `cache`, made once

@@ -140,11 +140,14 @@ absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const Sur
 }  // namespace
 
 // Bounds of the surfel positions, padded so none sits on the quantisation cube's far faces.
-Bounds SurfelBounds(const std::vector<Surfel>& surfels) {
+Bounds SurfelBounds(const std::vector<Surfel>& surfels, const std::vector<Surfel>* more) {
   Bounds b{surfels.front().position, surfels.front().position};
-  for (const Surfel& s : surfels) {
-    b.lo = glm::min(b.lo, s.position);
-    b.hi = glm::max(b.hi, s.position);
+  for (const std::vector<Surfel>* set : {&surfels, more}) {
+    if (!set) continue;
+    for (const Surfel& s : *set) {
+      b.lo = glm::min(b.lo, s.position);
+      b.hi = glm::max(b.hi, s.position);
+    }
   }
   const glm::vec3 pad(1e-3f * std::max(1e-3f, glm::length(b.hi - b.lo)));
   return {b.lo - pad, b.hi + pad};

@@ -166,8 +166,9 @@ size_t CutSize(const std::vector<Surfel>& surfels, const Receiver& r, const Gath
   absl::StatusOr<gather::Setup> setup = gather::MakeSetup(*tree, surfels, {r}, o);
   EXPECT_TRUE(setup.ok()) << setup.status();
   std::vector<gather::Element> cut;
-  gather::CollectCut(*setup, gather::SortedSurfels(*tree, surfels), gather::MakeFrame(r, 0, *setup),
-                     &cut);
+  std::vector<Surfel> storage;
+  gather::CollectCut(*setup, gather::SortedSurfels(*tree, surfels, &storage),
+                     gather::MakeFrame(r, 0, *setup), &cut);
   return cut.size();
 }
 

@@ -1,6 +1,8 @@
 // Morton keys, input validation and the CPU reference octree.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "octree_test_util.h"
 
 namespace cloudgi {
@@ -84,6 +86,29 @@ TEST(OctreeCpuTest, WellFormedAndRootSumsAllSurfels) {
   }
   for (int a = 0; a < 3; ++a) EXPECT_NEAR(root.mean_position[a], wpos[a] / total, 1e-4);
   EXPECT_GT(t->nodes.size(), s.size() / 2);  // most random surfels get their own leaf
+}
+
+// Reordered into the tree's order, the surfels give the tree built from them: the same nodes
+// bit for bit and the identity order.
+TEST(OctreeCpuTest, SurfelsSortedLikeTheTreeBuildTheSameTree) {
+  const std::vector<Surfel> s = RandomSurfels(5000, kUnitBox, 11, 7);
+  absl::StatusOr<Octree> t = BuildOctreeCpu(s, kUnitBox);
+  ASSERT_TRUE(t.ok()) << t.status();
+  const std::vector<uint32_t> order = t->surfel_order;
+  std::vector<Surfel> sorted = s;
+  SortSurfelsLikeTree(&*t, &sorted);
+  for (size_t i = 0; i < s.size(); ++i) {
+    ASSERT_EQ(t->surfel_order[i], i);
+    ASSERT_EQ(std::memcmp(&sorted[i], &s[order[i]], sizeof(Surfel)), 0) << "surfel " << i;
+  }
+  absl::StatusOr<Octree> again = BuildOctreeCpu(sorted, kUnitBox);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->surfel_order, t->surfel_order);
+  EXPECT_EQ(again->surfel_keys, t->surfel_keys);
+  ASSERT_EQ(again->nodes.size(), t->nodes.size());
+  for (size_t j = 0; j < t->nodes.size(); ++j) {
+    ASSERT_EQ(std::memcmp(&again->nodes[j], &t->nodes[j], sizeof(OctreeNode)), 0) << "node " << j;
+  }
 }
 
 }  // namespace

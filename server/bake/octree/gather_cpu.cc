@@ -31,7 +31,8 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(const Octree& tree,
                                                            const GatherOptions& options,
                                                            std::vector<float>* back_fraction) {
   ASSIGN_OR_RETURN(const Setup s, gather::MakeSetup(tree, surfels, receivers, options));
-  const std::vector<Surfel> sorted = gather::SortedSurfels(tree, surfels);
+  std::vector<Surfel> storage;
+  const std::vector<Surfel>& sorted = gather::SortedSurfels(tree, surfels, &storage);
   std::vector<glm::vec3> out(receivers.size());
   if (back_fraction) back_fraction->assign(receivers.size(), 0.0f);
   std::vector<Element> cut;

@@ -238,7 +238,8 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(const gpu::Context& ctx,
   const Kernels& k = *kernels;
   ASSIGN_OR_RETURN(gpu::Buffer dirs, StorageBuffer(ctx, s.dirs.size() * sizeof(glm::vec4)));
   dirs.Upload(s.dirs.data(), s.dirs.size() * sizeof(glm::vec4));
-  const std::vector<Surfel> sorted = gather::SortedSurfels(tree, surfels);
+  std::vector<Surfel> storage;
+  const std::vector<Surfel>& sorted = gather::SortedSurfels(tree, surfels, &storage);
   const size_t batch = std::min<size_t>(kBatch, receivers.size());
   BatchBuffers bb;
   ASSIGN_OR_RETURN(bb.frames, StorageBuffer(ctx, batch * sizeof(GpuFrame)));

@@ -81,8 +81,10 @@ void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& 
 // Ray (origin 0, unit `w`) against the disk: updates `depth`/`radiance` when nearer.
 void TestDisk(const glm::vec3& w, const Element& e, float* depth, glm::vec3* radiance);
 
-// The surfels in the tree's sorted order (leaf ranges index it directly).
-std::vector<Surfel> SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels);
+// The surfels in the tree's sorted order (leaf ranges index it directly): `surfels` itself when
+// they already are in it (SortSurfelsLikeTree), else a sorted copy held in `storage`.
+const std::vector<Surfel>& SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels,
+                                         std::vector<Surfel>* storage);
 
 }  // namespace cloudgi::gather
 

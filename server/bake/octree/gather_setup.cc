@@ -305,10 +305,16 @@ void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& 
   if (!s.nodes->empty()) Cut(s, sorted, 0, f, out);
 }
 
-std::vector<Surfel> SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels) {
-  std::vector<Surfel> out(surfels.size());
-  for (size_t i = 0; i < surfels.size(); ++i) out[i] = surfels[tree.surfel_order[i]];
-  return out;
+const std::vector<Surfel>& SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels,
+                                         std::vector<Surfel>* storage) {
+  bool identity = true;
+  for (size_t i = 0; i < tree.surfel_order.size() && identity; ++i) {
+    identity = tree.surfel_order[i] == i;
+  }
+  if (identity) return surfels;
+  storage->resize(surfels.size());
+  for (size_t i = 0; i < surfels.size(); ++i) (*storage)[i] = surfels[tree.surfel_order[i]];
+  return *storage;
 }
 
 }  // namespace cloudgi::gather

@@ -67,6 +67,11 @@ absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bound
 absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Surfel>& surfels,
                                    const Bounds& bounds);
 
+// Reorders `surfels` (the input `tree` was built from) into the tree's sorted order and makes
+// surfel_order the identity: the tree is then the one built from the reordered surfels, and the
+// gather reads them in place instead of a sorted copy (gather.h).
+void SortSurfelsLikeTree(Octree* tree, std::vector<Surfel>* surfels);
+
 // The CPU reference with the same layout and summation order (tests).
 absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const Bounds& bounds);
 

@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
+#include "common/check.h"
 #include "common/status_macros.h"
 #include "server/bake/octree/octree.h"
 #include "server/bake/octree/octree_internal.h"
@@ -203,6 +204,26 @@ absl::StatusOr<std::vector<OctreeNode>> FoldedTree::Finish() {
   out.swap(kept_);
   children_.clear(), below_.clear(), standing_.clear();
   return out;
+}
+
+void SortSurfelsLikeTree(Octree* tree, std::vector<Surfel>* surfels) {
+  std::vector<uint32_t>& order = tree->surfel_order;
+  CHECK(order.size() == surfels->size());
+  // In place, cycle by cycle: position k takes the surfel at order[k].
+  std::vector<bool> placed(order.size(), false);
+  for (size_t start = 0; start < order.size(); ++start) {
+    if (placed[start]) continue;
+    const Surfel held = (*surfels)[start];
+    size_t k = start;
+    while (order[k] != start) {
+      (*surfels)[k] = (*surfels)[order[k]];
+      placed[k] = true;
+      k = order[k];
+    }
+    (*surfels)[k] = held;
+    placed[k] = true;
+  }
+  std::iota(order.begin(), order.end(), 0u);
 }
 
 absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const Bounds& bounds) {

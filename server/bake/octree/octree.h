@@ -45,9 +45,9 @@ struct Octree {
   // Breadth first from the root, each inner node's children contiguous and in key order. A cell
   // with one child cell is folded into it: the child holds the same surfels and the same sums,
   // so every inner node has 2..8 children, and its children may lie several levels below it.
-  // Surfels sparser than the key grid (a world-wide cloud, 16 m apart on a 1 m grid) would
-  // otherwise sit at the end of a chain of single-child cells: ~4 nodes per surfel instead of
-  // ~1.4 (docs/indirect.md). Empty for no surfels.
+  // Surfels sparser than the key grid (a world-wide coarse cloud, metres apart on a ~1 m grid)
+  // would otherwise each sit at the end of a chain of single-child cells: the 1 km² city's coarse
+  // cloud had 3.8 nodes per surfel, folded 1.5 (docs/indirect.md). Empty for no surfels.
   std::vector<OctreeNode> nodes;
   std::vector<uint32_t> surfel_order;  // input indices sorted by (key, index)
   std::vector<uint32_t> surfel_keys;   // leaf key of surfel_order[i]

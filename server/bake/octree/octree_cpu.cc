@@ -58,6 +58,24 @@ void AggregateInner(const std::vector<OctreeNode>& nodes, OctreeNode* node) {
   FinishMeans(wpos, wnrm, node);
 }
 
+// Position k of `items` takes the item at order[k] (a permutation), in place cycle by cycle.
+template <typename T>
+void PermuteInPlace(const std::vector<uint32_t>& order, std::vector<T>* items) {
+  std::vector<bool> placed(order.size(), false);
+  for (size_t start = 0; start < order.size(); ++start) {
+    if (placed[start]) continue;
+    const T held = (*items)[start];
+    size_t k = start;
+    while (order[k] != start) {
+      (*items)[k] = (*items)[order[k]];
+      placed[k] = true;
+      k = order[k];
+    }
+    (*items)[k] = held;
+    placed[k] = true;
+  }
+}
+
 }  // namespace
 
 void FinishMeans(const glm::vec3& wpos, const glm::vec3& wnrm, OctreeNode* node) {
@@ -184,20 +202,7 @@ absl::StatusOr<std::vector<OctreeNode>> FoldedTree::Finish() {
     return absl::InternalError(
         absl::StrCat("octree build: ", kept_.size() - order.size(), " nodes not under the root"));
   }
-  // Permuted in place, cycle by cycle (a copy would fault in the tree's size again).
-  std::vector<bool> placed(kept_.size(), false);
-  for (size_t start = 0; start < kept_.size(); ++start) {
-    if (placed[start]) continue;
-    const OctreeNode held = kept_[start];
-    size_t k = start;
-    while (order[k] != start) {
-      kept_[k] = kept_[order[k]];
-      placed[k] = true;
-      k = order[k];
-    }
-    kept_[k] = held;
-    placed[k] = true;
-  }
+  PermuteInPlace(order, &kept_);  // a copy would fault in the tree's size again
   for (size_t k = 0; k < kept_.size(); ++k) {
     if (!kept_[k].is_leaf()) kept_[k].first = first[k];
   }
@@ -209,20 +214,7 @@ absl::StatusOr<std::vector<OctreeNode>> FoldedTree::Finish() {
 void SortSurfelsLikeTree(Octree* tree, std::vector<Surfel>* surfels) {
   std::vector<uint32_t>& order = tree->surfel_order;
   CHECK(order.size() == surfels->size());
-  // In place, cycle by cycle: position k takes the surfel at order[k].
-  std::vector<bool> placed(order.size(), false);
-  for (size_t start = 0; start < order.size(); ++start) {
-    if (placed[start]) continue;
-    const Surfel held = (*surfels)[start];
-    size_t k = start;
-    while (order[k] != start) {
-      (*surfels)[k] = (*surfels)[order[k]];
-      placed[k] = true;
-      k = order[k];
-    }
-    (*surfels)[k] = held;
-    placed[k] = true;
-  }
+  PermuteInPlace(order, surfels);
   std::iota(order.begin(), order.end(), 0u);
 }
 

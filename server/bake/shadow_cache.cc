@@ -100,8 +100,8 @@ absl::StatusOr<int> ShadowMapCache::Pin(const std::string& light) {
       fitted != fitted_.end() ? fitted->second : PlanShadow(scene_->lights.at(light), *extents_);
   slot.key = pass_->KeyOf(*scene_, slot.plan, *casters_);
   slot.distance = std::move(reuse);
-  RETURN_IF_ERROR(
-      pass_->RenderMap(*ctx_, *scene_, *casters_, slot.plan, slot.key, &slot.distance, &depth_));
+  RETURN_IF_ERROR(pass_->RenderMap(*ctx_, *scene_, *casters_, slot.plan, slot.key, &slot.distance,
+                                   &depth_, &batch_));
   views_.Upload(&slot.plan.view, sizeof(GpuShadowView),
                 static_cast<size_t>(index) * sizeof(GpuShadowView));
   slot.light = light;

@@ -82,7 +82,8 @@ class ShadowMapCache {
   std::map<std::string, int> resident_;       // light -> slot
   std::vector<Slot> slots_;
   gpu::Buffer views_;
-  gpu::Image depth_;  // the depth buffer of the render, kept for the next of its extent
+  gpu::Image depth_;   // the depth buffer of the render, kept for the next of its extent
+  CasterBatch batch_;  // the render's caster corners, its buffers kept for the next
   int64_t capacity_ = 0, held_ = 0, peak_ = 0, renders_ = 0;
   uint64_t clock_ = 0;
 };

@@ -28,12 +28,6 @@ struct ShadowPush {
 };
 static_assert(sizeof(ShadowPush) == 112);
 
-// Mirrors the vertex inputs of shaders/shadow.vert.
-struct CasterVertex {
-  glm::vec3 world;  // metres
-  glm::vec2 uv;     // the base colour texture's texcoord set
-};
-
 float NearestDistance(const glm::vec3& p, const Bounds& b) {
   return glm::length(glm::clamp(p, b.lo, b.hi) - p);
 }
@@ -185,6 +179,11 @@ const Material* MaterialOf(const Scene& scene, const Model& model, size_t primit
   return it == scene.materials.end() ? nullptr : &it->second;
 }
 
+// A primitive without a material is drawn as opaque.
+bool IsOpaque(const Material* material) {
+  return material == nullptr || material->alpha_mode == AlphaMode::kOpaque;
+}
+
 }  // namespace
 
 absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
@@ -192,7 +191,8 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
     const std::map<std::string, Image8>& textures, TextureCache& cache,
     const std::vector<ModelExtent>& models) const {
   CasterGeometry g;
-  std::vector<CasterVertex> corners;
+  g.meshes = &meshes;
+  g.scene = &scene;
   // One set per distinct base colour texture ("" = white, for opaque draws).
   std::map<std::string, VkDescriptorSet> sets;
   uint32_t set_count = 1;
@@ -216,39 +216,83 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
   for (const ModelExtent& m : models) {
     if (!m.model->casts_shadows) continue;
     const MeshData& mesh = meshes.at(m.model->mesh.hash);
-    std::vector<CasterDraw>& draws = g.draws[m.model->id];
-    g.keys[m.model->id] = CasterKey(*m.model, scene);
+    CasterModel& caster = g.models[m.model->id];
+    caster.model = m.model;
+    caster.key = CasterKey(*m.model, scene);
     // Opaque primitives first, as one draw.
     CasterDraw opaque;
-    opaque.first = static_cast<uint32_t>(corners.size());
-    for (size_t p = 0; p < mesh.primitives.size(); ++p) {
-      const Material* mat = MaterialOf(scene, *m.model, p);
-      if (mat != nullptr && mat->alpha_mode != AlphaMode::kOpaque) continue;
-      AppendCorners(*m.model, mesh, mesh.primitives[p].first_index, mesh.primitives[p].index_count,
-                    0, &corners);
-    }
-    opaque.count = static_cast<uint32_t>(corners.size()) - opaque.first;
     ASSIGN_OR_RETURN(opaque.set, set_for(""));
-    if (opaque.count > 0) draws.push_back(opaque);
+    bool any_opaque = false;
+    for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+      if (IsOpaque(MaterialOf(scene, *m.model, p))) {
+        any_opaque = any_opaque || mesh.primitives[p].index_count > 0;
+      }
+    }
+    if (any_opaque) caster.draws.push_back(opaque);
     for (size_t p = 0; p < mesh.primitives.size(); ++p) {
       const Material* mat = MaterialOf(scene, *m.model, p);
-      if (mat == nullptr || mat->alpha_mode == AlphaMode::kOpaque) continue;
+      if (IsOpaque(mat) || mesh.primitives[p].index_count == 0) continue;
       CasterDraw d;
-      d.first = static_cast<uint32_t>(corners.size());
-      AppendCorners(*m.model, mesh, mesh.primitives[p].first_index, mesh.primitives[p].index_count,
-                    mat->base_color_texcoord, &corners);
-      d.count = static_cast<uint32_t>(corners.size()) - d.first;
+      d.primitive = static_cast<int32_t>(p);
+      d.texcoord = mat->base_color_texcoord;
       const bool textured = !mat->base_color_texture.empty();
       d.material = glm::vec4(mat->base_color_factor.a, static_cast<float>(mat->alpha_mode),
                              mat->alpha_cutoff, textured ? 1.0f : 0.0f);
       ASSIGN_OR_RETURN(d.set, set_for(textured ? mat->base_color_texture.hash : ""));
-      if (d.count > 0) draws.push_back(d);
+      caster.draws.push_back(d);
     }
   }
-  const VkDeviceSize bytes = std::max<size_t>(1, corners.size()) * sizeof(CasterVertex);
-  ASSIGN_OR_RETURN(g.vertices, gpu::Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT));
-  g.vertices.Upload(corners.data(), corners.size() * sizeof(CasterVertex));
   return g;
+}
+
+const std::string& CasterGeometry::KeyOf(const std::string& id) const {
+  static const std::string* const kNone = new std::string();
+  const auto it = models.find(id);
+  return it == models.end() ? *kNone : it->second.key;
+}
+
+void CasterBatch::Clear() {
+  corners_.clear();
+  draws_.clear();
+  lists_.clear();
+}
+
+size_t CasterBatch::Add(const CasterGeometry& geometry, const std::vector<std::string>& ids) {
+  const size_t first_draw = draws_.size();
+  for (const std::string& id : ids) {
+    const auto it = geometry.models.find(id);
+    if (it == geometry.models.end()) continue;
+    const Model& model = *it->second.model;
+    const MeshData& mesh = geometry.meshes->at(model.mesh.hash);
+    for (const CasterDraw& d : it->second.draws) {
+      Draw draw{static_cast<uint32_t>(corners_.size()), 0, d.material, d.set};
+      for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+        if (d.primitive >= 0 ? p != static_cast<size_t>(d.primitive)
+                             : !IsOpaque(MaterialOf(*geometry.scene, model, p))) {
+          continue;
+        }
+        AppendCorners(model, mesh, mesh.primitives[p].first_index, mesh.primitives[p].index_count,
+                      d.texcoord, &corners_);
+      }
+      draw.count = static_cast<uint32_t>(corners_.size()) - draw.first;
+      draws_.push_back(draw);
+    }
+  }
+  lists_.emplace_back(first_draw, draws_.size());
+  return lists_.size() - 1;
+}
+
+absl::Status CasterBatch::Upload(const gpu::Context& ctx) {
+  const VkDeviceSize bytes = std::max<size_t>(1, corners_.size()) * sizeof(CasterVertex);
+  if (buffer_.size() < bytes) {
+    buffer_ = gpu::Buffer();
+    // Grown in powers of two: a pass's renders draw lists of many sizes.
+    VkDeviceSize size = 4096;
+    while (size < bytes) size *= 2;
+    ASSIGN_OR_RETURN(buffer_, gpu::Buffer::Create(ctx, size, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT));
+  }
+  buffer_.Upload(corners_.data(), corners_.size() * sizeof(CasterVertex));
+  return absl::OkStatus();
 }
 
 namespace {
@@ -276,9 +320,9 @@ std::string MapKey(const Light& light, const ShadowPlan& plan, const CasterGeome
   for (int f = 0; f < plan.faces; ++f) c.Mat(plan.view.view_proj[f]);
   c.Int(static_cast<int64_t>(plan.casters.size()));
   for (const std::string& id : plan.casters) {
-    const auto it = casters.keys.find(id);
-    if (it == casters.keys.end()) return "";
-    c.Str(it->second);
+    const std::string& key = casters.KeyOf(id);
+    if (key.empty()) return "";
+    c.Str(key);
   }
   return c.Finish();
 }
@@ -317,7 +361,7 @@ std::string ShadowMapPass::KeyOf(const Scene& scene, const ShadowPlan& plan,
 absl::Status ShadowMapPass::RenderMap(const gpu::Context& ctx, const Scene& scene,
                                       const CasterGeometry& casters, const ShadowPlan& plan,
                                       const std::string& key, gpu::Image* distance,
-                                      gpu::Image* depth) const {
+                                      gpu::Image* depth, CasterBatch* batch) const {
   if (auto it = key.empty() ? kept_.end() : kept_.find(key); it != kept_.end()) {
     *distance = std::move(it->second);
     kept_.erase(it);
@@ -348,10 +392,13 @@ absl::Status ShadowMapPass::RenderMap(const gpu::Context& ctx, const Scene& scen
   ShadowMetric metric;
   metric.origin = light.position;
   metric.far_distance = plan.far_distance;
-  RETURN_IF_ERROR(ctx.Submit(
-      absl::StrCat("shadow map of light '", plan.light_id, "'"), [&](VkCommandBuffer cmd) {
-        RecordFaces(cmd, faces, metric, casters, plan.casters, *distance, *depth);
-      }));
+  batch->Clear();
+  const size_t list = batch->Add(casters, plan.casters);
+  RETURN_IF_ERROR(batch->Upload(ctx));
+  RETURN_IF_ERROR(ctx.Submit(absl::StrCat("shadow map of light '", plan.light_id, "'"),
+                             [&](VkCommandBuffer cmd) {
+                               RecordFaces(cmd, faces, metric, *batch, list, *distance, *depth);
+                             }));
   return absl::OkStatus();
 }
 
@@ -364,21 +411,22 @@ absl::StatusOr<ShadowMapPass::Maps> ShadowMapPass::Render(
   ASSIGN_OR_RETURN(out.views,
                    gpu::Buffer::Create(ctx, view_bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
   gpu::Image depth;
+  CasterBatch batch;
   for (ShadowPlan& plan : plans) {
     out.views.Upload(&plan.view, sizeof(GpuShadowView), out.maps.size() * sizeof(GpuShadowView));
     out.by_light[plan.light_id] = out.maps.size();
     Map map{std::move(plan), gpu::Image(), ""};
     map.key = KeyOf(scene, map.plan, casters);
-    RETURN_IF_ERROR(RenderMap(ctx, scene, casters, map.plan, map.key, &map.distance, &depth));
+    RETURN_IF_ERROR(
+        RenderMap(ctx, scene, casters, map.plan, map.key, &map.distance, &depth, &batch));
     out.maps.push_back(std::move(map));
   }
   return out;
 }
 
 void ShadowMapPass::RecordFaces(VkCommandBuffer cmd, const std::vector<ShadowFace>& faces,
-                                const ShadowMetric& metric, const CasterGeometry& geometry,
-                                const std::vector<std::string>& casters, const gpu::Image& distance,
-                                const gpu::Image& depth) const {
+                                const ShadowMetric& metric, const CasterBatch& batch, size_t list,
+                                const gpu::Image& distance, const gpu::Image& depth) const {
   gpu::ImageBarrier(cmd, distance, VK_IMAGE_LAYOUT_UNDEFINED,
                     VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL, VK_PIPELINE_STAGE_2_NONE,
                     VK_ACCESS_2_NONE, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
@@ -406,7 +454,7 @@ void ShadowMapPass::RecordFaces(VkCommandBuffer cmd, const std::vector<ShadowFac
   rendering.pDepthAttachment = &depth_attachment;
   vkCmdBeginRendering(cmd, &rendering);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.handle());
-  const VkBuffer vertices = geometry.vertices.handle();
+  const VkBuffer vertices = batch.buffer_.handle();
   const VkDeviceSize offset = 0;
   vkCmdBindVertexBuffers(cmd, 0, 1, &vertices, &offset);
   for (const ShadowFace& face : faces) {
@@ -422,18 +470,17 @@ void ShadowMapPass::RecordFaces(VkCommandBuffer cmd, const std::vector<ShadowFac
     vkCmdSetScissor(cmd, 0, 1, &scissor);
     ShadowPush push{face.view_proj, glm::vec4(metric.origin, metric.far_distance),
                     glm::vec4(metric.sun_direction, metric.planar ? 1.0f : 0.0f), glm::vec4(0)};
-    for (const std::string& id : casters) {
-      const auto it = geometry.draws.find(id);
-      if (it == geometry.draws.end()) continue;
-      for (const CasterDraw& draw : it->second) {
-        push.material = draw.material;
-        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.layout(), 0, 1,
-                                &draw.set, 0, nullptr);
-        vkCmdPushConstants(cmd, pipeline_.layout(),
-                           VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0,
-                           sizeof(push), &push);
-        vkCmdDraw(cmd, draw.count, 1, draw.first, 0);
-      }
+    const auto [begin, end] = batch.lists_[list];
+    for (size_t d = begin; d < end; ++d) {
+      const CasterBatch::Draw& draw = batch.draws_[d];
+      if (draw.count == 0) continue;
+      push.material = draw.material;
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.layout(), 0, 1,
+                              &draw.set, 0, nullptr);
+      vkCmdPushConstants(cmd, pipeline_.layout(),
+                         VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(push),
+                         &push);
+      vkCmdDraw(cmd, draw.count, 1, draw.first, 0);
     }
   }
   vkCmdEndRendering(cmd);

@@ -82,27 +82,68 @@ ShadowPlan PlanShadow(const Light& light, const std::vector<ModelExtent>& models
 std::vector<ShadowPlan> PlanShadowMaps(const Scene& scene, const std::vector<ModelExtent>& models,
                                        std::vector<std::string>* over_budget);
 
-// One draw of caster triangles: the opaque triangles of a model together, or one alpha-tested
+// One draw of caster triangles: the opaque primitives of a model together, or one alpha-tested
 // (MASK) or translucent (BLEND) primitive with its base colour texture.
 struct CasterDraw {
-  uint32_t first = 0, count = 0;  // vertices in CasterGeometry::vertices
+  int32_t primitive = -1;  // into the mesh's primitives; -1: every opaque one, in order
+  int texcoord = 0;        // the base colour texture's set (0 or 1)
   // x = base colour alpha factor, y = alpha mode (0 opaque, 1 MASK, 2 BLEND), z = alpha
   // cutoff, w = 1 when the texture's alpha is multiplied in (shaders/shadow.frag).
   glm::vec4 material{1.0f, 0.0f, 0.5f, 0.0f};
   VkDescriptorSet set = VK_NULL_HANDLE;  // the base colour texture (white where none)
 };
 
-// World-space triangle corners of every caster (models with casts_shadows) with the texture
-// coordinates of their base colour texture, in one vertex buffer.
+struct CasterModel {
+  const Model* model = nullptr;
+  std::vector<CasterDraw> draws;
+  std::string key;  // CasterKey (canon.h): what its shadow depends on
+};
+
+// The shadow casters of a bake (models with casts_shadows): their draws and keys, and where their
+// meshes are. Their triangles become vertices only for the render that draws them (CasterBatch):
+// a whole-scene vertex buffer held for the bake grew with the world, ~20 B per triangle corner
+// (docs/tiles.md), while a render draws only the casters within a light's range or a sun block.
 struct CasterGeometry {
-  gpu::Buffer vertices;                                  // CasterVertex per corner
-  gpu::DescriptorPool pool;                              // owns the draws' sets
-  std::map<std::string, std::vector<CasterDraw>> draws;  // model id -> its draws
-  // Model id -> CasterKey (canon.h): what its shadow depends on.
-  std::map<std::string, std::string> keys;
+  const std::map<std::string, MeshData>* meshes = nullptr;  // by hash; not owned
+  const Scene* scene = nullptr;                             // not owned
+  gpu::DescriptorPool pool;                                 // owns the draws' sets
+  std::map<std::string, CasterModel> models;                // by model id
   // Where sun map blocks drawn from these casters are kept across bakes (sun_shadow.h,
   // server/store/derived_cache.h). Null: none. Not owned.
   const DerivedCache* derived = nullptr;
+
+  // The CasterKey of model `id`; empty when it casts no shadow.
+  const std::string& KeyOf(const std::string& id) const;
+};
+
+// Mirrors the vertex inputs of shaders/shadow.vert.
+struct CasterVertex {
+  glm::vec3 world;  // metres
+  glm::vec2 uv;     // the base colour texture's texcoord set
+};
+
+// The world-space triangle corners of lists of casters, for one submission: Clear, Add each
+// list, Upload, then record each list (ShadowMapPass::RecordFaces). Its buffers keep their size
+// for the next submission, so a pass that renders thousands of maps allocates a few times.
+class CasterBatch {
+ public:
+  void Clear();
+  // Appends the draws of `ids` in the order given (ids that cast no shadow are skipped);
+  // returns the list's index.
+  size_t Add(const CasterGeometry& geometry, const std::vector<std::string>& ids);
+  absl::Status Upload(const gpu::Context& ctx);
+
+ private:
+  friend class ShadowMapPass;
+  struct Draw {
+    uint32_t first = 0, count = 0;  // vertices in buffer_
+    glm::vec4 material{0.0f};
+    VkDescriptorSet set = VK_NULL_HANDLE;
+  };
+  std::vector<CasterVertex> corners_;
+  std::vector<Draw> draws_;
+  std::vector<std::pair<size_t, size_t>> lists_;  // draws_[first, second)
+  gpu::Buffer buffer_;                            // corners_, uploaded; VERTEX_BUFFER
 };
 
 // One viewport of a shadow render: its rectangle in the target and its world -> clip matrix.
@@ -138,15 +179,14 @@ class ShadowMapPass {
   // for compute reads or a transfer) with `depth` (D32) as the depth buffer, one draw set per
   // face. Both images are cleared first: distance to 1e30 ("nothing").
   void RecordFaces(VkCommandBuffer cmd, const std::vector<ShadowFace>& faces,
-                   const ShadowMetric& metric, const CasterGeometry& geometry,
-                   const std::vector<std::string>& casters, const gpu::Image& distance,
-                   const gpu::Image& depth) const;
+                   const ShadowMetric& metric, const CasterBatch& batch, size_t list,
+                   const gpu::Image& distance, const gpu::Image& depth) const;
 
   struct Map {
     ShadowPlan plan;
     gpu::Image distance;  // R32_SFLOAT, (faces * res) x res, GENERAL after Render
     // The digest of what its texels depend on: the light, the plan and its casters' keys
-    // (CasterGeometry::keys); empty without keys or without KeepMaps.
+    // (CasterModel::key); empty without keys or without KeepMaps.
     std::string key;
   };
   struct Maps {
@@ -168,11 +208,11 @@ class ShadowMapPass {
                               const std::vector<ModelExtent>& models) const;
 
   // Renders `plan`'s map into `*distance` (made anew unless it already has the plan's extent)
-  // with `*depth` as its depth buffer (the same), or moves in the map kept from an earlier bake
-  // under `key` (when non-empty; KeyOf).
+  // with `*depth` as its depth buffer (the same) and `*batch` for its casters' corners, or moves
+  // in the map kept from an earlier bake under `key` (when non-empty; KeyOf).
   absl::Status RenderMap(const gpu::Context& ctx, const Scene& scene, const CasterGeometry& casters,
                          const ShadowPlan& plan, const std::string& key, gpu::Image* distance,
-                         gpu::Image* depth) const;
+                         gpu::Image* depth, CasterBatch* batch) const;
   // What a map's texels depend on (the light, the plan, its casters' keys); empty unless this
   // pass keeps maps (KeepMaps): hashing every caster key of every map is not free.
   std::string KeyOf(const Scene& scene, const ShadowPlan& plan,

@@ -308,10 +308,6 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
   const SunShadowPlan& plan = map.plan;
   const int b = SunBlockSize(), bw = (plan.width + b - 1) / b;
   const DerivedCache* derived = casters.derived;
-  const auto key_of = [&casters](const std::string& id) {
-    const auto it = casters.keys.find(id);
-    return it == casters.keys.end() ? std::string() : it->second;
-  };
   struct Block {
     int x0, y0, w, h;
     std::vector<std::string> over;
@@ -330,7 +326,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       c.Double(plan.depth_origin), c.Double(plan.depth_range);
       c.Int(k.x0), c.Int(k.y0), c.Int(k.w), c.Int(k.h);
       c.Int(static_cast<int64_t>(k.over.size()));
-      for (const std::string& id : k.over) c.Str(key_of(id));
+      for (const std::string& id : k.over) c.Str(casters.KeyOf(id));
       k.key = c.Finish();
       if (map.block_keys.size() != map.depth.Blocks()) map.block_keys.resize(map.depth.Blocks());
       if (b == kSunRegionBlock) map.block_keys[static_cast<size_t>(index)] = k.key;
@@ -363,6 +359,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
   metric.sun_direction = plan.forward;
   const size_t block_bytes = static_cast<size_t>(b) * b * sizeof(float);
   std::vector<float> texels;
+  CasterBatch batch;
   for (size_t first = 0; first < todo.size(); first += kSunBlockBatch) {
     const size_t n = std::min<size_t>(kSunBlockBatch, todo.size() - first);
     ASSIGN_OR_RETURN(const gpu::Buffer staging,
@@ -381,6 +378,9 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       images.push_back(std::move(distance));
       images.push_back(std::move(depth));
     }
+    batch.Clear();
+    for (size_t i = 0; i < n; ++i) batch.Add(casters, todo[first + i].over);  // list i
+    RETURN_IF_ERROR(batch.Upload(ctx));
     const Block& head = todo[first];
     const std::string what = absl::StrCat("sun shadow blocks from ", head.x0, ",", head.y0,
                                           " of light '", plan.light_id, "'");
@@ -390,7 +390,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
         const std::vector<ShadowFace> faces = {{TileViewProj(plan, k.x0, k.y0, k.w, k.h), 0, 0,
                                                 static_cast<uint32_t>(k.w),
                                                 static_cast<uint32_t>(k.h)}};
-        shadow.RecordFaces(cmd, faces, metric, casters, k.over, images[2 * i], images[2 * i + 1]);
+        shadow.RecordFaces(cmd, faces, metric, batch, i, images[2 * i], images[2 * i + 1]);
         gpu::RecordDownload(cmd, images[2 * i], VK_IMAGE_LAYOUT_GENERAL,
                             VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, staging,
                             i * block_bytes);

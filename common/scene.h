@@ -127,6 +127,10 @@ struct BakeSettings {
   // (0 = kShadowPoolBytes, server/bake/shadow_cache.h; never below the largest map). The
   // lightmaps do not depend on it, so no digest holds it; tests make it small.
   int64_t shadow_pool_bytes = 0;
+  // Bake-internal: bytes the input's mesh source keeps (0 = the plan's, BakePlan::
+  // mesh_cache_bytes, server/bake/memory_plan.h). The lightmaps do not depend on it; tests make
+  // it small.
+  int64_t mesh_cache_bytes = 0;
 };
 
 }  // namespace cloudgi

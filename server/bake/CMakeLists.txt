@@ -20,6 +20,7 @@ add_library(cloudgi_bake STATIC
   indirect_interpolate.cc
   lights.cc
   memory_plan.cc
+  mesh_source.cc
   seams.cc
   tile_digest.cc
   tiles.cc

@@ -41,21 +41,17 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   RETURN_IF_ERROR(ValidateBakeInput(input));
   RETURN_IF_ERROR(RefuseOverlappingUvs(input));  // all models, before any GPU work
   // The plan and its memory estimate, also before any GPU work (memory_plan.h).
-  std::vector<int> sizes;
-  std::vector<ModelExtent> extents;
-  std::vector<const Model*> models;
-  std::vector<Bounds> bounds;
-  for (const auto& [id, model] : input.scene.models) {
-    const MeshData& mesh = input.meshes.at(model.mesh.hash);
-    sizes.push_back(LightmapSizeFor(model, mesh, input.settings));
-    models.push_back(&model);
-    bounds.push_back(WorldBounds(mesh.positions, model.world));
-    extents.push_back(
-        {&model, bounds.back(),
-         ShadowSamplesPerTexel(input.settings) *
-             LightmapDensity(model, mesh, sizes.back(), input.settings.texel_density)});
+  ASSIGN_OR_RETURN(const SceneFacts facts, ReadSceneFacts(input));
+  const std::vector<int>& sizes = facts.sizes;
+  const std::vector<ModelExtent>& extents = facts.extents;
+  const std::vector<const Model*>& models = facts.models;
+  const std::vector<Bounds>& bounds = facts.bounds;
+  ASSIGN_OR_RETURN(const BakePlan plan, PlanBake(input, facts));
+  if (input.mesh_source) {
+    input.mesh_source->SetCacheBytes(input.settings.mesh_cache_bytes > 0
+                                         ? input.settings.mesh_cache_bytes
+                                         : plan.mesh_cache_bytes);
   }
-  ASSIGN_OR_RETURN(const BakePlan plan, PlanBake(input, sizes, bounds, extents));
   const size_t count = input.scene.models.size();
   // Incremental (server/bake/incremental.h): round 1 re-bakes what the edits reach directly.
   const BakeBase* base = input.settings.exact ? nullptr : input.base;
@@ -120,8 +116,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   out.plan.estimate = plan.memory.Describe();
   // Every shadow map (point, spot, sun) draws from the same caster geometry.
   ASSIGN_OR_RETURN(CasterGeometry casters,
-                   passes.shadow.BuildCasters(ctx, input.scene, input.meshes, input.textures,
-                                              passes.textures, extents));
+                   passes.shadow.BuildCasters(ctx, input, passes.textures, extents));
   casters.derived = input.derived;
   // Point and spot shadow maps (shadow_cache.h), rendered as models need them. Untiled: every
   // map fitted together into kShadowTexelBudget, held until the end. Tiled or incremental:
@@ -179,7 +174,8 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   // Incremental: the tiles of the re-baked models, the earlier bake's surfels as the far field.
   const SunMaskFn sun_masks = [&](const Model& m, const GBuffer& g, std::vector<gpu::Image>* images,
                                   std::map<std::string, const gpu::Image*>* masks) {
-    const Bounds b = WorldBounds(input.meshes.at(m.mesh.hash).positions, m.world);
+    ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> mesh, MeshOf(input, m));
+    const Bounds b = WorldBounds(mesh->positions, m.world);
     images->reserve(suns.size());  // the map keeps pointers into it
     for (const SunShadowMap& sun : suns) {
       ASSIGN_OR_RETURN(gpu::Image mask, passes.sun.Mask(ctx, m.id, sun, b, g));
@@ -276,8 +272,12 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       }
       for (const size_t index : tile.owned) {
         const Model& model = *models[index];
-        const MeshData& mesh = input.meshes.at(model.mesh.hash);
-        for (BakeWarning& w : CheckLightmapUvs(model, mesh)) out.warnings.push_back(std::move(w));
+        {
+          ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> mesh, MeshOf(input, model));
+          for (BakeWarning& w : CheckLightmapUvs(model, *mesh)) {
+            out.warnings.push_back(std::move(w));
+          }
+        }
         // Progress counts models in the order they are baked (tile by tile).
         const Reporter report{progress, baked++, std::max<size_t>(to_bake, 1), model.id};
         ASSIGN_OR_RETURN(
@@ -381,7 +381,8 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   }
   if (input.settings.stitch_seams) {
     std::vector<SeamEdge> seams;
-    for (SeamEdge& e : FindSeams(input)) {
+    ASSIGN_OR_RETURN(std::vector<SeamEdge> found, FindSeams(input));
+    for (SeamEdge& e : found) {
       if (!fixed[e.a.model] || !fixed[e.b.model]) seams.push_back(e);
     }
     for (const SeamEdge& e : seams) {

@@ -16,6 +16,7 @@
 #include "common/mesh_blob.h"
 #include "common/scene.h"
 #include "server/bake/bake_record.h"
+#include "server/bake/mesh_source.h"
 #include "server/store/derived_cache.h"
 
 namespace cloudgi {
@@ -23,6 +24,9 @@ namespace cloudgi {
 struct BakeInput {
   Scene scene;
   std::map<std::string, MeshData> meshes;  // by mesh digest hash
+  // The meshes not in `meshes`, loaded as the bake reads them (mesh_source.h); its cache is
+  // sized by the bake's plan. Null: every mesh is in `meshes`. Not owned.
+  MeshSource* mesh_source = nullptr;
   std::map<std::string, Image8> textures;  // decoded, by texture digest hash
   BakeSettings settings;
   // An earlier bake of the same scene and settings (server/bake/incremental.h): the bake
@@ -32,6 +36,10 @@ struct BakeInput {
   // they depend on: taken instead of rendering, and stored when rendered. Null: none. Not owned.
   const DerivedCache* derived = nullptr;
 };
+
+// The mesh of `model`: from input.meshes, else from input.mesh_source. Errors name the model and
+// its mesh; a source's keep their code.
+absl::StatusOr<std::shared_ptr<const MeshData>> MeshOf(const BakeInput& input, const Model& model);
 
 struct BakeWarning {
   std::string entity_id;  // model/material/light id the warning is about

@@ -57,7 +57,8 @@ absl::Status BakeChunk(const gpu::Context& ctx, Passes& passes, const BakeInput&
                        const Model& model, int32_t model_index,
                        const std::vector<const Material*>& materials, const SampleChunk& chunk,
                        int samples, const IndirectLight* indirect, const gpu::Image& texels) {
-  const MeshData& mesh = input.meshes.at(model.mesh.hash);
+  ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, model));
+  const MeshData& mesh = *held;
   const std::string what = absl::StrCat("model '", model.id, "'");
   const int factor = input.settings.supersample;
   const uint32_t w = static_cast<uint32_t>(chunk.size.x), h = static_cast<uint32_t>(chunk.size.y);

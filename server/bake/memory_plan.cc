@@ -10,7 +10,10 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/machine.h"
+#include "common/status_macros.h"
+#include "server/bake/bake_model.h"
 #include "server/bake/indirect.h"
+#include "server/bake/lights.h"
 #include "server/bake/octree/surfel.h"
 #include "server/bake/sun_shadow.h"
 #include "server/bake/uv_analysis.h"
@@ -59,19 +62,23 @@ struct ModelCost {
 class Planner {
  public:
   Planner(const BakeInput& input, const std::vector<int>& sizes, const std::vector<Bounds>& bounds,
-          const std::vector<ModelExtent>& extents)
+          const std::vector<ModelExtent>& extents, const std::vector<MeshFacts>& facts)
       : input_(input), bounds_(bounds), extents_(extents) {
     const BakeSettings& s = input.settings;
-    std::map<std::string, double> utilisation;  // by mesh hash
     size_t i = 0;
+    std::set<std::string> streamed;  // mesh hashes the source holds
     for (const auto& [id, model] : input.scene.models) {
-      const MeshData& mesh = input.meshes.at(model.mesh.hash);
-      auto [it, fresh] = utilisation.try_emplace(model.mesh.hash, 0.0);
-      if (fresh) it->second = std::min(1.0, UvArea(mesh));
+      const double utilisation = facts[i].uv_area;
+      const bool from_source = !input.meshes.count(model.mesh.hash);
+      streamed_.push_back(from_source ? facts[i].bytes : 0);
+      if (from_source && streamed.insert(model.mesh.hash).second) {
+        streamed_total_ += facts[i].bytes;
+      }
+      hashes_.push_back(&model.mesh.hash);
       const int size = sizes[i++];
       ModelCost c;
-      c.fine = CoveredTexels(IndirectSizeFor(size, s), it->second);
-      c.coarse = CoveredTexels(IndirectSizeFor(size, s, kCoarseCloudScale), it->second);
+      c.fine = CoveredTexels(IndirectSizeFor(size, s), utilisation);
+      c.coarse = CoveredTexels(IndirectSizeFor(size, s, kCoarseCloudScale), utilisation);
       const int64_t samples = static_cast<int64_t>(size) * s.supersample;
       const int64_t chunk = std::min<int64_t>(samples, BakeSettings::kChunkSamples);
       const int64_t surfel_side = static_cast<int64_t>(IndirectSizeFor(size, s)) *
@@ -83,13 +90,8 @@ class Planner {
       coarse_total_ += c.coarse;
       lightmaps_ += int64_t{size} * size * kBytesPerLightmapTexel;
     }
-    for (const auto& [hash, mesh] : input.meshes) {
-      // The input's arrays, and the casters' world-space corners (vec3 + vec2 per index).
-      scene_ += static_cast<int64_t>(mesh.positions.size() * sizeof(glm::vec3) +
-                                     mesh.normals.size() * sizeof(glm::vec3) +
-                                     (mesh.uv0.size() + mesh.uv1.size()) * sizeof(glm::vec2) +
-                                     mesh.indices.size() * (sizeof(uint32_t) + 20));
-    }
+    // The caller's meshes. Shadow renders build their casters' corners each (CasterBatch).
+    for (const auto& [hash, mesh] : input.meshes) scene_ += MeshBytes(mesh);
     for (const auto& [hash, image] : input.textures) {
       scene_ += 2 * static_cast<int64_t>(image.rgba.size());  // CPU and its upload
     }
@@ -140,11 +142,27 @@ class Planner {
     return c.cache + c.render;
   }
 
+  // BakePlan::mesh_cache_bytes for these tiles.
+  int64_t MeshCacheBytes(const std::vector<Tile>& tiles, bool tiled) const {
+    if (streamed_total_ == 0) return 0;
+    if (!tiled) return streamed_total_;
+    int64_t largest = 0;
+    for (const Tile& tile : tiles) {
+      std::set<std::string> hashes;
+      int64_t bytes = 0;
+      for (const size_t m : tile.nearby) {
+        if (streamed_[m] > 0 && hashes.insert(*hashes_[m]).second) bytes += streamed_[m];
+      }
+      largest = std::max(largest, bytes);
+    }
+    return std::min(streamed_total_, std::max(kMinMeshCacheBytes, 2 * largest));
+  }
+
   // The estimate without the sun cache for one candidate (tile_size 0 = untiled).
   MemoryEstimate Estimate(const std::vector<Tile>& tiles, bool tiled) const {
     MemoryEstimate e;
     e.runtime = kRuntimeBytes;
-    e.scene = scene_;
+    e.scene = scene_ + MeshCacheBytes(tiles, tiled);
     e.shadow_maps = ShadowBytes(tiled);
     e.lightmaps = lightmaps_;
     for (const ModelCost& c : costs_) e.raster = std::max(e.raster, c.raster);
@@ -194,16 +212,16 @@ class Planner {
   std::vector<ModelCost> costs_;
   std::map<std::string, int64_t> light_bytes_;  // point/spot light id -> its map's bytes
   int64_t coarse_total_ = 0, lightmaps_ = 0, scene_ = 0;
+  // Per model: MeshFacts::bytes of a mesh from the source (0: the caller holds it); its hash.
+  std::vector<int64_t> streamed_;
+  std::vector<const std::string*> hashes_;
+  int64_t streamed_total_ = 0;  // of the distinct meshes
 };
 
 // The median lightmap density (texels/m) of the models, for the default margin.
-double MedianDensity(const BakeInput& input, const std::vector<int>& sizes) {
+double MedianDensity(const BakeInput& input, const std::vector<MeshFacts>& facts) {
   std::vector<double> d;
-  size_t i = 0;
-  for (const auto& [id, model] : input.scene.models) {
-    d.push_back(LightmapDensity(model, input.meshes.at(model.mesh.hash), sizes[i++],
-                                input.settings.texel_density));
-  }
+  for (const MeshFacts& f : facts) d.push_back(f.density);
   if (d.empty()) return input.settings.texel_density;
   std::nth_element(d.begin(), d.begin() + static_cast<ptrdiff_t>(d.size() / 2), d.end());
   return d[d.size() / 2];
@@ -232,11 +250,27 @@ float DefaultTileMargin(double texel_density, const BakeSettings& settings) {
   return static_cast<float>(std::max(8.0, 4.0 * spacing));
 }
 
-absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>& sizes,
-                                  const std::vector<Bounds>& bounds,
-                                  const std::vector<ModelExtent>& extents) {
+absl::StatusOr<SceneFacts> ReadSceneFacts(const BakeInput& input) {
+  SceneFacts f;
   const BakeSettings& s = input.settings;
-  const Planner planner(input, sizes, bounds, extents);
+  for (const auto& [id, model] : input.scene.models) {
+    ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, model));
+    const MeshData& mesh = *held;
+    const int size = LightmapSizeFor(model, mesh, s);
+    const double density = LightmapDensity(model, mesh, size, s.texel_density);
+    f.models.push_back(&model);
+    f.sizes.push_back(size);
+    f.bounds.push_back(WorldBounds(mesh.positions, model.world));
+    f.extents.push_back({&model, f.bounds.back(), ShadowSamplesPerTexel(s) * density});
+    f.meshes.push_back({std::min(1.0, UvArea(mesh)), density, MeshBytes(mesh)});
+  }
+  return f;
+}
+
+absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& facts) {
+  const BakeSettings& s = input.settings;
+  const std::vector<Bounds>& bounds = facts.bounds;
+  const Planner planner(input, facts.sizes, bounds, facts.extents, facts.meshes);
   BakePlan plan;
   plan.memory_budget =
       s.memory_budget_bytes > 0 ? s.memory_budget_bytes : DefaultBakeMemoryBudget();
@@ -244,7 +278,7 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
   const int64_t sun_render = planner.Sun(s.sun_shadow_cache_bytes).render;
   const bool indirect = NeedsIndirect(input);
   const float margin =
-      s.tile_margin > 0 ? s.tile_margin : DefaultTileMargin(MedianDensity(input, sizes), s);
+      s.tile_margin > 0 ? s.tile_margin : DefaultTileMargin(MedianDensity(input, facts.meshes), s);
 
   // Candidates: the tile size asked for, or untiled and then the ladder.
   std::vector<float> candidates;
@@ -273,6 +307,7 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>
       for (size_t m = 0; m < bounds.size(); ++m) p.tiles.back().owned.push_back(m);
     }
     p.memory = planner.Estimate(p.tiles, p.tiled);
+    p.mesh_cache_bytes = planner.MeshCacheBytes(p.tiles, p.tiled);
     if (p.memory.Peak() + sun_wanted <= p.memory_budget) {
       p.sun_cache_bytes = s.sun_shadow_cache_bytes;
       // A tiled bake's memory is set by its tile, not by the world (design §4): sun maps over

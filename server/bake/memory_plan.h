@@ -25,7 +25,7 @@ namespace cloudgi {
 struct MemoryEstimate {
   // Held for the whole bake.
   int64_t runtime = 0;       // the process, the Vulkan driver, pipelines
-  int64_t scene = 0;         // the input's meshes and textures, and the shadow casters' copy
+  int64_t scene = 0;         // the input's meshes and textures, or its mesh source's cache
   int64_t shadow_maps = 0;   // point and spot maps (R32F), planned as Render plans them
   int64_t sun_cache = 0;     // the sun shadow caches (R32F), as planned under the cache budget
   int64_t lightmaps = 0;     // every finished lightmap (RGB half)
@@ -50,6 +50,8 @@ struct MemoryEstimate {
 // memory is set by its tile, not by the world (design §4 step 1).
 inline constexpr int64_t kSunResidentBytes = int64_t{64} << 20;
 
+inline constexpr int64_t kMinMeshCacheBytes = int64_t{1} << 20;
+
 struct BakePlan {
   bool tiled = false;
   float tile_size = 0, tile_margin = 0;  // metres, resolved (tiled only)
@@ -60,6 +62,10 @@ struct BakePlan {
   int64_t memory_budget = 0;    // bytes, resolved
   int64_t sun_cache_bytes = 0;  // the suns' cache budget (map size cap)
   bool sun_on_disk = false;     // the maps live in temporary files, not in memory
+  // What the input's mesh source keeps (MeshSource::SetCacheBytes): tiled, twice the meshes
+  // within the largest tile's margin (its lamps' casters reach past it), at least
+  // kMinMeshCacheBytes; untiled, all of them. 0 without a source.
+  int64_t mesh_cache_bytes = 0;
   MemoryEstimate memory;
 };
 
@@ -74,17 +80,31 @@ int64_t DefaultBakeMemoryBudget();
 // before the coarse geometry stands in for the fine.
 float DefaultTileMargin(double texel_density, const BakeSettings& settings);
 
-// Plans `input` (validated): `sizes[i]` and `extents[i]` are the lightmap side and shadow extent
-// of the i-th model (scene order), `bounds[i]` its world bounds.
+// What the plan and the bake read of each model's mesh, in scene order: read once for all of it
+// (a mesh source loads a mesh again for every reading, mesh_source.h).
+struct MeshFacts {
+  double uv_area = 0;  // the lightmap UVs' utilisation: UvArea, at most 1
+  double density = 0;  // lightmap texels per metre (LightmapDensity)
+  int64_t bytes = 0;   // MeshBytes
+};
+struct SceneFacts {
+  std::vector<const Model*> models;
+  std::vector<int> sizes;            // lightmap sides (LightmapSizeFor)
+  std::vector<Bounds> bounds;        // world, metres
+  std::vector<ModelExtent> extents;  // for the shadow plans
+  std::vector<MeshFacts> meshes;
+};
+// Of a validated input; errors are its mesh source's.
+absl::StatusOr<SceneFacts> ReadSceneFacts(const BakeInput& input);
+
+// Plans `input` (validated) from its facts (ReadSceneFacts).
 //   tile_size > 0: that grid (when the bake has indirect light); the bake must fit the budget.
 //   tile_size = 0: untiled when it fits, else the largest tile of 1024, 512, …, 8 m that fits.
 // The sun maps stay in memory when that fits; else they go to temporary files; else they get
 // coarser until they fit.
 // RESOURCE_EXHAUSTED when nothing fits, naming --memory-budget (and --tile-size when it was
 // given), with the estimate's breakdown.
-absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const std::vector<int>& sizes,
-                                  const std::vector<Bounds>& bounds,
-                                  const std::vector<ModelExtent>& extents);
+absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& facts);
 
 }  // namespace cloudgi
 

@@ -11,6 +11,8 @@
 #include <unordered_map>
 #include <utility>
 
+#include "common/status_macros.h"
+
 namespace cloudgi {
 namespace {
 
@@ -268,7 +270,8 @@ glm::vec2 PointOn(const SeamSide& side, int k, int steps) {
 
 }  // namespace
 
-std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& options) {
+absl::StatusOr<std::vector<SeamEdge>> FindSeams(const BakeInput& input,
+                                                const SeamOptions& options) {
   const double cos_max =
       std::cos(static_cast<double>(options.max_normal_angle_deg) * 3.14159265358979323846 / 180.0);
   // Square columns of kSeamRegion over x and z: a model's border edges are made in every region
@@ -281,7 +284,8 @@ std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& optio
   for (const auto& [id, model] : input.scene.models) {
     const size_t index = models.size();
     models.push_back(&model);
-    const MeshData& mesh = input.meshes.at(model.mesh.hash);
+    ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, model));
+    const MeshData& mesh = *held;
     if (mesh.uv1.empty() || mesh.positions.empty()) continue;
     const auto box = WorldBox(mesh, model.world);
     const auto& [lo, hi] = box;
@@ -303,8 +307,8 @@ std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& optio
     edges.clear();
     for (const size_t m : members) {
       const Model& model = *models[m];
-      AppendBorderEdges(m, model, input.meshes.at(model.mesh.hash), options.relative_tolerance,
-                        &edges);
+      ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> mesh, MeshOf(input, model));
+      AppendBorderEdges(m, model, *mesh, options.relative_tolerance, &edges);
     }
     ForCandidatePairs(edges, [&](uint32_t i, uint32_t j) {
       const BorderEdge &p = edges[i], &q = edges[j];
@@ -575,11 +579,6 @@ void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& ligh
     }
   };
   for (const std::vector<const SeamEdge*>& group : groups) stitch(group);
-}
-
-void StitchBakedSeams(const BakeInput& input, BakeOutput& output) {
-  if (!input.settings.stitch_seams) return;
-  StitchSeams(FindSeams(input), output.lightmaps);
 }
 
 }  // namespace cloudgi

@@ -11,6 +11,7 @@
 #include <glm/glm.hpp>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "common/lightmap.h"
 #include "server/bake/bake.h"
 
@@ -42,8 +43,10 @@ struct SeamOptions {
 };
 
 // Every seam of the scene, in a deterministic order (by model, then triangle). Edges whose UVs
-// leave [0, 1] (not baked) are skipped. `input` must be validated.
-std::vector<SeamEdge> FindSeams(const BakeInput& input, const SeamOptions& options = {});
+// leave [0, 1] (not baked) are skipped. `input` must be validated; errors are its mesh
+// source's (MeshOf).
+absl::StatusOr<std::vector<SeamEdge>> FindSeams(const BakeInput& input,
+                                                const SeamOptions& options = {});
 
 // Bilinear lookup with clamp-to-edge addressing at `uv`, as a GPU sampler does with the
 // lightmap's texel centres at ((x + 0.5) / w, (y + 0.5) / h).
@@ -69,10 +72,6 @@ SeamMismatch MeasureSeams(const std::vector<SeamEdge>& seams,
 // bake's reused lightmaps keep their bytes).
 void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
                  const std::vector<bool>* fixed = nullptr);
-
-// Bake()'s single call after all models are baked: FindSeams + StitchSeams over the output
-// (a no-op when settings.stitch_seams is false).
-void StitchBakedSeams(const BakeInput& input, BakeOutput& output);
 
 }  // namespace cloudgi
 

@@ -187,25 +187,24 @@ bool IsOpaque(const Material* material) {
 }  // namespace
 
 absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
-    const gpu::Context& ctx, const Scene& scene, const std::map<std::string, MeshData>& meshes,
-    const std::map<std::string, Image8>& textures, TextureCache& cache,
+    const gpu::Context& ctx, const BakeInput& input, TextureCache& cache,
     const std::vector<ModelExtent>& models) const {
+  const Scene& scene = input.scene;
   CasterGeometry g;
-  g.meshes = &meshes;
-  g.scene = &scene;
-  // One set per distinct base colour texture ("" = white, for opaque draws).
+  g.input = &input;
+  // One set per distinct base colour texture ("" = white, for opaque draws): at most one per
+  // textured material and the white one.
   std::map<std::string, VkDescriptorSet> sets;
   uint32_t set_count = 1;
-  for (const ModelExtent& m : models) {
-    if (!m.model->casts_shadows) continue;
-    set_count += static_cast<uint32_t>(meshes.at(m.model->mesh.hash).primitives.size());
+  for (const auto& [id, material] : scene.materials) {
+    set_count += !material.base_color_texture.empty();
   }
   ASSIGN_OR_RETURN(g.pool,
                    gpu::DescriptorPool::Create(
                        ctx, set_count, {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, set_count}}));
   const auto set_for = [&](const std::string& hash) -> absl::StatusOr<VkDescriptorSet> {
     if (const auto it = sets.find(hash); it != sets.end()) return it->second;
-    ASSIGN_OR_RETURN(const gpu::Image* image, cache.Get(ctx, hash, textures));
+    ASSIGN_OR_RETURN(const gpu::Image* image, cache.Get(ctx, hash, input.textures));
     ASSIGN_OR_RETURN(const VkDescriptorSet set, g.pool.Allocate(layout_));
     gpu::DescriptorWriter(set)
         .BindImage(0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, image->view(), cache.sampler(),
@@ -215,7 +214,8 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
   };
   for (const ModelExtent& m : models) {
     if (!m.model->casts_shadows) continue;
-    const MeshData& mesh = meshes.at(m.model->mesh.hash);
+    ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, *m.model));
+    const MeshData& mesh = *held;
     CasterModel& caster = g.models[m.model->id];
     caster.model = m.model;
     caster.key = CasterKey(*m.model, scene);
@@ -257,18 +257,20 @@ void CasterBatch::Clear() {
   lists_.clear();
 }
 
-size_t CasterBatch::Add(const CasterGeometry& geometry, const std::vector<std::string>& ids) {
+absl::StatusOr<size_t> CasterBatch::Add(const CasterGeometry& geometry,
+                                        const std::vector<std::string>& ids) {
   const size_t first_draw = draws_.size();
   for (const std::string& id : ids) {
     const auto it = geometry.models.find(id);
     if (it == geometry.models.end()) continue;
     const Model& model = *it->second.model;
-    const MeshData& mesh = geometry.meshes->at(model.mesh.hash);
+    ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(*geometry.input, model));
+    const MeshData& mesh = *held;
     for (const CasterDraw& d : it->second.draws) {
       Draw draw{static_cast<uint32_t>(corners_.size()), 0, d.material, d.set};
       for (size_t p = 0; p < mesh.primitives.size(); ++p) {
         if (d.primitive >= 0 ? p != static_cast<size_t>(d.primitive)
-                             : !IsOpaque(MaterialOf(*geometry.scene, model, p))) {
+                             : !IsOpaque(MaterialOf(geometry.input->scene, model, p))) {
           continue;
         }
         AppendCorners(model, mesh, mesh.primitives[p].first_index, mesh.primitives[p].index_count,
@@ -393,7 +395,7 @@ absl::Status ShadowMapPass::RenderMap(const gpu::Context& ctx, const Scene& scen
   metric.origin = light.position;
   metric.far_distance = plan.far_distance;
   batch->Clear();
-  const size_t list = batch->Add(casters, plan.casters);
+  ASSIGN_OR_RETURN(const size_t list, batch->Add(casters, plan.casters));
   RETURN_IF_ERROR(batch->Upload(ctx));
   RETURN_IF_ERROR(ctx.Submit(absl::StrCat("shadow map of light '", plan.light_id, "'"),
                              [&](VkCommandBuffer cmd) {

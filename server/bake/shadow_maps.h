@@ -18,6 +18,7 @@
 #include "common/image_io.h"
 #include "common/mesh_blob.h"
 #include "common/scene.h"
+#include "server/bake/bake.h"
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/lights.h"
 #include "server/gpu/context.h"
@@ -104,10 +105,9 @@ struct CasterModel {
 // a whole-scene vertex buffer held for the bake grew with the world, ~20 B per triangle corner
 // (docs/tiles.md), while a render draws only the casters within a light's range or a sun block.
 struct CasterGeometry {
-  const std::map<std::string, MeshData>* meshes = nullptr;  // by hash; not owned
-  const Scene* scene = nullptr;                             // not owned
-  gpu::DescriptorPool pool;                                 // owns the draws' sets
-  std::map<std::string, CasterModel> models;                // by model id
+  const BakeInput* input = nullptr;           // the scene and its meshes (MeshOf); not owned
+  gpu::DescriptorPool pool;                   // owns the draws' sets
+  std::map<std::string, CasterModel> models;  // by model id
   // Where sun map blocks drawn from these casters are kept across bakes (sun_shadow.h,
   // server/store/derived_cache.h). Null: none. Not owned.
   const DerivedCache* derived = nullptr;
@@ -129,8 +129,8 @@ class CasterBatch {
  public:
   void Clear();
   // Appends the draws of `ids` in the order given (ids that cast no shadow are skipped);
-  // returns the list's index.
-  size_t Add(const CasterGeometry& geometry, const std::vector<std::string>& ids);
+  // returns the list's index. Errors are the mesh source's (MeshOf).
+  absl::StatusOr<size_t> Add(const CasterGeometry& geometry, const std::vector<std::string>& ids);
   absl::Status Upload(const gpu::Context& ctx);
 
  private:
@@ -167,11 +167,10 @@ class ShadowMapPass {
  public:
   static absl::StatusOr<ShadowMapPass> Create(const gpu::Context& ctx);
 
-  // The caster geometry of `models` (those with casts_shadows), materials from `scene`, base
-  // colour textures uploaded through `cache`. Built once per bake for every shadow map.
-  absl::StatusOr<CasterGeometry> BuildCasters(const gpu::Context& ctx, const Scene& scene,
-                                              const std::map<std::string, MeshData>& meshes,
-                                              const std::map<std::string, Image8>& textures,
+  // The casters of `models` (those with casts_shadows) in `input` (which must outlive the
+  // result), base colour textures uploaded through `cache`. Built once per bake for every
+  // shadow map.
+  absl::StatusOr<CasterGeometry> BuildCasters(const gpu::Context& ctx, const BakeInput& input,
                                               TextureCache& cache,
                                               const std::vector<ModelExtent>& models) const;
 

@@ -379,7 +379,9 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       images.push_back(std::move(depth));
     }
     batch.Clear();
-    for (size_t i = 0; i < n; ++i) batch.Add(casters, todo[first + i].over);  // list i
+    for (size_t i = 0; i < n; ++i) {
+      RETURN_IF_ERROR(batch.Add(casters, todo[first + i].over).status());  // list i
+    }
     RETURN_IF_ERROR(batch.Upload(ctx));
     const Block& head = todo[first];
     const std::string what = absl::StrCat("sun shadow blocks from ", head.x0, ",", head.y0,

@@ -63,7 +63,8 @@ float AlphaFactor(const Material* material, float alpha) {
 absl::StatusOr<ModelSurfels> MakeModelSurfels(const gpu::Context& ctx, const SurfelPasses& passes,
                                               const BakeInput& input, const Model& model,
                                               int size) {
-  const MeshData& mesh = input.meshes.at(model.mesh.hash);
+  ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, model));
+  const MeshData& mesh = *held;
   const std::string what = absl::StrCat("model '", model.id, "' (indirect surfels)");
   std::vector<const Material*> materials;
   for (const std::string& id : model.material_ids) {

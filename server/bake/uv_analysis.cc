@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "common/status_macros.h"
 
 namespace cloudgi {
 namespace {
@@ -119,7 +120,8 @@ std::string OverlapMessage(const Model& model, const UvOverlap& overlap) {
 absl::Status RefuseOverlappingUvs(const BakeInput& input) {
   std::vector<std::string> problems;
   for (const auto& [id, model] : input.scene.models) {
-    const MeshData& mesh = input.meshes.at(model.mesh.hash);
+    ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, model));
+    const MeshData& mesh = *held;
     const int size = LightmapSizeFor(model, mesh, input.settings);
     std::string message = OverlapMessage(model, FindUvOverlap(mesh, size));
     if (!message.empty()) problems.push_back(std::move(message));

@@ -128,11 +128,13 @@ absl::Status ValidateModelMaterials(const BakeInput& input, const Model& m, cons
 
 absl::Status ValidateModel(const BakeInput& input, const std::string& key, const Model& m) {
   if (m.id != key) return Bad("model", key, absl::StrCat("id field is '", m.id, "'"));
-  const auto it = input.meshes.find(m.mesh.hash);
-  if (m.mesh.empty() || it == input.meshes.end()) {
+  if (m.mesh.empty() || (!input.meshes.count(m.mesh.hash) && input.mesh_source == nullptr)) {
     return Bad("model", key, absl::StrCat("mesh ", m.mesh.ToString(), " not found"));
   }
-  const MeshData& mesh = it->second;
+  // A source's meshes are read here one at a time, each dropped from memory before the next.
+  absl::StatusOr<std::shared_ptr<const MeshData>> held = MeshOf(input, m);
+  if (!held.ok()) return held.status();  // a store that cannot read is not a bad request
+  const MeshData& mesh = **held;
   RETURN_IF_ERROR(ValidateMesh(mesh, absl::StrCat("mesh '", m.name, "' of model '", key, "'")));
   if (mesh.uv1.size() != mesh.positions.size() || mesh.uv1.empty()) {
     return Bad("model", key,

@@ -10,6 +10,7 @@
 #include <algorithm>
 
 #include "common/machine.h"
+#include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
 #include "server/bake/sun_shadow.h"
@@ -35,18 +36,8 @@ BakeInput City() {
 }
 
 absl::StatusOr<BakePlan> Plan(const BakeInput& in) {
-  std::vector<int> sizes;
-  std::vector<Bounds> bounds;
-  std::vector<ModelExtent> extents;
-  for (const auto& [id, model] : in.scene.models) {
-    const MeshData& mesh = in.meshes.at(model.mesh.hash);
-    sizes.push_back(LightmapSizeFor(model, mesh, in.settings));
-    bounds.push_back(WorldBounds(mesh.positions, model.world));
-    extents.push_back(
-        {&model, bounds.back(),
-         2.0 * LightmapDensity(model, mesh, sizes.back(), in.settings.texel_density)});
-  }
-  return PlanBake(in, sizes, bounds, extents);
+  ASSIGN_OR_RETURN(const SceneFacts facts, ReadSceneFacts(in));
+  return PlanBake(in, facts);
 }
 
 TEST(MemoryPlanTest, AGenerousBudgetBakesUntiledWithTheSunAsAsked) {

@@ -21,6 +21,7 @@ using testing::Cylinder;
 using testing::MeshOf;
 using testing::Patch;
 using testing::PointRadiance;
+using testing::SeamsOf;
 using testing::SplitQuadPatches;
 
 constexpr int kRes = 32;
@@ -85,7 +86,7 @@ TEST(SeamBakeTest, SplitQuadIslandsAgree) {
   l.intensity = 100.0f;
   l.position = {-1.5f, 2.0f, 1.0f};
   const Baked b = BakeBoth(in);
-  ExpectSeamsClose("split quad", FindSeams(in), b);
+  ExpectSeamsClose("split quad", SeamsOf(in), b);
   ASSERT_FALSE(b.stitched.empty());
   // Stitching keeps the physics: every texel on the quad, seam rows included, within 5%.
   for (const Patch& p : SplitQuadPatches()) ExpectAnalytic(b.stitched[0], p, l, 0.05f);
@@ -96,7 +97,7 @@ TEST(SeamBakeTest, CylinderSeamAgrees) {
   Light& l = AddLight(in, "bulb", LightType::kPoint);
   l.intensity = 100.0f;
   l.position = {3.0f, 1.5f, -1.5f};  // sees the cut (angle 0, x = 1, z = 0) at about 30 degrees
-  ExpectSeamsClose("cylinder", FindSeams(in), BakeBoth(in));
+  ExpectSeamsClose("cylinder", SeamsOf(in), BakeBoth(in));
 }
 
 TEST(SeamBakeTest, TouchingModelsAgree) {
@@ -107,7 +108,7 @@ TEST(SeamBakeTest, TouchingModelsAgree) {
   l.intensity = 100.0f;
   l.position = {0.7f, 2.0f, -1.0f};
   const Baked b = BakeBoth(in);
-  ExpectSeamsClose("two models", FindSeams(in), b);
+  ExpectSeamsClose("two models", SeamsOf(in), b);
   ASSERT_EQ(b.stitched.size(), 2u);
   ExpectAnalytic(b.stitched[0], left, l, 0.05f);
   ExpectAnalytic(b.stitched[1], right, l, 0.05f);

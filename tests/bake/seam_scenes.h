@@ -3,13 +3,23 @@
 #ifndef CLOUDGI_TESTS_BAKE_SEAM_SCENES_H_
 #define CLOUDGI_TESTS_BAKE_SEAM_SCENES_H_
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <glm/glm.hpp>
 #include <vector>
 
 #include "common/mesh_blob.h"
+#include "server/bake/seams.h"
 
 namespace cloudgi::testing {
+
+// FindSeams of an input whose meshes are all in memory: it cannot fail.
+inline std::vector<SeamEdge> SeamsOf(const BakeInput& in, const SeamOptions& options = {}) {
+  absl::StatusOr<std::vector<SeamEdge>> seams = FindSeams(in, options);
+  EXPECT_TRUE(seams.ok()) << seams.status();
+  return seams.ok() ? *std::move(seams) : std::vector<SeamEdge>();
+}
 
 // A parallelogram patch: world = origin + s * du + t * dv for s, t in [0, 1], mapped to the UV
 // rectangle uv_s0..uv_s1 (s) x uv_t0..uv_t1 (t); normal cross(dv, du) (counter-clockwise).

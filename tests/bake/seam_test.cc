@@ -20,6 +20,7 @@ using testing::CubePatches;
 using testing::Cylinder;
 using testing::MeshOf;
 using testing::Patch;
+using testing::SeamsOf;
 using testing::SplitQuadPatches;
 
 constexpr int kRes = 32;
@@ -51,7 +52,7 @@ Lightmap Paint(const std::vector<Patch>& patches, const std::string& id, int res
 }
 
 TEST(SeamDetectionTest, SplitQuadHasOneSeamAtTheIslandBorders) {
-  const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf(SplitQuadPatches())}));
+  const std::vector<SeamEdge> seams = SeamsOf(SceneOf({MeshOf(SplitQuadPatches())}));
   ASSERT_EQ(seams.size(), 1u);
   const SeamEdge& s = seams[0];
   EXPECT_EQ(s.a.model, 0u);
@@ -69,21 +70,21 @@ TEST(SeamDetectionTest, SplitQuadHasOneSeamAtTheIslandBorders) {
 
 TEST(SeamDetectionTest, SharedUvEdgesAreNoSeams) {
   // One island: the diagonal and the outer border are no seams.
-  EXPECT_TRUE(FindSeams(SceneOf({testing::Quad(10)})).empty());
+  EXPECT_TRUE(SeamsOf(SceneOf({testing::Quad(10)})).empty());
 }
 
 TEST(SeamDetectionTest, CubeCreasesStaySharp) {
   const BakeInput in = SceneOf({MeshOf(CubePatches())});
-  EXPECT_TRUE(FindSeams(in).empty());
+  EXPECT_TRUE(SeamsOf(in).empty());
   // The 12 edges are found as world-space matches; only the normal test rejects them.
   SeamOptions loose;
   loose.max_normal_angle_deg = 100.0f;
-  EXPECT_EQ(FindSeams(in, loose).size(), 12u);
+  EXPECT_EQ(SeamsOf(in, loose).size(), 12u);
 }
 
 TEST(SeamDetectionTest, CylinderSeamUsesShadingNormals) {
   // 16 sides: neighbouring faces are 22.5 degrees apart, but the smooth normals agree.
-  const std::vector<SeamEdge> seams = FindSeams(SceneOf({Cylinder(16)}));
+  const std::vector<SeamEdge> seams = SeamsOf(SceneOf({Cylinder(16)}));
   ASSERT_EQ(seams.size(), 1u);
   EXPECT_NEAR(std::abs(seams[0].a.uv0.x - seams[0].b.uv0.x), 0.9f, 1e-5f);
 }
@@ -91,22 +92,22 @@ TEST(SeamDetectionTest, CylinderSeamUsesShadingNormals) {
 TEST(SeamDetectionTest, TouchingCoplanarModelsIncludingPartialOverlap) {
   const Patch left{{-5, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
   const Patch right{{0, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
-  std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf({left}), MeshOf({right})}));
+  std::vector<SeamEdge> seams = SeamsOf(SceneOf({MeshOf({left}), MeshOf({right})}));
   ASSERT_EQ(seams.size(), 1u);
   EXPECT_NE(seams[0].a.model, seams[0].b.model);
   // A neighbour touching only z in [0, 5] of the edge: the seam covers that half.
   const Patch half{{0, 0, 0}, {5, 0, 0}, {0, 0, 5}, {0.05f, 0.05f}, {0.95f, 0.95f}};
-  seams = FindSeams(SceneOf({MeshOf({left}), MeshOf({half})}));
+  seams = SeamsOf(SceneOf({MeshOf({left}), MeshOf({half})}));
   ASSERT_EQ(seams.size(), 1u);
   const SeamSide& on_left = seams[0].a.model == 0 ? seams[0].a : seams[0].b;
   EXPECT_NEAR(std::abs(on_left.uv1.y - on_left.uv0.y), 0.45f, 1e-5f);
   // Moved 1 m up, the right quad no longer touches; tilted 45 degrees, it is a crease.
   Patch lifted = right;
   lifted.origin.y += 1.0f;
-  EXPECT_TRUE(FindSeams(SceneOf({MeshOf({left}), MeshOf({lifted})})).empty());
+  EXPECT_TRUE(SeamsOf(SceneOf({MeshOf({left}), MeshOf({lifted})})).empty());
   Patch tilted = right;
   tilted.du = {3.5355f, 3.5355f, 0};
-  EXPECT_TRUE(FindSeams(SceneOf({MeshOf({left}), MeshOf({tilted})})).empty());
+  EXPECT_TRUE(SeamsOf(SceneOf({MeshOf({left}), MeshOf({tilted})})).empty());
 }
 
 TEST(SeamDetectionTest, SeamsAcrossSearchRegionsAreFoundOnce) {
@@ -120,7 +121,7 @@ TEST(SeamDetectionTest, SeamsAcrossSearchRegionsAreFoundOnce) {
       meshes.push_back(MeshOf(
           {Patch{{x0 + dx, 0, 120}, {x1 - x0, 0, 0}, {0, 0, 20}, {0.05f, 0.05f}, {0.95f, 0.95f}}}));
     }
-    return FindSeams(SceneOf(meshes));
+    return SeamsOf(SceneOf(meshes));
   };
   const std::vector<SeamEdge> here = row(0.0f), away = row(-1000.0f);
   ASSERT_EQ(here.size(), 3u);
@@ -137,7 +138,7 @@ TEST(SeamDetectionTest, SeamsAcrossSearchRegionsAreFoundOnce) {
 
 TEST(SeamStitchTest, PaintedSplitQuadAgreesAfterStitching) {
   const std::vector<Patch> patches = SplitQuadPatches();
-  const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf(patches)}));
+  const std::vector<SeamEdge> seams = SeamsOf(SceneOf({MeshOf(patches)}));
   std::vector<Lightmap> lms = {Paint(patches, "m0")};
   const std::vector<Lightmap> original = lms;
   const SeamMismatch before = MeasureSeams(seams, lms);
@@ -163,7 +164,7 @@ TEST(SeamStitchTest, PaintedSplitQuadAgreesAfterStitching) {
 TEST(SeamStitchTest, PaintedModelsAgreeAfterStitching) {
   const Patch left{{-5, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
   const Patch right{{0, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}};
-  const std::vector<SeamEdge> seams = FindSeams(SceneOf({MeshOf({left}), MeshOf({right})}));
+  const std::vector<SeamEdge> seams = SeamsOf(SceneOf({MeshOf({left}), MeshOf({right})}));
   std::vector<Lightmap> lms = {Paint({left}, "m0"), Paint({right}, "m1")};
   const SeamMismatch before = MeasureSeams(seams, lms);
   StitchSeams(seams, lms);
@@ -184,7 +185,7 @@ TEST(SeamStitchTest, SeparateGroupsCloseAsTheyWouldAlone) {
   const auto [a0, a1] = pair(0.0f);
   const auto [b0, b1] = pair(100.0f);
   const std::vector<SeamEdge> both =
-      FindSeams(SceneOf({MeshOf({a0}), MeshOf({a1}), MeshOf({b0}), MeshOf({b1})}));
+      SeamsOf(SceneOf({MeshOf({a0}), MeshOf({a1}), MeshOf({b0}), MeshOf({b1})}));
   std::vector<Lightmap> all = {Paint({a0}, "m0"), Paint({a1}, "m1"), Paint({b0}, "m2"),
                                Paint({b1}, "m3")};
   const std::vector<Lightmap> painted = all;
@@ -192,7 +193,7 @@ TEST(SeamStitchTest, SeparateGroupsCloseAsTheyWouldAlone) {
   for (int g = 0; g < 2; ++g) {
     const auto [p0, p1] = g == 0 ? std::pair{a0, a1} : std::pair{b0, b1};
     std::vector<Lightmap> alone = {painted[2 * g], painted[2 * g + 1]};
-    StitchSeams(FindSeams(SceneOf({MeshOf({p0}), MeshOf({p1})})), alone);
+    StitchSeams(SeamsOf(SceneOf({MeshOf({p0}), MeshOf({p1})})), alone);
     for (int k = 0; k < 2; ++k) {
       EXPECT_NE(alone[k].texels, painted[2 * g + k].texels) << "group " << g;  // it stitched
       EXPECT_EQ(alone[k].texels, all[2 * g + k].texels) << "group " << g << ", model " << k;
@@ -214,7 +215,7 @@ TEST(SeamStitchTest, ManyIslandsWithCornersAgreeQuickly) {
     tiles.push_back({{x, 0, z}, {1, 0, 0}, {0, 0, 1}, lo + 0.1f / kTiles, lo + 0.9f / kTiles});
   }
   BakeInput in = SceneOf({MeshOf(tiles)});
-  const std::vector<SeamEdge> seams = FindSeams(in);
+  const std::vector<SeamEdge> seams = SeamsOf(in);
   EXPECT_EQ(seams.size(), 2u * kTiles * (kTiles - 1));
   std::vector<Lightmap> lms = {Paint(tiles, "m0", kSize)};
   const SeamMismatch before = MeasureSeams(seams, lms);

@@ -320,8 +320,7 @@ TEST(ShadowMapCacheTest, AMapEvictedAndRenderedAgainHoldsTheSameTexels) {
     extents.push_back(
         {&model, WorldBounds(in.meshes.at(model.mesh.hash).positions, model.world), 64.0});
   }
-  absl::StatusOr<CasterGeometry> casters =
-      pass->BuildCasters(*ctx, in.scene, in.meshes, in.textures, *textures, extents);
+  absl::StatusOr<CasterGeometry> casters = pass->BuildCasters(*ctx, in, *textures, extents);
   ASSERT_TRUE(casters.ok()) << casters.status();
   absl::StatusOr<ShadowMapPass::Maps> all = pass->Render(*ctx, in.scene, *casters, extents);
   ASSERT_TRUE(all.ok()) << all.status();
@@ -406,8 +405,7 @@ TEST(ShadowTest, KeptMapsAreTakenWhileTheirCastersAreUnchanged) {
       extents.push_back(
           {&model, WorldBounds(scene.meshes.at(model.mesh.hash).positions, model.world), 64.0});
     }
-    absl::StatusOr<CasterGeometry> casters =
-        with.BuildCasters(*ctx, scene.scene, scene.meshes, scene.textures, *textures, extents);
+    absl::StatusOr<CasterGeometry> casters = with.BuildCasters(*ctx, scene, *textures, extents);
     EXPECT_TRUE(casters.ok()) << casters.status();
     absl::StatusOr<ShadowMapPass::Maps> maps = with.Render(*ctx, scene.scene, *casters, extents);
     EXPECT_TRUE(maps.ok()) << maps.status();

@@ -112,6 +112,40 @@ TEST(TiledBakeTest, TilesMatchTheSingleTileBakeAndTheGridOrigin) {
   }
 }
 
+// A tiled bake that reads its meshes through a MeshSource (as a worker does with a large scene),
+// with a cache that holds one mesh at a time, bakes the same lightmaps bit for bit as one whose
+// input holds them; the plan would keep them all here (they are under kMinMeshCacheBytes).
+TEST(TiledBakeTest, MeshesReadFromASourceBakeTheSameLightmaps) {
+  BakeInput held = Level();
+  held.settings.tile_size = 12.0f;
+  held.settings.tile_margin = 6.0f;
+  const std::vector<Lightmap> reference = BakeLevel(held);
+  ASSERT_FALSE(reference.empty());
+  BakeInput streamed = held;
+  const std::map<std::string, MeshData> meshes = std::move(streamed.meshes);
+  streamed.meshes.clear();
+  MeshSource source(
+      [&meshes](const Digest& d) -> absl::StatusOr<MeshData> {
+        const auto it = meshes.find(d.hash);
+        if (it == meshes.end()) return absl::NotFoundError(d.hash);
+        return it->second;
+      },
+      0);
+  streamed.mesh_source = &source;
+  streamed.settings.mesh_cache_bytes = 1;
+  const std::vector<Lightmap> got = BakeLevel(streamed);
+  ASSERT_EQ(got.size(), reference.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].model_id, reference[i].model_id);
+    EXPECT_TRUE(got[i].texels == reference[i].texels) << got[i].model_id;
+  }
+  EXPECT_EQ(source.cache_bytes(), 1);
+  // Every stage read the meshes again: validation, the plan, the casters, the surfels, ...
+  EXPECT_GT(source.loads(), 4 * static_cast<int64_t>(meshes.size()));
+  std::printf("%zu meshes, %lld loads with a one-mesh cache\n", meshes.size(),
+              static_cast<long long>(source.loads()));
+}
+
 // The far field merged into clusters five times coarser than the bake's default, so that they
 // form in this small level (at the default 0.1 they start ~40 m from a tile), still matches.
 TEST(TiledBakeTest, FarFieldClustersKeepTheTiledBakeWithinTolerance) {

@@ -49,7 +49,7 @@ endif()
 # Tiled bakes of the procedural city (examples/city) at several world sizes (issue 5).
 add_executable(bench_tiles tiles.cc)
 target_compile_definitions(bench_tiles PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
-target_link_libraries(bench_tiles PRIVATE cloudgi_city cloudgi_bake cloudgi_common
+target_link_libraries(bench_tiles PRIVATE cloudgi_city cloudgi_bake cloudgi_common cloudgi_store
                       cloudgi_bench_runner cloudgi_warnings absl::strings
                       nlohmann_json::nlohmann_json)
 

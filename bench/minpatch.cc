@@ -43,6 +43,7 @@
 #include "absl/strings/str_format.h"
 #include "bench/child_runner.h"
 #include "bench/city_scene.h"
+#include "bench/temp_dir.h"
 #include "client/client.h"
 #include "common/gltf_import.h"
 #include "common/lightmap.h"
@@ -182,31 +183,6 @@ std::map<std::string, const ManifestEntry*> ByModel(const Manifest& m) {
   return out;
 }
 
-// A fresh folder under $TMPDIR (or /tmp), removed when this goes out of scope.
-class TempDir {
- public:
-  static absl::StatusOr<TempDir> Make() {
-    const char* tmp = std::getenv("TMPDIR");
-    std::string pattern =
-        (fs::path(tmp != nullptr && *tmp ? tmp : "/tmp") / "bench_minpatch.XXXXXX").string();
-    if (mkdtemp(pattern.data()) == nullptr) {
-      return absl::InternalError(absl::StrCat("mkdtemp ", pattern, " failed"));
-    }
-    return TempDir(pattern);
-  }
-  TempDir(TempDir&& other) noexcept : path_(std::exchange(other.path_, "")) {}
-  TempDir& operator=(TempDir&&) = delete;
-  ~TempDir() {
-    std::error_code ec;
-    if (!path_.empty()) fs::remove_all(path_, ec);
-  }
-  std::string Sub(const std::string& name) const { return (fs::path(path_) / name).string(); }
-
- private:
-  explicit TempDir(std::string path) : path_(std::move(path)) {}
-  std::string path_;
-};
-
 // One step's sync (optional) and bake, timed, with the wire bytes both moved.
 struct Step {
   bool synced = false;
@@ -337,7 +313,7 @@ absl::Status RunBenchmark(const Flags& f, json& doc) {
   }
   moved->second.world = glm::translate(glm::mat4(1.0f), kMove) * moved->second.world;
 
-  ASSIGN_OR_RETURN(const TempDir tmp, TempDir::Make());
+  ASSIGN_OR_RETURN(const bench::TempDir tmp, bench::TempDir::Make("bench_minpatch"));
   const std::string store = tmp.Sub("store"), out = tmp.Sub("out"), exact_out = tmp.Sub("exact");
   for (const std::string& dir : {store, out, exact_out}) fs::create_directories(dir);
   ASSIGN_OR_RETURN(

@@ -8,12 +8,17 @@
 // ("per_texel_us_runs", "wall_s_runs"), the summary's ratio uses that mean.
 //
 //   bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N]
-//               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] [--quick]
+//               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB]
+//               [--meshes memory|store] [--quick]
 // Defaults: 0.5 texels/m, min_size 4, 1 bounce, 2x2 super-sampling, 128 m tiles with a 32 m
 // margin, a 4096 MiB budget: 2.1 M lightmap texels at 1 km^2, ~5 min on 2 lavapipe cores
 // (docs/benchmarks.md says why). --tile-size 0 lets
 // the baker choose (untiled when the bake fits the budget), --margin 0 is the baker's margin,
 // --memory-budget 0 the baker's default.
+// --meshes memory (the default): the bake's input holds every mesh, as a worker's does for a scene
+// whose meshes are under --stream-meshes-above-mb (the city's are 4 MiB at 1 km^2); store: they
+// go into a content store in a temporary folder and the bake reads them from it as it needs them
+// (server/bake/mesh_source.h), as a worker does with a larger scene.
 // --quick: one 60 m city at 1 texel/m, 16 m tiles, 1 bounce, no super-sampling (flags given
 // explicitly still win): a smoke run of a few seconds.
 //
@@ -31,7 +36,9 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,8 +46,11 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "bench/child_runner.h"
+#include "bench/temp_dir.h"
+#include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
+#include "server/store/cas.h"
 
 namespace cloudgi {
 namespace {
@@ -64,6 +74,7 @@ struct Flags {
   // 245 m world would sit inside one tile's margin and measure nothing of the margin's cost).
   float margin = 32.0f;
   int64_t memory_budget_mib = 4096;  // 0 = the baker's default
+  bool meshes_in_store = false;      // --meshes memory|store
   bool quick = false;
   bool child = false;  // internal: run exactly one case (sides[0]) and print its JSON
 };
@@ -89,7 +100,8 @@ std::string TilingChoice(const Flags& f) {
 
 constexpr char kUsage[] =
     "usage: bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N] "
-    "[--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] [--quick]";
+    "[--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] "
+    "[--meshes memory|store] [--quick]";
 
 bool ParseSides(const std::string& text, std::vector<float>* out, std::string* error) {
   out->clear();
@@ -158,6 +170,10 @@ bool ParseFlags(int argc, char** argv, Flags* f, std::string* error) {
       ++i;
       if (!absl::SimpleAtof(value, &f->margin) || !(f->margin >= 0) || f->margin > 1e6)
         return bad("metres in [0, 1e6] (0 = the baker's default)");
+    } else if (arg == "--meshes") {
+      ++i;
+      if (value != "store" && value != "memory") return bad("memory or store");
+      f->meshes_in_store = value == "store";
     } else if (arg == "--memory-budget") {
       ++i;
       if (!absl::SimpleAtoi(value, &f->memory_budget_mib) || f->memory_budget_mib < 0 ||
@@ -197,6 +213,38 @@ absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
   s.memory_budget_bytes = f.memory_budget_mib * (int64_t{1} << 20);
   return in;
 }
+
+// The case's meshes in a content store (server/store/cas.h) in a temporary folder, read back
+// through a MeshSource whose cache the bake's plan sizes; the folder goes with it.
+struct MeshStore {
+  std::optional<bench::TempDir> dir;
+  std::unique_ptr<Cas> cas;
+  std::unique_ptr<MeshSource> source;
+  int64_t blob_bytes = 0;
+
+  // Moves `input`'s meshes into the store and points the input at the source.
+  static absl::StatusOr<MeshStore> Make(BakeInput* input) {
+    MeshStore s;
+    ASSIGN_OR_RETURN(bench::TempDir dir, bench::TempDir::Make("bench_tiles"));
+    s.dir.emplace(std::move(dir));
+    ASSIGN_OR_RETURN(s.cas, Cas::Open(s.dir->path()));
+    for (const auto& [hash, mesh] : input->meshes) {
+      ASSIGN_OR_RETURN(const Digest d, s.cas->Put(EncodeMesh(mesh)));
+      if (d.hash != hash) return absl::InternalError("a city mesh's digest is not its key");
+      s.blob_bytes += d.size;
+    }
+    const Cas* cas = s.cas.get();
+    s.source = std::make_unique<MeshSource>(
+        [cas](const Digest& d) -> absl::StatusOr<MeshData> {
+          ASSIGN_OR_RETURN(const std::string bytes, cas->ReadBlob(d, int64_t{1} << 30));
+          return DecodeMesh(bytes, d.hash);
+        },
+        0);
+    input->meshes.clear();
+    input->mesh_source = s.source.get();
+    return s;
+  }
+};
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -257,6 +305,15 @@ int RunCase(const Flags& f) {
   json j{{"side_m", side}, {"area_m2", area}};
   const Clock::time_point t0 = Clock::now();
   absl::StatusOr<BakeInput> input = MakeCase(f, side);
+  std::optional<MeshStore> store;
+  if (input.ok() && f.meshes_in_store) {
+    absl::StatusOr<MeshStore> made = MeshStore::Make(&*input);
+    if (made.ok()) {
+      store.emplace(*std::move(made));
+    } else {
+      input = made.status();
+    }
+  }
   if (!input.ok()) {
     j["error"] = input.status().ToString();
     std::printf("%s\n", j.dump().c_str());
@@ -304,6 +361,11 @@ int RunCase(const Flags& f) {
   j["coarse_bytes_per_m2"] = static_cast<double>(plan.coarse_cloud_bytes) / area;
   j["shadow_maps_rendered"] = plan.shadow_renders;
   j["shadow_maps_peak_mib"] = static_cast<double>(plan.shadow_peak_bytes) / kMiB;
+  j["meshes"] = store ? "store" : "memory";
+  j["mesh_blob_mib"] = store ? json(static_cast<double>(store->blob_bytes) / kMiB) : json(nullptr);
+  j["mesh_cache_mib"] =
+      store ? json(static_cast<double>(store->source->cache_bytes()) / kMiB) : json(nullptr);
+  j["mesh_loads"] = store ? json(store->source->loads()) : json(nullptr);
   AddStageTimes(events, plan.tiled, t1, t2, j);
   j["warnings"] = out->warnings.size();
   if (!out->warnings.empty())
@@ -318,7 +380,8 @@ json RunChild(const Flags& f, float side) {
       {"--child", "--sides", absl::StrCat(side), "--density", absl::StrCat(f.density), "--min-size",
        std::to_string(f.min_size), "--bounces", std::to_string(f.bounces), "--supersample",
        std::to_string(f.supersample), "--tile-size", absl::StrCat(f.tile_size), "--margin",
-       absl::StrCat(f.margin), "--memory-budget", std::to_string(f.memory_budget_mib)},
+       absl::StrCat(f.margin), "--memory-budget", std::to_string(f.memory_budget_mib), "--meshes",
+       f.meshes_in_store ? "store" : "memory"},
       {{"side_m", side}, {"area_m2", static_cast<double>(side) * side}});
 }
 
@@ -392,6 +455,7 @@ int Main(int argc, char** argv) {
                      {"tile_size", f.tile_size},
                      {"tile_margin", f.margin},
                      {"memory_budget_mib", f.memory_budget_mib},
+                     {"meshes", f.meshes_in_store ? "store" : "memory"},
                      {"tiling", TilingChoice(f)},
                      {"quick", f.quick}};
   json cases = json::array();

@@ -52,6 +52,26 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   EXPECT_TRUE(s["rss_under_budget"].is_boolean());
   EXPECT_TRUE(s["per_texel_cost_ratio_largest_over_smallest"].is_null());  // one case only
   EXPECT_EQ(s["aims"]["per_texel_cost_ratio_max"].get<double>(), 1.3);
+  EXPECT_EQ(c["meshes"], "memory");
+  EXPECT_TRUE(c["mesh_loads"].is_null());
+}
+
+// --meshes store: the bake reads the city's meshes from a content store through a cache its plan
+// sized (here all of them: they are under kMinMeshCacheBytes).
+TEST(BenchTiles, QuickRunReadsItsMeshesFromAStore) {
+  int status = -1;
+  const nlohmann::json doc =
+      cloudgi::bench::RunJson(BENCH_BINARY, "--quick --meshes store", &status);
+  ASSERT_TRUE(doc.is_object()) << doc.dump();
+  ASSERT_EQ(status, 0) << doc.dump();
+  EXPECT_EQ(doc["settings"]["meshes"], "store");
+  ASSERT_EQ(doc["cases"].size(), 1u);
+  const nlohmann::json& c = doc["cases"][0];
+  ASSERT_FALSE(c.contains("error")) << c.dump();
+  EXPECT_EQ(c["meshes"], "store");
+  EXPECT_GT(c["mesh_blob_mib"].get<double>(), 0.0);
+  EXPECT_GT(c["mesh_cache_mib"].get<double>(), 0.0);
+  EXPECT_GT(c["mesh_loads"].get<int64_t>(), 0);
 }
 
 }  // namespace

@@ -18,13 +18,15 @@ namespace {
 
 constexpr char kUsage[] =
     "usage: cloudgi-server [--listen HOST:PORT] --store DIR [--worker PATH] [--max-bakes N]\n"
-    "       [--derived-cache-mb N]\n"
+    "       [--derived-cache-mb N] [--stream-meshes-above-mb N]\n"
     "  --listen HOST:PORT  address to serve on (default 127.0.0.1:50051; port 0 = any free)\n"
     "  --store DIR         store directory (blobs, scenes, jobs); created if missing\n"
     "  --worker PATH       cloudgi-worker binary (default: $CLOUDGI_WORKER or beside this one)\n"
     "  --max-bakes N       bakes run at the same time (default 1)\n"
     "  --derived-cache-mb N  shadow maps kept for later bakes in DIR/derived (default 2048;\n"
-    "                      0 = none)\n";
+    "                      0 = none)\n"
+    "  --stream-meshes-above-mb N  a bake whose meshes are more than this reads them from the\n"
+    "                      store as it needs them (default 256; 0 = always)\n";
 
 struct Flags {
   std::string listen = "127.0.0.1:50051";
@@ -49,12 +51,13 @@ std::string ParseFlags(int argc, char** argv, Flags* f) {
           f->options.max_concurrent_bakes < 1) {
         return absl::StrCat("--max-bakes: expected a positive integer, got '", value, "'");
       }
-    } else if (flag == "--derived-cache-mb") {
+    } else if (flag == "--derived-cache-mb" || flag == "--stream-meshes-above-mb") {
       int64_t mb = 0;
-      if (!absl::SimpleAtoi(value, &mb) || mb < 0) {
-        return absl::StrCat("--derived-cache-mb: expected a number of MiB, got '", value, "'");
+      if (!absl::SimpleAtoi(value, &mb) || mb < 0 || mb > (int64_t{1} << 40)) {
+        return absl::StrCat(flag, ": expected a number of MiB, got '", value, "'");
       }
-      f->options.derived_cache_bytes = mb << 20;
+      (flag == "--derived-cache-mb" ? f->options.derived_cache_bytes
+                                    : f->options.stream_meshes_above_bytes) = mb << 20;
     } else {
       return absl::StrCat("unknown flag '", flag, "'");
     }

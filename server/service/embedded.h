@@ -20,6 +20,9 @@ struct ServerOptions {
   int worker_wall_seconds = 3600;                   // kill a bake child after this
   // What bakes keep of their shadow maps for later bakes (<store>/derived, derived_cache.h).
   int64_t derived_cache_bytes = int64_t{2} << 30;
+  // A bake whose mesh blobs are more than this reads them from the store as it needs them, in a
+  // cache its plan sizes (server/bake/mesh_source.h), instead of loading them all first.
+  int64_t stream_meshes_above_bytes = int64_t{256} << 20;
   // Bakes run in serving worker children that keep a warm Vulkan device from job to job, one
   // waiting ahead of the next job (job_runner.h); false: a fresh child per job.
   bool serving_workers = true;

@@ -78,8 +78,12 @@ void JobRunner::Shutdown() {
 ChildSpec JobRunner::WorkerSpec(std::vector<std::string> args) const {
   ChildSpec spec;
   spec.path = options_.worker_path;
-  spec.args = {"--store", store_->dir(), "--derived-cache-mb",
-               absl::StrCat(options_.derived_cache_bytes >> 20)};
+  spec.args = {"--store",
+               store_->dir(),
+               "--derived-cache-mb",
+               absl::StrCat(options_.derived_cache_bytes >> 20),
+               "--stream-meshes-above-mb",
+               absl::StrCat(options_.stream_meshes_above_bytes >> 20)};
   spec.args.insert(spec.args.end(), args.begin(), args.end());
   spec.env = {{"LP_NUM_THREADS", absl::StrCat(std::max(1, options_.lp_num_threads))}};
   spec.address_space_bytes = options_.address_space_bytes;

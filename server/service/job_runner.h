@@ -27,6 +27,9 @@ struct JobRunnerOptions {
   int wall_seconds = 3600;
   int lp_num_threads = 1;                          // LP_NUM_THREADS for lavapipe in the child
   int64_t derived_cache_bytes = int64_t{2} << 30;  // the children's derived-data cache bound
+  // A job whose mesh blobs are more than this reads them from the CAS as its bake needs them
+  // (cloudgi-worker --stream-meshes-above-mb; server/worker/worker.h).
+  int64_t stream_meshes_above_bytes = int64_t{256} << 20;
   // Bake in serving worker children (cloudgi-worker --serve) that keep their Vulkan device and
   // compiled pipelines from job to job, and keep one such child waiting for the next job: a
   // job then skips that set-up. A child is retired after kMaxJobsPerWorker jobs, half its CPU

@@ -64,6 +64,7 @@ absl::StatusOr<std::unique_ptr<CloudgiServices>> CloudgiServices::Create(
   ro.address_space_bytes = options.worker_address_space_bytes;
   ro.wall_seconds = options.worker_wall_seconds;
   ro.derived_cache_bytes = options.derived_cache_bytes;
+  ro.stream_meshes_above_bytes = options.stream_meshes_above_bytes;
   ro.serving_workers = options.serving_workers;
   // Leave one core to the RPC threads (design §5).
   ro.lp_num_threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) - 1);

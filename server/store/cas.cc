@@ -257,6 +257,15 @@ absl::StatusOr<std::unique_ptr<BlobReader>> Cas::OpenBlob(const Digest& d) const
   return std::unique_ptr<BlobReader>(new BlobReader(fd, sb.st_size, d.hash));
 }
 
+absl::StatusOr<std::string> Cas::ReadBlob(const Digest& d, int64_t max_size) const {
+  ASSIGN_OR_RETURN(std::string bytes, ReadAll(d.hash, max_size));
+  if (static_cast<int64_t>(bytes.size()) != d.size) {
+    return absl::DataLossError(absl::StrCat("blob ", d.hash, " has ", bytes.size(),
+                                            " bytes, the reference says ", d.size));
+  }
+  return bytes;
+}
+
 absl::StatusOr<std::string> Cas::ReadAll(absl::string_view hash, int64_t max_size) const {
   if (!IsValidHash(hash)) {
     return absl::InvalidArgumentError(

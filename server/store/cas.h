@@ -80,6 +80,9 @@ class Cas {
   // Whole blob by hash alone (entity and manifest blobs are referenced by hash); fails with
   // RESOURCE_EXHAUSTED above `max_size` and DATA_LOSS when the bytes no longer match the hash.
   absl::StatusOr<std::string> ReadAll(absl::string_view hash, int64_t max_size) const;
+  // ReadAll of a reference (hash and size); DATA_LOSS when the blob's size is not the
+  // reference's. Errors name the blob.
+  absl::StatusOr<std::string> ReadBlob(const Digest& d, int64_t max_size) const;
 
   std::string PathOf(absl::string_view hash) const;
   const std::string& root() const { return root_; }

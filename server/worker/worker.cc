@@ -25,13 +25,9 @@ constexpr int64_t kMaxTextureBlobBytes = 256ll << 20;
 
 absl::StatusOr<std::string> ReadBlobFor(const Cas& cas, const Digest& d, int64_t max_size,
                                         absl::string_view what) {
-  absl::StatusOr<std::string> bytes = cas.ReadAll(d.hash, max_size);
+  absl::StatusOr<std::string> bytes = cas.ReadBlob(d, max_size);
   if (!bytes.ok()) {
     return absl::Status(bytes.status().code(), absl::StrCat(what, ": ", bytes.status().message()));
-  }
-  if (static_cast<int64_t>(bytes->size()) != d.size) {
-    return absl::DataLossError(absl::StrCat(what, ": blob ", d.hash, " has ", bytes->size(),
-                                            " bytes, the reference says ", d.size));
   }
   return bytes;
 }
@@ -67,12 +63,16 @@ absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv) {
       args.serve = true;
       continue;
     }
-    if (flag == "--derived-cache-mb") {
+    if (flag == "--derived-cache-mb" || flag == "--stream-meshes-above-mb") {
       int64_t mb = 0;
-      if (i + 1 >= argc || !absl::SimpleAtoi(argv[i + 1], &mb) || mb < 0) {
-        return absl::InvalidArgumentError("--derived-cache-mb needs a number of MiB (0 = none)");
+      if (i + 1 >= argc || !absl::SimpleAtoi(argv[i + 1], &mb) || mb < 0 ||
+          mb > (int64_t{1} << 40)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            flag,
+            " needs a number of MiB (0 = ", flag == "--derived-cache-mb" ? "none)" : "always)"));
       }
-      args.derived_cache_bytes = mb << 20;
+      (flag == "--derived-cache-mb" ? args.derived_cache_bytes : args.stream_meshes_above_bytes) =
+          mb << 20;
       ++i;
       continue;
     }
@@ -88,7 +88,7 @@ absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv) {
   if (args.store_dir.empty() || named == args.serve) {
     return absl::InvalidArgumentError(
         "usage: cloudgi-worker --store DIR (--job FILE --result FILE | --serve) "
-        "[--derived-cache-mb N]");
+        "[--derived-cache-mb N] [--stream-meshes-above-mb N]");
   }
   return args;
 }
@@ -98,9 +98,7 @@ int64_t BlobMemo::Bytes() const {
   const auto add = [&bytes](const auto& v) {
     bytes += static_cast<int64_t>(v.size() * sizeof(v[0]));
   };
-  for (const auto& [hash, m] : meshes) {
-    add(m.positions), add(m.normals), add(m.uv0), add(m.uv1), add(m.indices), add(m.primitives);
-  }
+  for (const auto& [hash, m] : meshes) bytes += MeshBytes(m);
   for (const auto& [hash, t] : textures) add(t.rgba);
   for (const auto& [hash, lm] : lightmaps) add(lm.texels);
   if (record) {
@@ -112,18 +110,35 @@ int64_t BlobMemo::Bytes() const {
   return bytes;
 }
 
-absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job, BlobMemo* memo) {
+absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job, BlobMemo* memo,
+                                        std::unique_ptr<MeshSource>* stream, int64_t stream_above) {
   BakeInput input;
   std::vector<v1::Entity> entities(job.entities().begin(), job.entities().end());
   ASSIGN_OR_RETURN(input.scene, EntitiesToScene(entities));
   ASSIGN_OR_RETURN(input.settings, FromProto(job.settings()));
-  for (const auto& [id, model] : input.scene.models) {
-    if (input.meshes.count(model.mesh.hash)) continue;
-    if (TakeFrom(memo ? &memo->meshes : nullptr, model.mesh.hash, input.meshes)) continue;
-    const std::string what = absl::StrCat("model '", id, "' mesh '", model.name, "'");
-    ASSIGN_OR_RETURN(std::string bytes, ReadBlobFor(cas, model.mesh, kMaxMeshBlobBytes, what));
-    ASSIGN_OR_RETURN(MeshData mesh, DecodeMesh(bytes, what));
-    input.meshes.emplace(model.mesh.hash, std::move(mesh));
+  std::map<std::string, int64_t> blobs;  // distinct meshes: hash -> blob bytes
+  for (const auto& [id, model] : input.scene.models) blobs[model.mesh.hash] = model.mesh.size;
+  int64_t blob_bytes = 0;
+  for (const auto& [hash, size] : blobs) blob_bytes += size;
+  if (stream != nullptr && blob_bytes > stream_above) {
+    // The bake sizes the cache by its plan (BakePlan::mesh_cache_bytes).
+    *stream = std::make_unique<MeshSource>(
+        [&cas](const Digest& d) -> absl::StatusOr<MeshData> {
+          ASSIGN_OR_RETURN(const std::string bytes, cas.ReadBlob(d, kMaxMeshBlobBytes));
+          return DecodeMesh(bytes, absl::StrCat("mesh blob ", d.hash));
+        },
+        0);
+    input.mesh_source = stream->get();
+  }
+  if (input.mesh_source == nullptr) {
+    for (const auto& [id, model] : input.scene.models) {
+      if (input.meshes.count(model.mesh.hash)) continue;
+      if (TakeFrom(memo ? &memo->meshes : nullptr, model.mesh.hash, input.meshes)) continue;
+      const std::string what = absl::StrCat("model '", id, "' mesh '", model.name, "'");
+      ASSIGN_OR_RETURN(std::string bytes, ReadBlobFor(cas, model.mesh, kMaxMeshBlobBytes, what));
+      ASSIGN_OR_RETURN(MeshData mesh, DecodeMesh(bytes, what));
+      input.meshes.emplace(model.mesh.hash, std::move(mesh));
+    }
   }
   for (const auto& [id, mat] : input.scene.materials) {
     RETURN_IF_ERROR(LoadTexture(cas, mat.base_color_texture,
@@ -274,7 +289,13 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
                       served > 0 ? absl::StrCat(" (serving worker, job ", served,
                                                 device ? ", warm device)" : ", no warm device)")
                                  : ""));
-  ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(*cas, job, memo));
+  std::unique_ptr<MeshSource> stream;
+  ASSIGN_OR_RETURN(BakeInput input,
+                   LoadBakeInput(*cas, job, memo, &stream, args.stream_meshes_above_bytes));
+  if (stream) {
+    report(0.0, "load",
+           "meshes read from the store as the bake needs them (over --stream-meshes-above-mb)");
+  }
   std::string why;
   const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why, memo);
   if (!why.empty()) report(0.0, "load", absl::StrCat("full bake: ", why));

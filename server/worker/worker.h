@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -24,6 +25,8 @@
 
 namespace cloudgi {
 
+inline constexpr int64_t kStreamMeshesAboveBytes = int64_t{256} << 20;
+
 struct WorkerArgs {
   std::string store_dir;
   std::string job_file;
@@ -33,10 +36,13 @@ struct WorkerArgs {
   bool serve = false;
   // The bound of <store>/derived, the shadow maps kept for later bakes (derived_cache.h).
   int64_t derived_cache_bytes = int64_t{2} << 30;
+  // A job whose meshes' blobs are more than this reads them from the CAS as the bake needs them
+  // (server/bake/mesh_source.h) instead of loading them all first.
+  int64_t stream_meshes_above_bytes = kStreamMeshesAboveBytes;
 };
 
-// Parses `--store DIR (--job FILE --result FILE | --serve) [--derived-cache-mb N]`;
-// INVALID_ARGUMENT on anything else.
+// Parses `--store DIR (--job FILE --result FILE | --serve) [--derived-cache-mb N]
+// [--stream-meshes-above-mb N]`; INVALID_ARGUMENT on anything else.
 absl::StatusOr<WorkerArgs> ParseWorkerArgs(int argc, char** argv);
 
 // What a serving worker keeps of its last job for the next, decoded and by digest hash: a digest
@@ -55,9 +61,13 @@ struct BlobMemo {
 inline constexpr int64_t kBlobMemoBytes = int64_t{256} << 20;
 
 // Loads every mesh and texture the scene references (errors name the model/material), taking
-// those `memo` (may be null) holds out of it.
+// those `memo` (may be null) holds out of it. With `stream` (may be null), when the scene's
+// distinct mesh blobs are more than `stream_above` bytes, no mesh is loaded: `*stream` is set
+// to a MeshSource reading them from `cas` (which must outlive it) and the input reads through it.
 absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job,
-                                        BlobMemo* memo = nullptr);
+                                        BlobMemo* memo = nullptr,
+                                        std::unique_ptr<MeshSource>* stream = nullptr,
+                                        int64_t stream_above = kStreamMeshesAboveBytes);
 
 // The entities that differ between two revisions, for an incremental bake: a material's edit
 // counts as an edit of every model that uses it in either revision.

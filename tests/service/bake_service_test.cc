@@ -399,6 +399,29 @@ TEST_F(BakeServiceTest, AServingWorkersMemoChangesNoBit) {
   EXPECT_NE(bytes[0]["Far0"], bytes[0]["Far1"]);
 }
 
+// A server whose workers read every job's meshes from the store as the bake needs them
+// (--stream-meshes-above-mb 0) returns the same lightmap bytes, a full bake and an incremental one.
+TEST_F(BakeServiceTest, WorkersStreamingTheirMeshesChangeNoBit) {
+  std::map<std::string, std::string> bytes[2];
+  for (const bool stream : {true, false}) {
+    server_.reset();
+    std::filesystem::remove_all(options_.store_dir);
+    options_.stream_meshes_above_bytes = stream ? 0 : int64_t{256} << 20;
+    Scene scene = StartWithTwoQuads(2.0f, 1.2f);
+    const std::string r0 = Apply(testing::FullPatch("room", "", scene));
+    BakeRun first = Bake(Request(r0));
+    ASSERT_TRUE(first.status.ok()) << first.status.error_message();
+    scene.lights["FarBulb"].position = glm::vec3(2.2f, 1, 0);
+    BakeRun second = Bake(Request(Apply(LightPatch(r0, scene, "FarBulb"))));
+    ASSERT_TRUE(second.status.ok()) << second.status.error_message();
+    bytes[stream ? 0 : 1] = {{"Quad0", first.bytes["Quad"]},
+                             {"Far0", first.bytes["Far"]},
+                             {"Far1", second.bytes["Far"]}};
+  }
+  EXPECT_EQ(bytes[0], bytes[1]);
+  EXPECT_FALSE(bytes[0]["Quad0"].empty());
+}
+
 // The real worker on lavapipe: one quad under a point light at height 1.
 TEST_F(BakeServiceTest, RealBakeIsVerifiedCachedAndSkipsKnownLightmaps) {
   const glm::vec3 light(0.3f, 1.0f, -0.2f);

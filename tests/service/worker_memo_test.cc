@@ -4,7 +4,9 @@
 
 #include <filesystem>
 
+#include "absl/strings/str_cat.h"
 #include "common/digest.h"
+#include "common/status_macros.h"
 #include "server/bake/bake_record.h"
 #include "server/service/convert.h"
 #include "server/store/cas.h"
@@ -55,6 +57,46 @@ TEST_F(WorkerMemoTest, AJobTakesTheMeshesItsDigestsName) {
   EXPECT_EQ(taken->meshes.at(hash).positions, std::vector<glm::vec3>{glm::vec3(7.0f)});
   EXPECT_EQ(memo.meshes.count(hash), 0u) << "moved out, not copied";
   EXPECT_EQ(memo.meshes.count("other"), 1u);
+}
+
+// A job whose mesh blobs are over the threshold loads none: the bake reads them from the CAS
+// through a MeshSource, and a blob gone from the CAS is an error naming the model.
+TEST_F(WorkerMemoTest, AJobOverTheStreamingThresholdReadsItsMeshesFromTheStore) {
+  const v1::WorkerJob job = QuadJob();
+  std::unique_ptr<MeshSource> stream;
+  BlobMemo memo;
+  absl::StatusOr<BakeInput> read = LoadBakeInput(*cas_, job, &memo, &stream, 0);
+  ASSERT_TRUE(read.ok()) << read.status();
+  ASSERT_NE(stream, nullptr);
+  EXPECT_EQ(read->mesh_source, stream.get());
+  EXPECT_TRUE(read->meshes.empty());
+  ASSERT_EQ(read->scene.models.size(), 1u);
+  const Model& model = read->scene.models.begin()->second;
+  absl::StatusOr<std::shared_ptr<const MeshData>> mesh = MeshOf(*read, model);
+  ASSERT_TRUE(mesh.ok()) << mesh.status();
+  EXPECT_EQ((*mesh)->positions, testing::QuadMesh().positions);
+  EXPECT_EQ((*mesh)->indices, testing::QuadMesh().indices);
+  // Under the threshold, every mesh is loaded as before.
+  std::unique_ptr<MeshSource> none;
+  absl::StatusOr<BakeInput> loaded = LoadBakeInput(*cas_, job, &memo, &none, int64_t{1} << 30);
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  EXPECT_EQ(none, nullptr);
+  EXPECT_EQ(loaded->meshes.size(), 1u);
+  // The blob gone: the bake's reading fails with the store's code, naming the model.
+  std::filesystem::remove(cas_->PathOf(model.mesh.hash));
+  MeshSource fresh(
+      [this](const Digest& d) -> absl::StatusOr<MeshData> {
+        ASSIGN_OR_RETURN(const std::string bytes, cas_->ReadBlob(d, int64_t{1} << 20));
+        return DecodeMesh(bytes);
+      },
+      0);
+  BakeInput gone = *read;
+  gone.mesh_source = &fresh;
+  absl::StatusOr<std::shared_ptr<const MeshData>> missing = MeshOf(gone, model);
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound) << missing.status();
+  EXPECT_NE(missing.status().message().find(absl::StrCat("model '", model.id, "'")),
+            std::string::npos)
+      << missing.status();
 }
 
 TEST_F(WorkerMemoTest, TheBaseTakesItsRecordAndReadsItsLightmapsFromTheMemo) {

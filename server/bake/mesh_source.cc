@@ -69,6 +69,11 @@ int64_t MeshSource::loads() const {
   return loads_;
 }
 
+int64_t MeshSource::cached_bytes() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return held_;
+}
+
 absl::StatusOr<std::shared_ptr<const MeshData>> MeshOf(const BakeInput& input, const Model& model) {
   if (const auto it = input.meshes.find(model.mesh.hash); it != input.meshes.end()) {
     return std::shared_ptr<const MeshData>(std::shared_ptr<const MeshData>(), &it->second);
@@ -84,11 +89,6 @@ absl::StatusOr<std::shared_ptr<const MeshData>> MeshOf(const BakeInput& input, c
   }
   return absl::NotFoundError(
       absl::StrCat("model '", model.id, "': mesh ", model.mesh.ToString(), " not found"));
-}
-
-int64_t MeshSource::cached_bytes() const {
-  std::lock_guard<std::mutex> lock(mu_);
-  return held_;
 }
 
 }  // namespace cloudgi

@@ -113,6 +113,26 @@ class BakeServiceTest : public ::testing::Test {
     req.mutable_settings()->set_resolution(16);
     return req;
   }
+  // Starts a fresh server on an empty store, bakes two quads that share the edge x = 1, each
+  // under its own lamp, neither reaching the other, then moves "FarBulb" and bakes again.
+  // Returns the lightmap bytes ("Quad0", "Far0" of the first bake, "Far1" of the second) and
+  // the second bake's stats.
+  std::map<std::string, std::string> BakeTwoQuadsAndMoveFarBulb(v1::BakeStats* second_stats) {
+    server_.reset();
+    std::filesystem::remove_all(options_.store_dir);
+    Scene scene = StartWithTwoQuads(2.0f, 1.2f);
+    const std::string r0 = Apply(testing::FullPatch("room", "", scene));
+    BakeRun first = Bake(Request(r0));
+    EXPECT_TRUE(first.status.ok()) << first.status.error_message();
+    scene.lights["FarBulb"].position = glm::vec3(2.2f, 1, 0);
+    BakeRun second = Bake(Request(Apply(LightPatch(r0, scene, "FarBulb"))));
+    EXPECT_TRUE(second.status.ok()) << second.status.error_message();
+    if (second.done) *second_stats = second.done->stats();
+    EXPECT_TRUE(second.ready["Quad"].reused());
+    return {{"Quad0", first.bytes["Quad"]},
+            {"Far0", first.bytes["Far"]},
+            {"Far1", second.bytes["Far"]}};
+  }
   // Starts the server and returns (not yet applied) two quads: "Quad" at the origin under
   // "Bulb" at height 1, and "Far" `far_x` along x under "FarBulb"; both lamps reach `range`.
   Scene StartWithTwoQuads(float far_x, float range) {
@@ -376,24 +396,11 @@ TEST_F(BakeServiceTest, RealServingWorkerBakesJobsInTurnOnAWarmDevice) {
 TEST_F(BakeServiceTest, AServingWorkersMemoChangesNoBit) {
   std::map<std::string, std::string> bytes[2];
   for (const bool serving : {true, false}) {
-    server_.reset();
-    std::filesystem::remove_all(options_.store_dir);
     options_.serving_workers = serving;
-    // Two quads that share the edge x = 1, each under its own lamp, neither reaching the other.
-    Scene scene = StartWithTwoQuads(2.0f, 1.2f);
-    const std::string r0 = Apply(testing::FullPatch("room", "", scene));
-    BakeRun first = Bake(Request(r0));
-    ASSERT_TRUE(first.status.ok()) << first.status.error_message();
-    scene.lights["FarBulb"].position = glm::vec3(2.2f, 1, 0);
-    BakeRun second = Bake(Request(Apply(LightPatch(r0, scene, "FarBulb"))));
-    ASSERT_TRUE(second.status.ok()) << second.status.error_message();
-    const v1::BakeStats& stats = second.done->stats();
+    v1::BakeStats stats;
+    bytes[serving ? 0 : 1] = BakeTwoQuadsAndMoveFarBulb(&stats);
     EXPECT_EQ(stats.worker_job(), serving ? 2 : 0);
     EXPECT_EQ(stats.models_rebaked(), 1);
-    EXPECT_TRUE(second.ready["Quad"].reused());
-    bytes[serving ? 0 : 1] = {{"Quad0", first.bytes["Quad"]},
-                              {"Far0", first.bytes["Far"]},
-                              {"Far1", second.bytes["Far"]}};
   }
   EXPECT_EQ(bytes[0], bytes[1]);
   EXPECT_NE(bytes[0]["Far0"], bytes[0]["Far1"]);
@@ -404,19 +411,10 @@ TEST_F(BakeServiceTest, AServingWorkersMemoChangesNoBit) {
 TEST_F(BakeServiceTest, WorkersStreamingTheirMeshesChangeNoBit) {
   std::map<std::string, std::string> bytes[2];
   for (const bool stream : {true, false}) {
-    server_.reset();
-    std::filesystem::remove_all(options_.store_dir);
     options_.stream_meshes_above_bytes = stream ? 0 : int64_t{256} << 20;
-    Scene scene = StartWithTwoQuads(2.0f, 1.2f);
-    const std::string r0 = Apply(testing::FullPatch("room", "", scene));
-    BakeRun first = Bake(Request(r0));
-    ASSERT_TRUE(first.status.ok()) << first.status.error_message();
-    scene.lights["FarBulb"].position = glm::vec3(2.2f, 1, 0);
-    BakeRun second = Bake(Request(Apply(LightPatch(r0, scene, "FarBulb"))));
-    ASSERT_TRUE(second.status.ok()) << second.status.error_message();
-    bytes[stream ? 0 : 1] = {{"Quad0", first.bytes["Quad"]},
-                             {"Far0", first.bytes["Far"]},
-                             {"Far1", second.bytes["Far"]}};
+    v1::BakeStats stats;
+    bytes[stream ? 0 : 1] = BakeTwoQuadsAndMoveFarBulb(&stats);
+    EXPECT_EQ(stats.models_rebaked(), 1);
   }
   EXPECT_EQ(bytes[0], bytes[1]);
   EXPECT_FALSE(bytes[0]["Quad0"].empty());

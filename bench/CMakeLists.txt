@@ -50,7 +50,7 @@ endif()
 add_executable(bench_tiles tiles.cc)
 target_compile_definitions(bench_tiles PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
 target_link_libraries(bench_tiles PRIVATE cloudgi_city cloudgi_bake cloudgi_common cloudgi_store
-                      cloudgi_bench_runner cloudgi_warnings absl::strings
+                      cloudgi_worker_lib cloudgi_bench_runner cloudgi_warnings absl::strings
                       nlohmann_json::nlohmann_json)
 
 if(CLOUDGI_BUILD_TESTS)

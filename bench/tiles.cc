@@ -16,9 +16,10 @@
 // the baker choose (untiled when the bake fits the budget), --margin 0 is the baker's margin,
 // --memory-budget 0 the baker's default.
 // --meshes memory (the default): the bake's input holds every mesh, as a worker's does for a scene
-// whose meshes are under --stream-meshes-above-mb (the city's are 4 MiB at 1 km^2); store: they
-// go into a content store in a temporary folder and the bake reads them from it as it needs them
-// (server/bake/mesh_source.h), as a worker does with a larger scene.
+// whose meshes are under --stream-meshes-above-mb (the city's are 3 MiB at 1 km^2); store: this
+// process writes them into a content store and the scene into a worker job file, and the child
+// loads the job as cloudgi-worker does with a larger scene: the bake reads the meshes from the
+// store as it needs them (server/bake/mesh_source.h).
 // --quick: one 60 m city at 1 texel/m, 16 m tiles, 1 bounce, no super-sampling (flags given
 // explicitly still win): a smoke run of a few seconds.
 //
@@ -39,6 +40,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -50,7 +52,9 @@
 #include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
+#include "server/service/convert.h"
 #include "server/store/cas.h"
+#include "server/worker/worker.h"
 
 namespace cloudgi {
 namespace {
@@ -76,7 +80,8 @@ struct Flags {
   int64_t memory_budget_mib = 4096;  // 0 = the baker's default
   bool meshes_in_store = false;      // --meshes memory|store
   bool quick = false;
-  bool child = false;  // internal: run exactly one case (sides[0]) and print its JSON
+  bool child = false;               // internal: run exactly one case (sides[0]) and print its JSON
+  std::string job_file, store_dir;  // internal: the child's job and store (--meshes store)
 };
 
 // Why the bench's tiles are fixed rather than the baker's choice by default: the automatic plan
@@ -174,6 +179,9 @@ bool ParseFlags(int argc, char** argv, Flags* f, std::string* error) {
       ++i;
       if (value != "store" && value != "memory") return bad("memory or store");
       f->meshes_in_store = value == "store";
+    } else if (arg == "--job" || arg == "--store") {  // internal: the child's job (--meshes store)
+      ++i;
+      (arg == "--job" ? f->job_file : f->store_dir) = value;
     } else if (arg == "--memory-budget") {
       ++i;
       if (!absl::SimpleAtoi(value, &f->memory_budget_mib) || f->memory_budget_mib < 0 ||
@@ -214,37 +222,37 @@ absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
   return in;
 }
 
-// The case's meshes in a content store (server/store/cas.h) in a temporary folder, read back
-// through a MeshSource whose cache the bake's plan sizes; the folder goes with it.
-struct MeshStore {
-  std::optional<bench::TempDir> dir;
-  std::unique_ptr<Cas> cas;
-  std::unique_ptr<MeshSource> source;
-  int64_t blob_bytes = 0;
-
-  // Moves `input`'s meshes into the store and points the input at the source.
-  static absl::StatusOr<MeshStore> Make(BakeInput* input) {
-    MeshStore s;
-    ASSIGN_OR_RETURN(bench::TempDir dir, bench::TempDir::Make("bench_tiles"));
-    s.dir.emplace(std::move(dir));
-    ASSIGN_OR_RETURN(s.cas, Cas::Open(s.dir->path()));
-    for (const auto& [hash, mesh] : input->meshes) {
-      ASSIGN_OR_RETURN(const Digest d, s.cas->Put(EncodeMesh(mesh)));
-      if (d.hash != hash) return absl::InternalError("a city mesh's digest is not its key");
-      s.blob_bytes += d.size;
-    }
-    const Cas* cas = s.cas.get();
-    s.source = std::make_unique<MeshSource>(
-        [cas](const Digest& d) -> absl::StatusOr<MeshData> {
-          ASSIGN_OR_RETURN(const std::string bytes, cas->ReadBlob(d, int64_t{1} << 30));
-          return DecodeMesh(bytes, d.hash);
-        },
-        0);
-    input->meshes.clear();
-    input->mesh_source = s.source.get();
-    return s;
+// --meshes store: the parent writes the case's meshes into a content store in a temporary folder
+// and its scene and settings into a worker job file there (what the daemon hands a worker); the
+// child loads the job as cloudgi-worker does (LoadBakeInput) with every mesh left in the store,
+// so it never holds the city's meshes, nor the holes they would leave in its heap.
+absl::StatusOr<bench::TempDir> WriteJob(const Flags& f, float side) {
+  ASSIGN_OR_RETURN(BakeInput input, MakeCase(f, side));
+  ASSIGN_OR_RETURN(bench::TempDir dir, bench::TempDir::Make("bench_tiles"));
+  ASSIGN_OR_RETURN(const std::unique_ptr<Cas> cas, Cas::Open(dir.Sub("store")));
+  for (const auto& [hash, mesh] : input.meshes) {
+    ASSIGN_OR_RETURN(const Digest d, cas->Put(EncodeMesh(mesh)));
+    if (d.hash != hash) return absl::InternalError("a city mesh's digest is not its key");
   }
-};
+  if (!input.textures.empty()) return absl::InternalError("the city has textures");
+  v1::WorkerJob job;
+  for (v1::Entity& e : SceneToEntities(input.scene)) *job.add_entities() = std::move(e);
+  *job.mutable_settings() = ToProto(input.settings);
+  RETURN_IF_ERROR(WriteFileAtomic(dir.Sub("job"), job.SerializeAsString()));
+  return dir;
+}
+
+// The child's side: the job's input, its meshes read through `*source` from the store.
+absl::StatusOr<BakeInput> LoadJob(const Flags& f, std::unique_ptr<Cas>* cas,
+                                  std::unique_ptr<MeshSource>* source) {
+  ASSIGN_OR_RETURN(*cas, Cas::Open(f.store_dir));
+  ASSIGN_OR_RETURN(const std::string bytes, ReadFile(f.job_file, int64_t{1} << 30));
+  v1::WorkerJob job;
+  if (!job.ParseFromString(bytes)) return absl::InvalidArgumentError("corrupt job file");
+  ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(**cas, job, nullptr, source, 0));
+  if (*source == nullptr) return absl::InternalError("the job's meshes were loaded, not streamed");
+  return input;
+}
 
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -304,16 +312,10 @@ int RunCase(const Flags& f) {
   const double area = static_cast<double>(side) * side;
   json j{{"side_m", side}, {"area_m2", area}};
   const Clock::time_point t0 = Clock::now();
-  absl::StatusOr<BakeInput> input = MakeCase(f, side);
-  std::optional<MeshStore> store;
-  if (input.ok() && f.meshes_in_store) {
-    absl::StatusOr<MeshStore> made = MeshStore::Make(&*input);
-    if (made.ok()) {
-      store.emplace(*std::move(made));
-    } else {
-      input = made.status();
-    }
-  }
+  std::unique_ptr<Cas> cas;
+  std::unique_ptr<MeshSource> store;  // --meshes store: the job's meshes
+  absl::StatusOr<BakeInput> input =
+      f.job_file.empty() ? MakeCase(f, side) : LoadJob(f, &cas, &store);
   if (!input.ok()) {
     j["error"] = input.status().ToString();
     std::printf("%s\n", j.dump().c_str());
@@ -361,11 +363,19 @@ int RunCase(const Flags& f) {
   j["coarse_bytes_per_m2"] = static_cast<double>(plan.coarse_cloud_bytes) / area;
   j["shadow_maps_rendered"] = plan.shadow_renders;
   j["shadow_maps_peak_mib"] = static_cast<double>(plan.shadow_peak_bytes) / kMiB;
-  j["meshes"] = store ? "store" : "memory";
-  j["mesh_blob_mib"] = store ? json(static_cast<double>(store->blob_bytes) / kMiB) : json(nullptr);
-  j["mesh_cache_mib"] =
-      store ? json(static_cast<double>(store->source->cache_bytes()) / kMiB) : json(nullptr);
-  j["mesh_loads"] = store ? json(store->source->loads()) : json(nullptr);
+  j["meshes"] = store ? "store" : "memory";  // store: the job's meshes left in the store
+  if (store) {
+    int64_t blobs = 0;
+    std::set<std::string> seen;
+    for (const auto& [id, model] : input->scene.models) {
+      if (seen.insert(model.mesh.hash).second) blobs += model.mesh.size;
+    }
+    j["mesh_blob_mib"] = static_cast<double>(blobs) / kMiB;
+    j["mesh_cache_mib"] = static_cast<double>(store->cache_bytes()) / kMiB;
+    j["mesh_loads"] = store->loads();
+  } else {
+    j["mesh_blob_mib"] = j["mesh_cache_mib"] = j["mesh_loads"] = nullptr;
+  }
   AddStageTimes(events, plan.tiled, t1, t2, j);
   j["warnings"] = out->warnings.size();
   if (!out->warnings.empty())
@@ -376,13 +386,26 @@ int RunCase(const Flags& f) {
 
 // Re-executes this binary for one case and returns the JSON it printed (or an error object).
 json RunChild(const Flags& f, float side) {
-  return bench::RunChild(
-      {"--child", "--sides", absl::StrCat(side), "--density", absl::StrCat(f.density), "--min-size",
-       std::to_string(f.min_size), "--bounces", std::to_string(f.bounces), "--supersample",
-       std::to_string(f.supersample), "--tile-size", absl::StrCat(f.tile_size), "--margin",
-       absl::StrCat(f.margin), "--memory-budget", std::to_string(f.memory_budget_mib), "--meshes",
-       f.meshes_in_store ? "store" : "memory"},
-      {{"side_m", side}, {"area_m2", static_cast<double>(side) * side}});
+  const json base{{"side_m", side}, {"area_m2", static_cast<double>(side) * side}};
+  std::vector<std::string> args = {"--child", "--sides", absl::StrCat(side)};
+  const std::pair<const char*, std::string> flags[] = {
+      {"--density", absl::StrCat(f.density)},
+      {"--min-size", std::to_string(f.min_size)},
+      {"--bounces", std::to_string(f.bounces)},
+      {"--supersample", std::to_string(f.supersample)},
+      {"--tile-size", absl::StrCat(f.tile_size)},
+      {"--margin", absl::StrCat(f.margin)},
+      {"--memory-budget", std::to_string(f.memory_budget_mib)}};
+  for (const auto& [flag, value] : flags) args.insert(args.end(), {flag, value});
+  if (!f.meshes_in_store) return bench::RunChild(args, base);
+  absl::StatusOr<bench::TempDir> dir = WriteJob(f, side);
+  if (!dir.ok()) {
+    json c = base;
+    c["error"] = dir.status().ToString();
+    return c;
+  }
+  args.insert(args.end(), {"--job", dir->Sub("job"), "--store", dir->Sub("store")});
+  return bench::RunChild(args, base);
 }
 
 // The aims over the cases that baked: smallest and largest world by area.

@@ -1,5 +1,6 @@
 #include "server/bake/mesh_source.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -37,7 +38,7 @@ absl::StatusOr<std::shared_ptr<const MeshData>> MeshSource::Get(const Digest& di
     return it->second.mesh;
   }
   uses_.push_front(digest.hash);
-  it->second = {mesh, MeshBytes(*mesh), uses_.begin()};
+  it->second = {mesh, std::max(kMinCachedMeshBytes, MeshBytes(*mesh)), uses_.begin()};
   held_ += it->second.bytes;
   Trim();
   return mesh;

@@ -25,6 +25,10 @@ namespace cloudgi {
 // The bytes a decoded mesh holds (its arrays).
 int64_t MeshBytes(const MeshData& mesh);
 
+// What a cached mesh counts against the cache at least: a small mesh's arrays, made and dropped
+// all through a bake, sit scattered among its large blocks and keep whole pages resident.
+inline constexpr int64_t kMinCachedMeshBytes = 16 << 10;
+
 class MeshSource {
  public:
   // Decodes the mesh with this digest; errors name it.

@@ -20,13 +20,14 @@ MeshData Tagged(float tag, size_t n) {
   return m;
 }
 
-// A source of meshes "a", "b", "c", ... (100 vertices, 1200 bytes each), counting loads.
+// A source of meshes "a", "b", "c", ... (2,000 vertices, 24,000 bytes each, over
+// kMinCachedMeshBytes), counting loads; "tiny" has 1 vertex.
 struct Counted {
   std::map<std::string, int> loads;
   MeshSource source{[this](const Digest& d) -> absl::StatusOr<MeshData> {
                       ++loads[d.hash];
                       if (d.hash == "broken") return absl::DataLossError("blob broken: 3 bytes");
-                      return Tagged(static_cast<float>(d.hash[0]), 100);
+                      return Tagged(static_cast<float>(d.hash[0]), d.hash == "tiny" ? 1 : 2000);
                     },
                     0};
 };
@@ -38,23 +39,36 @@ float TagOf(const absl::StatusOr<std::shared_ptr<const MeshData>>& mesh) {
 
 TEST(MeshSourceTest, KeepsTheMostRecentlyUsedUpToItsSize) {
   Counted c;
-  c.source.SetCacheBytes(2 * 1200);  // two meshes
-  EXPECT_EQ(MeshBytes(Tagged(0, 100)), 1200);
+  c.source.SetCacheBytes(2 * 24000);  // two meshes
+  EXPECT_EQ(MeshBytes(Tagged(0, 2000)), 24000);
   EXPECT_EQ(TagOf(c.source.Get({"a", 1})), 'a');
   EXPECT_EQ(TagOf(c.source.Get({"b", 1})), 'b');
   EXPECT_EQ(TagOf(c.source.Get({"a", 1})), 'a');  // cached; now a is the most recent
   EXPECT_EQ(TagOf(c.source.Get({"c", 1})), 'c');  // b leaves
-  EXPECT_EQ(c.source.cached_bytes(), 2 * 1200);
+  EXPECT_EQ(c.source.cached_bytes(), 2 * 24000);
   EXPECT_EQ(TagOf(c.source.Get({"a", 1})), 'a');
   EXPECT_EQ(TagOf(c.source.Get({"b", 1})), 'b');  // loaded again; c leaves
   EXPECT_EQ(c.loads["a"], 1);
   EXPECT_EQ(c.loads["b"], 2);
   EXPECT_EQ(c.loads["c"], 1);
   EXPECT_EQ(c.source.loads(), 4);
-  c.source.SetCacheBytes(1200);  // shrinking drops the least recent at once
-  EXPECT_EQ(c.source.cached_bytes(), 1200);
+  c.source.SetCacheBytes(24000);  // shrinking drops the least recent at once
+  EXPECT_EQ(c.source.cached_bytes(), 24000);
   EXPECT_EQ(TagOf(c.source.Get({"b", 1})), 'b');
   EXPECT_EQ(c.loads["b"], 2);
+}
+
+TEST(MeshSourceTest, ASmallMeshCountsAtLeastKMinCachedMeshBytes) {
+  Counted c;
+  c.source.SetCacheBytes(kMinCachedMeshBytes + 24000);
+  EXPECT_EQ(TagOf(c.source.Get({"tiny", 1})), 't');
+  EXPECT_EQ(c.source.cached_bytes(), kMinCachedMeshBytes) << "12 bytes of arrays";
+  EXPECT_EQ(TagOf(c.source.Get({"a", 1})), 'a');
+  EXPECT_EQ(c.source.cached_bytes(), kMinCachedMeshBytes + 24000);
+  EXPECT_EQ(TagOf(c.source.Get({"b", 1})), 'b');  // tiny leaves first, then a
+  EXPECT_EQ(c.source.cached_bytes(), 24000);
+  EXPECT_EQ(TagOf(c.source.Get({"tiny", 1})), 't');
+  EXPECT_EQ(c.loads["tiny"], 2);
 }
 
 TEST(MeshSourceTest, AMeshThatLeftLivesWhileHeld) {
@@ -62,8 +76,8 @@ TEST(MeshSourceTest, AMeshThatLeftLivesWhileHeld) {
   absl::StatusOr<std::shared_ptr<const MeshData>> held = c.source.Get({"a", 1});
   ASSERT_TRUE(held.ok());
   EXPECT_EQ(TagOf(c.source.Get({"b", 1})), 'b');
-  EXPECT_EQ(c.source.cached_bytes(), 1200) << "a left the cache";
-  EXPECT_EQ((*held)->positions.size(), 100u);
+  EXPECT_EQ(c.source.cached_bytes(), 24000) << "a left the cache";
+  EXPECT_EQ((*held)->positions.size(), 2000u);
   EXPECT_EQ((*held)->positions[0].x, 'a');
 }
 

@@ -158,11 +158,12 @@ class Planner {
     return std::min(streamed_total_, std::max(kMinMeshCacheBytes, 2 * largest));
   }
 
-  // The estimate without the sun cache for one candidate (tile_size 0 = untiled).
-  MemoryEstimate Estimate(const std::vector<Tile>& tiles, bool tiled) const {
+  // The estimate without the sun cache for one candidate (tile_size 0 = untiled), whose mesh
+  // source keeps `mesh_cache` bytes (MeshCacheBytes).
+  MemoryEstimate Estimate(const std::vector<Tile>& tiles, bool tiled, int64_t mesh_cache) const {
     MemoryEstimate e;
     e.runtime = kRuntimeBytes;
-    e.scene = scene_ + MeshCacheBytes(tiles, tiled);
+    e.scene = scene_ + mesh_cache;
     e.shadow_maps = ShadowBytes(tiled);
     e.lightmaps = lightmaps_;
     for (const ModelCost& c : costs_) e.raster = std::max(e.raster, c.raster);
@@ -306,8 +307,8 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& fact
       p.tiles.push_back({});
       for (size_t m = 0; m < bounds.size(); ++m) p.tiles.back().owned.push_back(m);
     }
-    p.memory = planner.Estimate(p.tiles, p.tiled);
     p.mesh_cache_bytes = planner.MeshCacheBytes(p.tiles, p.tiled);
+    p.memory = planner.Estimate(p.tiles, p.tiled, p.mesh_cache_bytes);
     if (p.memory.Peak() + sun_wanted <= p.memory_budget) {
       p.sun_cache_bytes = s.sun_shadow_cache_bytes;
       // A tiled bake's memory is set by its tile, not by the world (design §4): sun maps over

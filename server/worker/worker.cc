@@ -116,10 +116,12 @@ absl::StatusOr<BakeInput> LoadBakeInput(const Cas& cas, const v1::WorkerJob& job
   std::vector<v1::Entity> entities(job.entities().begin(), job.entities().end());
   ASSIGN_OR_RETURN(input.scene, EntitiesToScene(entities));
   ASSIGN_OR_RETURN(input.settings, FromProto(job.settings()));
-  std::map<std::string, int64_t> blobs;  // distinct meshes: hash -> blob bytes
-  for (const auto& [id, model] : input.scene.models) blobs[model.mesh.hash] = model.mesh.size;
-  int64_t blob_bytes = 0;
-  for (const auto& [hash, size] : blobs) blob_bytes += size;
+  int64_t blob_bytes = 0;  // of the distinct meshes
+  if (stream != nullptr) {
+    std::map<std::string, int64_t> blobs;
+    for (const auto& [id, model] : input.scene.models) blobs[model.mesh.hash] = model.mesh.size;
+    for (const auto& [hash, size] : blobs) blob_bytes += size;
+  }
   if (stream != nullptr && blob_bytes > stream_above) {
     // The bake sizes the cache by its plan (BakePlan::mesh_cache_bytes).
     *stream = std::make_unique<MeshSource>(

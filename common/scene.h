@@ -131,6 +131,10 @@ struct BakeSettings {
   // mesh_cache_bytes, server/bake/memory_plan.h). The lightmaps do not depend on it; tests make
   // it small.
   int64_t mesh_cache_bytes = 0;
+  // Bake-internal: device memory of at least this many bytes gets pages of its own on a CPU
+  // device (gpu::Context::MapsMemory; 0 = the bake's choice: 1 MiB tiled, never untiled; < 0 =
+  // never). The lightmaps do not depend on it; tests compare both ways.
+  int64_t mapped_memory_min_bytes = 0;
 };
 
 }  // namespace cloudgi

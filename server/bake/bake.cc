@@ -35,6 +35,26 @@
 #include "server/gpu/commands.h"
 
 namespace cloudgi {
+namespace {
+
+// Device memory of at least this many bytes is mapped for itself in a tiled bake, on a CPU
+// device (gpu::Context::MapsMemory): the sun blocks, the shadow maps, the octree and gather
+// buffers go back to the kernel when freed instead of fragmenting the heap. The 1 km² city
+// (bench_tiles, docs/tiles.md): a peak of 185-186 MiB against 197-198, bit-identical
+// lightmaps, a few per cent slower (each allocation's pages are fresh); at 8 MiB (the gather
+// batches alone) no gain.
+constexpr int64_t kMappedMemoryMinBytes = int64_t{1} << 20;
+
+VkDeviceSize MappedMemoryMinBytes(const BakeSettings& settings, bool tiled) {
+  if (settings.mapped_memory_min_bytes != 0) {
+    return settings.mapped_memory_min_bytes < 0
+               ? 0
+               : static_cast<VkDeviceSize>(settings.mapped_memory_min_bytes);
+  }
+  return tiled ? kMappedMemoryMinBytes : 0;
+}
+
+}  // namespace
 
 absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& report_progress,
                                 WarmDevice* device) {
@@ -79,6 +99,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     ASSIGN_OR_RETURN(own_ctx, gpu::Context::Create());
   }
   gpu::Context& ctx = device ? device->state().ctx : *own_ctx;
+  // Scoped: a warm device's context outlives this bake.
+  struct RestoreMappedMemory {
+    gpu::Context& ctx;
+    VkDeviceSize before;
+    ~RestoreMappedMemory() { ctx.set_mapped_memory_min_bytes(before); }
+  } restore_mapped{ctx, ctx.mapped_memory_min_bytes()};
+  ctx.set_mapped_memory_min_bytes(MappedMemoryMinBytes(input.settings, plan.tiled));
   if (progress) {
     progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
     progress({"plan", 0.0,

@@ -1,6 +1,9 @@
 #include "server/gpu/context.h"
 
+#include <unistd.h>
+
 #include <cstdlib>
+#include <cstring>
 #include <utility>
 
 #include "absl/strings/ascii.h"
@@ -54,6 +57,32 @@ DeviceCandidate Describe(VkPhysicalDevice physical) {
   return {props.deviceName, props.deviceType,
           is13 && f13.dynamicRendering == VK_TRUE && f13.synchronization2 == VK_TRUE &&
               FindQueueFamily(physical) >= 0};
+}
+
+constexpr const char* kHostMemoryExtension = VK_EXT_EXTERNAL_MEMORY_HOST_EXTENSION_NAME;
+
+// Whether a CPU device can import host allocations as its memory, at page alignment (what mmap
+// gives). Only CPU devices: a GPU reads imported host memory over the bus.
+bool CanImportPages(VkPhysicalDevice physical, const VkPhysicalDeviceProperties& props) {
+  if (props.deviceType != VK_PHYSICAL_DEVICE_TYPE_CPU) return false;
+  uint32_t count = 0;
+  vkEnumerateDeviceExtensionProperties(physical, nullptr, &count, nullptr);
+  std::vector<VkExtensionProperties> extensions(count);
+  vkEnumerateDeviceExtensionProperties(physical, nullptr, &count, extensions.data());
+  bool found = false;
+  for (const VkExtensionProperties& e : extensions) {
+    found = found || std::strcmp(e.extensionName, kHostMemoryExtension) == 0;
+  }
+  if (!found) return false;
+  VkPhysicalDeviceExternalMemoryHostPropertiesEXT host{};
+  host.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_MEMORY_HOST_PROPERTIES_EXT;
+  VkPhysicalDeviceProperties2 props2{};
+  props2.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2;
+  props2.pNext = &host;
+  vkGetPhysicalDeviceProperties2(physical, &props2);
+  const long page = sysconf(_SC_PAGESIZE);
+  return page > 0 && host.minImportedHostPointerAlignment > 0 &&
+         static_cast<VkDeviceSize>(page) % host.minImportedHostPointerAlignment == 0;
 }
 
 absl::StatusOr<VkInstance> CreateInstance() {
@@ -154,9 +183,18 @@ absl::StatusOr<Context> Context::Create() {
   info.pNext = &f13;
   info.queueCreateInfoCount = 1;
   info.pQueueCreateInfos = &queue;
+  const bool import = CanImportPages(ctx.physical_, ctx.properties_);
+  if (import) {
+    info.enabledExtensionCount = 1;
+    info.ppEnabledExtensionNames = &kHostMemoryExtension;
+  }
   RETURN_IF_VK_ERROR(vkCreateDevice(ctx.physical_, &info, nullptr, &ctx.device_),
                      absl::StrCat("vkCreateDevice(", ctx.device_name(), ")"));
   vkGetDeviceQueue(ctx.device_, ctx.queue_family_, 0, &ctx.queue_);
+  if (import) {
+    ctx.host_pointer_properties_ = reinterpret_cast<PFN_vkGetMemoryHostPointerPropertiesEXT>(
+        vkGetDeviceProcAddr(ctx.device_, "vkGetMemoryHostPointerPropertiesEXT"));
+  }
 
   VkCommandPoolCreateInfo pool{};
   pool.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
@@ -181,6 +219,9 @@ Context& Context::operator=(Context&& other) noexcept {
   properties_ = other.properties_;
   memory_ = other.memory_;
   cache_ = std::move(other.cache_);
+  host_pointer_properties_ = std::exchange(other.host_pointer_properties_, nullptr);
+  mapped_min_bytes_ = other.mapped_min_bytes_;
+  importable_ = std::move(other.importable_);
   return *this;
 }
 
@@ -210,6 +251,59 @@ absl::StatusOr<uint32_t> Context::FindMemoryType(uint32_t type_bits, VkMemoryPro
   }
   return absl::ResourceExhaustedError(
       absl::StrCat("no Vulkan memory type with flags ", required, " on ", device_name()));
+}
+
+bool Context::MapsMemory(VkDeviceSize bytes, VkFormat format, VkFlags usage) const {
+  if (!can_map_memory() || mapped_min_bytes_ == 0 || bytes < mapped_min_bytes_) return false;
+  auto [it, fresh] = importable_.try_emplace({format, usage}, false);
+  if (!fresh) return it->second;
+  constexpr VkExternalMemoryHandleTypeFlagBits kHost =
+      VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+  VkExternalMemoryProperties props{};
+  if (format == VK_FORMAT_UNDEFINED) {
+    VkPhysicalDeviceExternalBufferInfo info{};
+    info.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_BUFFER_INFO;
+    info.usage = usage;
+    info.handleType = kHost;
+    VkExternalBufferProperties out{};
+    out.sType = VK_STRUCTURE_TYPE_EXTERNAL_BUFFER_PROPERTIES;
+    vkGetPhysicalDeviceExternalBufferProperties(physical_, &info, &out);
+    props = out.externalMemoryProperties;
+  } else {
+    VkPhysicalDeviceExternalImageFormatInfo external{};
+    external.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_EXTERNAL_IMAGE_FORMAT_INFO;
+    external.handleType = kHost;
+    VkPhysicalDeviceImageFormatInfo2 info{};
+    info.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_IMAGE_FORMAT_INFO_2;
+    info.pNext = &external;
+    info.format = format;
+    info.type = VK_IMAGE_TYPE_2D;
+    info.tiling = VK_IMAGE_TILING_OPTIMAL;
+    info.usage = usage;
+    VkExternalImageFormatProperties out_external{};
+    out_external.sType = VK_STRUCTURE_TYPE_EXTERNAL_IMAGE_FORMAT_PROPERTIES;
+    VkImageFormatProperties2 out{};
+    out.sType = VK_STRUCTURE_TYPE_IMAGE_FORMAT_PROPERTIES_2;
+    out.pNext = &out_external;
+    if (vkGetPhysicalDeviceImageFormatProperties2(physical_, &info, &out) != VK_SUCCESS) {
+      return false;
+    }
+    props = out_external.externalMemoryProperties;
+  }
+  it->second = (props.externalMemoryFeatures & VK_EXTERNAL_MEMORY_FEATURE_IMPORTABLE_BIT) != 0 &&
+               (props.compatibleHandleTypes & kHost) != 0;
+  return it->second;
+}
+
+uint32_t Context::HostMemoryTypes(void* pointer) const {
+  if (!can_map_memory()) return 0;
+  VkMemoryHostPointerPropertiesEXT props{};
+  props.sType = VK_STRUCTURE_TYPE_MEMORY_HOST_POINTER_PROPERTIES_EXT;
+  if (host_pointer_properties_(device_, VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT,
+                               pointer, &props) != VK_SUCCESS) {
+    return 0;
+  }
+  return props.memoryTypeBits;
 }
 
 absl::Status Context::Submit(absl::string_view what,

@@ -11,6 +11,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -56,6 +57,23 @@ class Context {
   absl::StatusOr<uint32_t> FindMemoryType(uint32_t type_bits, VkMemoryPropertyFlags required,
                                           VkMemoryPropertyFlags preferred = 0) const;
 
+  // A CPU device (lavapipe) allocates device memory from the process heap. With
+  // VK_EXT_external_memory_host, Buffer and Image memory of at least mapped_memory_min_bytes()
+  // is instead pages mapped for it alone (resources.h) and unmapped when freed: a freed shadow
+  // map, sun block or gather buffer goes back to the kernel at once, and leaves no hole in the
+  // heap for other allocations to spread over (docs/tiles.md, "Device memory"). 0 (the default)
+  // = never; tiled bakes set it. can_map_memory(): the device can (CPU devices only, where host
+  // memory is all the memory there is).
+  bool can_map_memory() const { return host_pointer_properties_ != nullptr; }
+  VkDeviceSize mapped_memory_min_bytes() const { return mapped_min_bytes_; }
+  void set_mapped_memory_min_bytes(VkDeviceSize bytes) { mapped_min_bytes_ = bytes; }
+  // Whether memory of `bytes` for an image of `format` and `usage` (optimal tiling; format
+  // VK_FORMAT_UNDEFINED: a buffer of `usage`) is to be mapped: over the minimum and importable
+  // as the driver reports (asked once per kind).
+  bool MapsMemory(VkDeviceSize bytes, VkFormat format, VkFlags usage) const;
+  // The memory types a host allocation at `pointer` can be imported as (can_map_memory()).
+  uint32_t HostMemoryTypes(void* pointer) const;
+
   // Records commands with `record` into a fresh primary command buffer, submits it and waits for
   // it to finish (a one-shot submission with a fence). `what` names the work in errors.
   absl::Status Submit(absl::string_view what,
@@ -90,6 +108,9 @@ class Context {
   VkPhysicalDeviceProperties properties_{};
   VkPhysicalDeviceMemoryProperties memory_{};
   mutable std::map<std::string, std::shared_ptr<void>> cache_;  // Cached(); cleared by Reset()
+  PFN_vkGetMemoryHostPointerPropertiesEXT host_pointer_properties_ = nullptr;
+  VkDeviceSize mapped_min_bytes_ = 0;
+  mutable std::map<std::pair<VkFormat, VkFlags>, bool> importable_;  // MapsMemory()
 };
 
 }  // namespace cloudgi::gpu

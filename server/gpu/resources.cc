@@ -1,5 +1,9 @@
 #include "server/gpu/resources.h"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstring>
 #include <utility>
 
@@ -10,14 +14,74 @@
 
 namespace cloudgi::gpu {
 
+absl::StatusOr<DeviceMemory> DeviceMemory::Allocate(const Context& ctx,
+                                                    const VkMemoryRequirements& req,
+                                                    VkMemoryPropertyFlags required,
+                                                    VkMemoryPropertyFlags preferred, bool mapped,
+                                                    absl::string_view what) {
+  DeviceMemory m;
+  m.device_ = ctx.device();
+  VkMemoryAllocateInfo alloc{};
+  alloc.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
+  alloc.allocationSize = req.size;
+  uint32_t types = req.memoryTypeBits;
+  VkImportMemoryHostPointerInfoEXT import{};
+  if (mapped) {
+    // Whole pages: mmap's alignment is a multiple of the import's (Context checks).
+    const size_t page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
+    const size_t bytes = (static_cast<size_t>(req.size) + page - 1) / page * page;
+    void* pages = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (pages == MAP_FAILED) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("mmap of ", bytes, " bytes for a ", what, ": ", std::strerror(errno)));
+    }
+    m.pages_ = pages;
+    m.page_bytes_ = bytes;
+    types &= ctx.HostMemoryTypes(pages);
+    import.sType = VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT;
+    import.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+    import.pHostPointer = pages;
+    alloc.pNext = &import;
+    alloc.allocationSize = bytes;
+  }
+  ASSIGN_OR_RETURN(alloc.memoryTypeIndex, ctx.FindMemoryType(types, required, preferred));
+  RETURN_IF_VK_ERROR(vkAllocateMemory(m.device_, &alloc, nullptr, &m.memory_),
+                     absl::StrCat("vkAllocateMemory (", what, mapped ? ", imported" : "", ")"));
+  return m;
+}
+
+DeviceMemory& DeviceMemory::operator=(DeviceMemory&& other) noexcept {
+  if (this == &other) return *this;
+  Reset();
+  device_ = std::exchange(other.device_, VK_NULL_HANDLE);
+  memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  pages_ = std::exchange(other.pages_, nullptr);
+  page_bytes_ = std::exchange(other.page_bytes_, 0);
+  return *this;
+}
+
+void DeviceMemory::Reset() {
+  if (memory_ != VK_NULL_HANDLE) vkFreeMemory(device_, memory_, nullptr);
+  if (pages_ != nullptr) munmap(pages_, page_bytes_);  // after the memory that imported them
+  device_ = VK_NULL_HANDLE;
+  memory_ = VK_NULL_HANDLE;
+  pages_ = nullptr;
+  page_bytes_ = 0;
+}
+
 absl::StatusOr<Buffer> Buffer::Create(const Context& ctx, VkDeviceSize size,
                                       VkBufferUsageFlags usage) {
   if (size == 0) return absl::InvalidArgumentError("a Vulkan buffer needs a size > 0");
   Buffer b;
   b.device_ = ctx.device();
   b.size_ = size;
+  const bool mapped = ctx.MapsMemory(size, VK_FORMAT_UNDEFINED, usage);
+  VkExternalMemoryBufferCreateInfo external{};
+  external.sType = VK_STRUCTURE_TYPE_EXTERNAL_MEMORY_BUFFER_CREATE_INFO;
+  external.handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
   VkBufferCreateInfo info{};
   info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+  info.pNext = mapped ? &external : nullptr;
   info.size = size;
   info.usage = usage;
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
@@ -26,18 +90,13 @@ absl::StatusOr<Buffer> Buffer::Create(const Context& ctx, VkDeviceSize size,
                      absl::StrCat("vkCreateBuffer (", what, ")"));
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(b.device_, b.buffer_, &req);
-  ASSIGN_OR_RETURN(
-      const uint32_t type,
-      ctx.FindMemoryType(req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
-                                                 VK_MEMORY_PROPERTY_HOST_COHERENT_BIT));
-  VkMemoryAllocateInfo alloc{};
-  alloc.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = type;
-  RETURN_IF_VK_ERROR(vkAllocateMemory(b.device_, &alloc, nullptr, &b.memory_),
-                     absl::StrCat("vkAllocateMemory (", what, ")"));
-  RETURN_IF_VK_ERROR(vkBindBufferMemory(b.device_, b.buffer_, b.memory_, 0), "vkBindBufferMemory");
-  RETURN_IF_VK_ERROR(vkMapMemory(b.device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_),
+  ASSIGN_OR_RETURN(b.memory_, DeviceMemory::Allocate(ctx, req,
+                                                     VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT |
+                                                         VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+                                                     0, mapped, what));
+  RETURN_IF_VK_ERROR(vkBindBufferMemory(b.device_, b.buffer_, b.memory_.handle(), 0),
+                     "vkBindBufferMemory");
+  RETURN_IF_VK_ERROR(vkMapMemory(b.device_, b.memory_.handle(), 0, VK_WHOLE_SIZE, 0, &b.mapped_),
                      absl::StrCat("vkMapMemory (", what, ")"));
   return b;
 }
@@ -47,7 +106,7 @@ Buffer& Buffer::operator=(Buffer&& other) noexcept {
   Reset();
   device_ = std::exchange(other.device_, VK_NULL_HANDLE);
   buffer_ = std::exchange(other.buffer_, VK_NULL_HANDLE);
-  memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  memory_ = std::move(other.memory_);
   size_ = std::exchange(other.size_, 0);
   mapped_ = std::exchange(other.mapped_, nullptr);
   return *this;
@@ -56,10 +115,9 @@ Buffer& Buffer::operator=(Buffer&& other) noexcept {
 void Buffer::Reset() {
   if (device_ == VK_NULL_HANDLE) return;
   if (buffer_ != VK_NULL_HANDLE) vkDestroyBuffer(device_, buffer_, nullptr);
-  if (memory_ != VK_NULL_HANDLE) vkFreeMemory(device_, memory_, nullptr);  // unmaps too
+  memory_ = DeviceMemory();  // vkFreeMemory unmaps vkMapMemory's mapping too
   device_ = VK_NULL_HANDLE;
   buffer_ = VK_NULL_HANDLE;
-  memory_ = VK_NULL_HANDLE;
   mapped_ = nullptr;
 }
 
@@ -96,6 +154,9 @@ absl::StatusOr<Image> Image::Create(const Context& ctx, uint32_t width, uint32_t
   img.width_ = width;
   img.height_ = height;
   const std::string what = absl::StrCat(width, "x", height, " image (format ", format, ")");
+  VkExternalMemoryImageCreateInfo external{};
+  external.sType = VK_STRUCTURE_TYPE_EXTERNAL_MEMORY_IMAGE_CREATE_INFO;
+  external.handleTypes = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
   VkImageCreateInfo info{};
   info.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO;
   info.imageType = VK_IMAGE_TYPE_2D;
@@ -112,15 +173,20 @@ absl::StatusOr<Image> Image::Create(const Context& ctx, uint32_t width, uint32_t
                      absl::StrCat("vkCreateImage (", what, ")"));
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(img.device_, img.image_, &req);
-  ASSIGN_OR_RETURN(const uint32_t type,
-                   ctx.FindMemoryType(req.memoryTypeBits, 0, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT));
-  VkMemoryAllocateInfo alloc{};
-  alloc.sType = VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO;
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = type;
-  RETURN_IF_VK_ERROR(vkAllocateMemory(img.device_, &alloc, nullptr, &img.memory_),
-                     absl::StrCat("vkAllocateMemory (", what, ")"));
-  RETURN_IF_VK_ERROR(vkBindImageMemory(img.device_, img.image_, img.memory_, 0),
+  // Its size is known once it exists: one to be mapped is made again, importable.
+  const bool mapped = ctx.MapsMemory(req.size, format, usage);
+  if (mapped) {
+    vkDestroyImage(img.device_, img.image_, nullptr);
+    img.image_ = VK_NULL_HANDLE;
+    info.pNext = &external;
+    RETURN_IF_VK_ERROR(vkCreateImage(img.device_, &info, nullptr, &img.image_),
+                       absl::StrCat("vkCreateImage (", what, ", importable)"));
+    vkGetImageMemoryRequirements(img.device_, img.image_, &req);
+  }
+  ASSIGN_OR_RETURN(
+      img.memory_,
+      DeviceMemory::Allocate(ctx, req, 0, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, mapped, what));
+  RETURN_IF_VK_ERROR(vkBindImageMemory(img.device_, img.image_, img.memory_.handle(), 0),
                      "vkBindImageMemory");
   VkImageViewCreateInfo view{};
   view.sType = VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO;
@@ -139,7 +205,7 @@ Image& Image::operator=(Image&& other) noexcept {
   device_ = std::exchange(other.device_, VK_NULL_HANDLE);
   image_ = std::exchange(other.image_, VK_NULL_HANDLE);
   view_ = std::exchange(other.view_, VK_NULL_HANDLE);
-  memory_ = std::exchange(other.memory_, VK_NULL_HANDLE);
+  memory_ = std::move(other.memory_);
   format_ = other.format_;
   width_ = other.width_;
   height_ = other.height_;
@@ -150,11 +216,10 @@ void Image::Reset() {
   if (device_ == VK_NULL_HANDLE) return;
   if (view_ != VK_NULL_HANDLE) vkDestroyImageView(device_, view_, nullptr);
   if (image_ != VK_NULL_HANDLE) vkDestroyImage(device_, image_, nullptr);
-  if (memory_ != VK_NULL_HANDLE) vkFreeMemory(device_, memory_, nullptr);
+  memory_ = DeviceMemory();
   device_ = VK_NULL_HANDLE;
   view_ = VK_NULL_HANDLE;
   image_ = VK_NULL_HANDLE;
-  memory_ = VK_NULL_HANDLE;
 }
 
 absl::StatusOr<Sampler> Sampler::Create(const Context& ctx, VkFilter filter,

@@ -5,12 +5,44 @@
 
 #include <vulkan/vulkan.h>
 
+#include <cstddef>
 #include <cstdint>
+#include <utility>
 
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "server/gpu/context.h"
 
 namespace cloudgi::gpu {
+
+// A VkDeviceMemory and, where it is imported host memory (Context::MapsMemory), the pages
+// mapped for it, unmapped after the memory is freed. What Buffer and Image hold.
+class DeviceMemory {
+ public:
+  // Memory for `req` of a type with `required` flags (`preferred` tried first). `mapped`: pages
+  // mapped for it alone and imported (the resource was created importable; Context::MapsMemory).
+  // `what` names the resource in errors.
+  static absl::StatusOr<DeviceMemory> Allocate(const Context& ctx, const VkMemoryRequirements& req,
+                                               VkMemoryPropertyFlags required,
+                                               VkMemoryPropertyFlags preferred, bool mapped,
+                                               absl::string_view what);
+  DeviceMemory() = default;
+  DeviceMemory(DeviceMemory&& other) noexcept { *this = std::move(other); }
+  DeviceMemory& operator=(DeviceMemory&& other) noexcept;
+  DeviceMemory(const DeviceMemory&) = delete;
+  DeviceMemory& operator=(const DeviceMemory&) = delete;
+  ~DeviceMemory() { Reset(); }
+
+  VkDeviceMemory handle() const { return memory_; }
+  bool mapped() const { return pages_ != nullptr; }  // pages of its own, not the driver's heap
+
+ private:
+  void Reset();
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  void* pages_ = nullptr;
+  size_t page_bytes_ = 0;
+};
 
 // A host-visible, host-coherent buffer, persistently mapped (fine for lavapipe and for the
 // small per-model data of the foundation; staging to device-local memory can come later).
@@ -30,12 +62,13 @@ class Buffer {
   // Copies bytes in / out of the mapping; ranges past the end are programmer bugs (CHECK).
   void Upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset = 0);
   void Download(void* data, VkDeviceSize bytes, VkDeviceSize offset = 0) const;
+  bool memory_mapped() const { return memory_.mapped(); }  // DeviceMemory::mapped()
 
  private:
   void Reset();
   VkDevice device_ = VK_NULL_HANDLE;
   VkBuffer buffer_ = VK_NULL_HANDLE;
-  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  DeviceMemory memory_;
   VkDeviceSize size_ = 0;
   void* mapped_ = nullptr;
 };
@@ -63,13 +96,14 @@ class Image {
   VkFormat format() const { return format_; }
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
+  bool memory_mapped() const { return memory_.mapped(); }  // DeviceMemory::mapped()
 
  private:
   void Reset();
   VkDevice device_ = VK_NULL_HANDLE;
   VkImage image_ = VK_NULL_HANDLE;
   VkImageView view_ = VK_NULL_HANDLE;
-  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  DeviceMemory memory_;
   VkFormat format_ = VK_FORMAT_UNDEFINED;
   uint32_t width_ = 0;
   uint32_t height_ = 0;

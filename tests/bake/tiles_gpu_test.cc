@@ -115,6 +115,15 @@ TEST(TiledBakeTest, TilesMatchTheSingleTileBakeAndTheGridOrigin) {
 // A tiled bake that reads its meshes through a MeshSource (as a worker does with a large scene),
 // with a cache that holds one mesh at a time, bakes the same lightmaps bit for bit as one whose
 // input holds them; the plan would keep them all here (they are under kMinMeshCacheBytes).
+// Bit for bit, model by model.
+void ExpectSameLightmaps(const std::vector<Lightmap>& got, const std::vector<Lightmap>& reference) {
+  ASSERT_EQ(got.size(), reference.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].model_id, reference[i].model_id);
+    EXPECT_TRUE(got[i].texels == reference[i].texels) << got[i].model_id;
+  }
+}
+
 TEST(TiledBakeTest, MeshesReadFromASourceBakeTheSameLightmaps) {
   BakeInput held = Level();
   held.settings.tile_size = 12.0f;
@@ -133,17 +142,26 @@ TEST(TiledBakeTest, MeshesReadFromASourceBakeTheSameLightmaps) {
       0);
   streamed.mesh_source = &source;
   streamed.settings.mesh_cache_bytes = 1;
-  const std::vector<Lightmap> got = BakeLevel(streamed);
-  ASSERT_EQ(got.size(), reference.size());
-  for (size_t i = 0; i < got.size(); ++i) {
-    EXPECT_EQ(got[i].model_id, reference[i].model_id);
-    EXPECT_TRUE(got[i].texels == reference[i].texels) << got[i].model_id;
-  }
+  ExpectSameLightmaps(BakeLevel(streamed), reference);
   EXPECT_EQ(source.cache_bytes(), 1);
   // Every stage read the meshes again: validation, the plan, the casters, the surfels, ...
   EXPECT_GT(source.loads(), 4 * static_cast<int64_t>(meshes.size()));
   std::printf("%zu meshes, %lld loads with a one-mesh cache\n", meshes.size(),
               static_cast<long long>(source.loads()));
+}
+
+// Device memory in pages of its own (every buffer and image, BakeSettings::
+// mapped_memory_min_bytes 1) or in the driver's heap (never) bakes the same bits.
+TEST(TiledBakeTest, DeviceMemoryMappedOrNotBakesTheSameLightmaps) {
+  BakeInput never = Level();
+  never.settings.tile_size = 12.0f;
+  never.settings.tile_margin = 6.0f;
+  never.settings.mapped_memory_min_bytes = -1;
+  const std::vector<Lightmap> reference = BakeLevel(never);
+  ASSERT_FALSE(reference.empty());
+  BakeInput all = never;
+  all.settings.mapped_memory_min_bytes = 1;
+  ExpectSameLightmaps(BakeLevel(all), reference);
 }
 
 // The far field merged into clusters five times coarser than the bake's default, so that they

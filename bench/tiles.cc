@@ -9,7 +9,7 @@
 //
 //   bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N]
 //               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB]
-//               [--meshes memory|store] [--quick]
+//               [--meshes memory|store] [--sun-maps disk|baker] [--quick]
 // Defaults: 0.5 texels/m, min_size 4, 1 bounce, 2x2 super-sampling, 128 m tiles with a 32 m
 // margin, a 4096 MiB budget: 2.1 M lightmap texels at 1 km^2, ~5 min on 2 lavapipe cores
 // (docs/benchmarks.md says why). --tile-size 0 lets
@@ -20,6 +20,10 @@
 // process writes them into a content store and the scene into a worker job file, and the child
 // loads the job as cloudgi-worker does with a larger scene: the bake reads the meshes from the
 // store as it needs them (server/bake/mesh_source.h).
+// --sun-maps disk (the default): every tiled case keeps its sun maps in the bake's temporary
+// file, so that the worlds compare like for like; baker: the baker's own rule, which keeps a
+// tiled bake's sun maps under 64 MiB in memory (the 245 m city's 16 MiB: its peak RSS is then
+// ~16 MiB higher and the summary's RSS growth that much lower; docs/benchmarks.md).
 // --quick: one 60 m city at 1 texel/m, 16 m tiles, 1 bounce, no super-sampling (flags given
 // explicitly still win): a smoke run of a few seconds.
 //
@@ -79,6 +83,7 @@ struct Flags {
   float margin = 32.0f;
   int64_t memory_budget_mib = 4096;  // 0 = the baker's default
   bool meshes_in_store = false;      // --meshes memory|store
+  bool sun_on_disk = true;           // --sun-maps disk|baker
   bool quick = false;
   bool child = false;               // internal: run exactly one case (sides[0]) and print its JSON
   std::string job_file, store_dir;  // internal: the child's job and store (--meshes store)
@@ -106,7 +111,7 @@ std::string TilingChoice(const Flags& f) {
 constexpr char kUsage[] =
     "usage: bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N] "
     "[--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] "
-    "[--meshes memory|store] [--quick]";
+    "[--meshes memory|store] [--sun-maps disk|baker] [--quick]";
 
 bool ParseSides(const std::string& text, std::vector<float>* out, std::string* error) {
   out->clear();
@@ -179,6 +184,10 @@ bool ParseFlags(int argc, char** argv, Flags* f, std::string* error) {
       ++i;
       if (value != "store" && value != "memory") return bad("memory or store");
       f->meshes_in_store = value == "store";
+    } else if (arg == "--sun-maps") {
+      ++i;
+      if (value != "disk" && value != "baker") return bad("disk or baker");
+      f->sun_on_disk = value == "disk";
     } else if (arg == "--job" || arg == "--store") {  // internal: the child's job (--meshes store)
       ++i;
       (arg == "--job" ? f->job_file : f->store_dir) = value;
@@ -219,6 +228,7 @@ absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
   s.tile_size = f.tile_size;
   s.tile_margin = f.margin;
   s.memory_budget_bytes = f.memory_budget_mib * (int64_t{1} << 20);
+  if (f.sun_on_disk) s.sun_resident_bytes = -1;
   return in;
 }
 
@@ -251,6 +261,7 @@ absl::StatusOr<BakeInput> LoadJob(const Flags& f, std::unique_ptr<Cas>* cas,
   if (!job.ParseFromString(bytes)) return absl::InvalidArgumentError("corrupt job file");
   ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(**cas, job, nullptr, source, 0));
   if (*source == nullptr) return absl::InternalError("the job's meshes were loaded, not streamed");
+  if (f.sun_on_disk) input.settings.sun_resident_bytes = -1;  // bake-internal: not in the job
   return input;
 }
 
@@ -395,7 +406,8 @@ json RunChild(const Flags& f, float side) {
       {"--supersample", std::to_string(f.supersample)},
       {"--tile-size", absl::StrCat(f.tile_size)},
       {"--margin", absl::StrCat(f.margin)},
-      {"--memory-budget", std::to_string(f.memory_budget_mib)}};
+      {"--memory-budget", std::to_string(f.memory_budget_mib)},
+      {"--sun-maps", f.sun_on_disk ? "disk" : "baker"}};
   for (const auto& [flag, value] : flags) args.insert(args.end(), {flag, value});
   if (!f.meshes_in_store) return bench::RunChild(args, base);
   absl::StatusOr<bench::TempDir> dir = WriteJob(f, side);
@@ -479,6 +491,7 @@ int Main(int argc, char** argv) {
                      {"tile_margin", f.margin},
                      {"memory_budget_mib", f.memory_budget_mib},
                      {"meshes", f.meshes_in_store ? "store" : "memory"},
+                     {"sun_maps", f.sun_on_disk ? "disk (every tiled case)" : "the baker's rule"},
                      {"tiling", TilingChoice(f)},
                      {"quick", f.quick}};
   json cases = json::array();

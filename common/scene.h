@@ -135,6 +135,11 @@ struct BakeSettings {
   // device (gpu::Context::MapsMemory; 0 = the bake's choice: 1 MiB tiled, never untiled; < 0 =
   // never). The lightmaps do not depend on it; tests compare both ways.
   int64_t mapped_memory_min_bytes = 0;
+  // Bake-internal: a tiled bake keeps sun maps of at most this many bytes in memory and larger
+  // ones in its temporary file (0 = kSunResidentBytes, server/bake/memory_plan.h; < 0 = none: a
+  // tiled bake keeps every sun map on disk). The lightmaps do not depend on it; bench_tiles sets
+  // -1 so that its worlds of every size compare like for like.
+  int64_t sun_resident_bytes = 0;
 };
 
 }  // namespace cloudgi

@@ -313,7 +313,10 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& fact
       p.sun_cache_bytes = s.sun_shadow_cache_bytes;
       // A tiled bake's memory is set by its tile, not by the world (design §4): sun maps over
       // kSunResidentBytes live in the temporary file even when the budget could hold them.
-      p.sun_on_disk = p.tiled && sun_wanted > kSunResidentBytes;
+      const int64_t resident = s.sun_resident_bytes == 0
+                                   ? kSunResidentBytes
+                                   : std::max<int64_t>(s.sun_resident_bytes, 0);
+      p.sun_on_disk = p.tiled && sun_wanted > resident;
       p.memory.sun_cache = p.sun_on_disk ? sun_render : sun_wanted;
       return p;
     }

@@ -159,6 +159,31 @@ TEST(MemoryPlanTest, ATiledBakeKeepsALargeSunMapOnDisk) {
   EXPECT_LT(tiled->memory.sun_cache, kSunResidentBytes) << tiled->memory.Describe();
 }
 
+// BakeSettings::sun_resident_bytes moves the line: < 0 puts a small sun map on disk too (as
+// bench_tiles compares its worlds), a larger value keeps a large one in memory.
+TEST(MemoryPlanTest, TheResidentSunMapLimitIsASetting) {
+  BakeInput in = City();
+  in.settings.tile_size = 64.0f;
+  absl::StatusOr<BakePlan> plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  ASSERT_TRUE(plan->sun_on_disk);  // the default city's maps are over kSunResidentBytes
+  in.settings.sun_resident_bytes = int64_t{1} << 40;
+  plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_FALSE(plan->sun_on_disk);
+  in.settings.texel_density = 0.25f;  // a small sun map: kept in memory by default
+  in.settings.sun_resident_bytes = 0;
+  plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  ASSERT_TRUE(plan->tiled);
+  ASSERT_LT(plan->memory.sun_cache, kSunResidentBytes) << plan->memory.Describe();
+  EXPECT_FALSE(plan->sun_on_disk);
+  in.settings.sun_resident_bytes = -1;
+  plan = Plan(in);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_TRUE(plan->sun_on_disk);
+}
+
 // The two homes of a sun map hold the same texels: rectangles that cross 512^2 blocks, written
 // over each other, read back as a plain array would hold them, and unwritten texels read
 // "nothing".

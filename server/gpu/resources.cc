@@ -37,12 +37,20 @@ absl::StatusOr<DeviceMemory> DeviceMemory::Allocate(const Context& ctx,
     }
     m.pages_ = pages;
     m.page_bytes_ = bytes;
-    types &= ctx.HostMemoryTypes(pages);
-    import.sType = VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT;
-    import.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
-    import.pHostPointer = pages;
-    alloc.pNext = &import;
-    alloc.allocationSize = bytes;
+    const uint32_t importable = types & ctx.HostMemoryTypes(pages);
+    if (importable != 0) {
+      types = importable;
+      import.sType = VK_STRUCTURE_TYPE_IMPORT_MEMORY_HOST_POINTER_INFO_EXT;
+      import.handleType = VK_EXTERNAL_MEMORY_HANDLE_TYPE_HOST_ALLOCATION_BIT_EXT;
+      import.pHostPointer = pages;
+      alloc.pNext = &import;
+      alloc.allocationSize = bytes;
+    } else {  // no type of the resource's takes these pages: the driver's own memory, as before
+      munmap(pages, bytes);
+      m.pages_ = nullptr;
+      m.page_bytes_ = 0;
+      mapped = false;
+    }
   }
   ASSIGN_OR_RETURN(alloc.memoryTypeIndex, ctx.FindMemoryType(types, required, preferred));
   RETURN_IF_VK_ERROR(vkAllocateMemory(m.device_, &alloc, nullptr, &m.memory_),

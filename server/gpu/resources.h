@@ -20,8 +20,9 @@ namespace cloudgi::gpu {
 class DeviceMemory {
  public:
   // Memory for `req` of a type with `required` flags (`preferred` tried first). `mapped`: pages
-  // mapped for it alone and imported (the resource was created importable; Context::MapsMemory).
-  // `what` names the resource in errors.
+  // mapped for it alone and imported (the resource was created importable; Context::MapsMemory),
+  // or the driver's memory where none of the resource's memory types takes them. `what` names
+  // the resource in errors.
   static absl::StatusOr<DeviceMemory> Allocate(const Context& ctx, const VkMemoryRequirements& req,
                                                VkMemoryPropertyFlags required,
                                                VkMemoryPropertyFlags preferred, bool mapped,

@@ -228,7 +228,6 @@ absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
   s.tile_size = f.tile_size;
   s.tile_margin = f.margin;
   s.memory_budget_bytes = f.memory_budget_mib * (int64_t{1} << 20);
-  if (f.sun_on_disk) s.sun_resident_bytes = -1;
   return in;
 }
 
@@ -261,7 +260,6 @@ absl::StatusOr<BakeInput> LoadJob(const Flags& f, std::unique_ptr<Cas>* cas,
   if (!job.ParseFromString(bytes)) return absl::InvalidArgumentError("corrupt job file");
   ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(**cas, job, nullptr, source, 0));
   if (*source == nullptr) return absl::InternalError("the job's meshes were loaded, not streamed");
-  if (f.sun_on_disk) input.settings.sun_resident_bytes = -1;  // bake-internal: not in the job
   return input;
 }
 
@@ -332,6 +330,8 @@ int RunCase(const Flags& f) {
     std::printf("%s\n", j.dump().c_str());
     return 1;
   }
+  // Bake-internal, so not in a job file: set here for both kinds of input.
+  if (f.sun_on_disk) input->settings.sun_resident_bytes = -1;
   const Clock::time_point t1 = Clock::now();
   std::vector<Event> events;
   std::string device;

@@ -81,13 +81,14 @@ absl::StatusOr<std::vector<glm::vec3>> SpreadFromCoarse(const gpu::Context& ctx,
 // `inside` receives per surfel whether most of its hemisphere sees the backs of surfels: it
 // lies inside closed geometry (the floor under a box), and its light is seen by nobody.
 // `fixed` (may be null): surfels that emit but are not gathered at (a tile's view of the world
-// beyond its margin), with `fixed_radiosity[k − 1]` their radiosity in bounce k. `seen` (may be
-// null) receives, per bounce, the radiosity that bounce's gather saw of each surfel of `set`.
+// beyond its margin), with `fixed_radiosity[k − 1]` their radiosity in bounce k; both are
+// emptied once the last gather's sources hold them. `seen` (may be null) receives, per bounce,
+// the radiosity that bounce's gather saw of each surfel of `set`.
 using PerBounce = std::vector<std::vector<glm::vec3>>;
 absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     const gpu::Context& ctx, SurfelSet& set, const BakeInput& input, const BakeProgressFn& progress,
-    std::vector<bool>* inside, const std::vector<Surfel>* fixed = nullptr,
-    const PerBounce* fixed_radiosity = nullptr, PerBounce* seen = nullptr) {
+    std::vector<bool>* inside, std::vector<Surfel>* fixed = nullptr,
+    PerBounce* fixed_radiosity = nullptr, PerBounce* seen = nullptr) {
   std::vector<Surfel>& surfels = set.surfels;
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
   if (surfels.empty()) return e_in;
@@ -114,6 +115,7 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   const int gathers = std::max(1, bounces);
   inside->assign(surfels.size(), false);
   std::vector<Surfel> sources;  // the surfels seen: all but those found inside closed geometry
+  sources.reserve(surfels.size() + (fixed ? fixed->size() : 0));  // not twice that by doubling
   for (int k = 1; k <= gathers; ++k) {
     sources.clear();
     for (size_t i = 0; i < surfels.size(); ++i) {
@@ -127,6 +129,13 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
       }
     }
     const bool last = k == gathers;
+    if (last && fixed) {
+      // The sources hold the far field now. Its own copy, kept through the last gather (the
+      // tile's peak), would cost ~0.9 MiB in an interior tile of the 1 km² city (~12,000 far
+      // surfels).
+      std::vector<Surfel>().swap(*fixed);
+      PerBounce().swap(*fixed_radiosity);
+    }
     if (seen) {
       seen->emplace_back(surfels.size());
       for (size_t i = 0; i < surfels.size(); ++i) seen->back()[i] = surfels[i].radiosity;
@@ -455,8 +464,14 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
   PerBounce seen;
   RETURN_IF_ERROR(
       SolveBounces(ctx, set, input, progress, &inside, nullptr, nullptr, &seen).status());
+  // Sized exactly: the cloud is held through every tile, and vectors grown by push_back kept
+  // up to twice its bytes (the 1 km² city: 2.5 MiB of heap for a 1.6 MiB cloud).
+  const size_t kept = static_cast<size_t>(std::count(inside.begin(), inside.end(), false));
   CoarseCloud cloud;
+  cloud.surfels.reserve(kept);
+  cloud.models.reserve(kept);
   cloud.radiosity.resize(seen.size());
+  for (std::vector<glm::vec3>& b : cloud.radiosity) b.reserve(kept);
   for (size_t i = 0; i < set.surfels.size(); ++i) {
     if (inside[i]) continue;  // seen by nobody
     cloud.surfels.push_back(set.surfels[i]);

@@ -7,6 +7,7 @@ add_library(cloudgi_bake STATIC
   chunks.cc
   lightmap_spill.cc
   shadow_cache.cc
+  surfel_cache.cc
   temp_file.cc
   shadow_maps.cc
   surfels.cc

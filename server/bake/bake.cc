@@ -242,15 +242,20 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   const auto bake_tiles = [&](const std::vector<Tile>& round,
                               const CoarseCloud* far) -> absl::Status {
     const std::string far_digest = FarFieldDigest(input, far ? far->RawBytes() : "");
-    // The last tile that needs each model's fine surfels: they leave the cache after it.
-    std::vector<std::vector<size_t>> release(round.size());
+    // After each tile, the models whose fine surfels no later tile needs leave the cache, and
+    // those the next tile does not need wait in its file (SurfelCache).
+    std::vector<std::vector<size_t>> release(round.size()), to_file(round.size());
     {
-      std::vector<size_t> last(count, round.size());
-      for (size_t t = 0; t < round.size(); ++t) {
-        for (const size_t m : round[t].nearby) last[m] = t;
-      }
-      for (size_t m = 0; m < count; ++m) {
-        if (last[m] < round.size()) release[last[m]].push_back(m);
+      std::vector<size_t> next(count, round.size());  // the next tile to need each model
+      for (size_t t = round.size(); t-- > 0;) {
+        for (const size_t m : round[t].nearby) {
+          if (next[m] == round.size()) {
+            release[t].push_back(m);
+          } else if (next[m] > t + 1) {
+            to_file[t].push_back(m);
+          }
+          next[m] = t;
+        }
       }
     }
     SurfelCache cache;
@@ -270,7 +275,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       }
       std::optional<IndirectLight> light;
       if (indirect) {
-        TileScope scope{tile.nearby, far, &cache, release[t], tile.owned};
+        TileScope scope{tile.nearby, far, &cache, release[t], to_file[t], tile.owned};
         // Incremental: surfels far enough from the edits keep their earlier light.
         TileScope::Keep keep{{}, {}, nullptr, bounce, {}, input.settings.reuse_threshold};
         ChangeBound edits;

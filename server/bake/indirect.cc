@@ -363,9 +363,7 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   ASSIGN_OR_RETURN(SurfelSet set, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
                                                 tile ? tile->nearby : std::vector<size_t>(), 1.0f,
                                                 tile ? tile->cache : nullptr));
-  if (tile && tile->cache) {  // models no later tile needs
-    for (const size_t m : tile->release) tile->cache->models.erase(m);
-  }
+  if (tile && tile->cache) RETURN_IF_ERROR(tile->cache->Settle(tile->release, tile->spill));
   // Incremental: the surfels far enough from the edits keep their recorded light.
   std::vector<int64_t> slot;  // before the split: index into `set` (>= 0) or −1 − kept index
   KeptSurfels kept;

@@ -24,6 +24,7 @@
 #include "server/bake/gbuffer_pass.h"
 #include "server/bake/octree/surfel.h"
 #include "server/bake/shadow_cache.h"
+#include "server/bake/surfel_cache.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 
@@ -92,29 +93,16 @@ struct CoarseCloud {
   }
 };
 
-// One model's surfels before any bounce.
-struct ModelSurfels {
-  std::vector<Surfel> surfels;
-  std::vector<glm::vec3> direct;  // E_direct per surfel, lux
-  std::vector<bool> coarse;       // on the even rows and columns of its raster (SolveBounces)
-};
-
-// The fine surfels of a tiled bake's models, made once (raster, direct light, read-back: most of
-// a tile's time) and kept from the first tile whose margin a model meets to the last: a model
-// is near several tiles, and its surfels do not depend on the tile.
-struct SurfelCache {
-  using Models = std::map<size_t, ModelSurfels>;  // by scene-order model index
-  Models models;
-};
-
 // One tile's part of a tiled bake: fine surfels for `nearby` (scene-order model indices), the
-// rest of the world from `coarse`. With `cache`, surfels come from it (made on first use), and
-// `release` (models this tile is the last to need) leave it afterwards.
+// rest of the world from `coarse`. With `cache`, surfels come from it (made on first use);
+// afterwards `release` (models this tile is the last to need) leave it and `spill` (models a
+// later tile needs, but not the next) wait in its file (SurfelCache::Settle).
 struct TileScope {
   std::vector<size_t> nearby;
   const CoarseCloud* coarse = nullptr;
   SurfelCache* cache = nullptr;
   std::vector<size_t> release;
+  std::vector<size_t> spill;
   // The models the tile bakes: the last bounce gathers only at their surfels and the
   // neighbours' their texels can blend in (the interpolation's reach); the margin's only light
   // them.

@@ -177,28 +177,12 @@ class Planner {
       e.coarse_cloud = coarse_total_ * static_cast<int64_t>(sizeof(Surfel) + 4 + 12 * bounces);
       e.coarse_solve = coarse_total_ * kBytesPerReceiver;
     }
-    // A tiled bake keeps each model's fine surfels from the first tile that needs them to the
-    // last (SurfelCache): at tile t, those of every model with first <= t <= last.
-    std::vector<int64_t> live(tiles.size() + 1, 0);  // differences, then a running sum
-    if (tiled) {
-      std::vector<size_t> first(costs_.size(), tiles.size()), last(costs_.size(), 0);
-      for (size_t t = 0; t < tiles.size(); ++t) {
-        for (const size_t m : tiles[t].nearby) {
-          first[m] = std::min(first[m], t);
-          last[m] = t;
-        }
-      }
-      for (size_t m = 0; m < costs_.size(); ++m) {
-        if (first[m] == tiles.size()) continue;
-        live[first[m]] += costs_[m].fine * kBytesPerCachedSurfel;
-        live[last[m] + 1] -= costs_[m].fine * kBytesPerCachedSurfel;
-      }
-    }
-    int64_t cached = 0;
     for (size_t t = 0; t < tiles.size(); ++t) {
-      cached += live[t];
       int64_t fine = 0;
       for (const size_t m : tiled ? tiles[t].nearby : tiles[t].owned) fine += costs_[m].fine;
+      // A tiled bake's cache (SurfelCache) holds, during tile t, the fine surfels of the tile's
+      // own nearby models: the others wait in its file or have left.
+      const int64_t cached = tiled ? fine * kBytesPerCachedSurfel : 0;
       // The far field is at most the coarse cloud (far_field.h merges most of it).
       e.tile_solve = std::max(e.tile_solve, fine * kBytesPerReceiver + cached +
                                                 (tiled ? coarse_total_ * kBytesPerSource : 0));

@@ -224,17 +224,20 @@ absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPas
   SurfelSet set;
   for (const size_t index : order) {
     const int size = IndirectSizeFor(lightmap_sizes.at(index), input.settings, scale);
-    auto cached = cache ? cache->models.find(index) : SurfelCache::Models::iterator();
-    if (!cache || cached == cache->models.end()) {
+    const ModelSurfels* cached = nullptr;
+    if (cache) {
+      ASSIGN_OR_RETURN(cached, cache->Find(index));
+    }
+    if (!cached) {
       ASSIGN_OR_RETURN(ModelSurfels made,
                        MakeModelSurfels(ctx, passes, input, *models[index], size));
       if (!cache) {
         set.Append(made, index);
         continue;
       }
-      cached = cache->models.emplace(index, std::move(made)).first;
+      cached = &cache->Put(index, std::move(made));
     }
-    set.Append(cached->second, index);
+    set.Append(*cached, index);
   }
   return set;
 }

@@ -17,6 +17,7 @@ cloudgi_test(shadow_plan_test LABELS unit SOURCES shadow_plan_test.cc
              LIBS cloudgi_bake glm::glm)
 cloudgi_test(seam_test LABELS unit SOURCES seam_test.cc LIBS cloudgi_bake absl::strings)
 cloudgi_test(lightmap_spill_test LABELS unit SOURCES lightmap_spill_test.cc LIBS cloudgi_bake)
+cloudgi_test(surfel_cache_test LABELS unit SOURCES surfel_cache_test.cc LIBS cloudgi_bake)
 cloudgi_test(mesh_source_test LABELS unit SOURCES mesh_source_test.cc LIBS cloudgi_bake)
 cloudgi_test(indirect_test LABELS gpu SOURCES indirect_test.cc
              LIBS cloudgi_bake cloudgi_gpu cloudgi_common)

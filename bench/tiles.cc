@@ -267,53 +267,67 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-struct Event {
-  std::string stage;
-  Clock::time_point at;
-};
+// Turns the progress events of one bake (from `start` to `end`) into stage times as they arrive:
+// a list of them (~16,000 at 1 km², 0.3 MiB) would be part of the peak this bench measures.
+class StageClock {
+ public:
+  explicit StageClock(Clock::time_point start) : start_(start), last_at_(start) {}
 
-// Turns the progress events of one bake (from `start` to `end`) into stage times on `j`.
-void AddStageTimes(const std::vector<Event>& events, bool tiled, Clock::time_point start,
-                   Clock::time_point end, json& j) {
-  std::map<std::string, double> stage_s;  // wall seconds between progress reports, per stage
-  stage_s["validate"] = Seconds(start, events.empty() ? end : events[0].at);
-  std::map<std::string, Clock::time_point> first;  // each stage's first event
-  std::vector<double> tile_s;
-  bool in_tiles = false;
-  for (size_t i = 0; i < events.size(); ++i) {
-    const Event& e = events[i];
-    const Clock::time_point next = i + 1 < events.size() ? events[i + 1].at : end;
-    if (e.stage == "tile") in_tiles = true;
-    const bool coarse = tiled && !in_tiles &&
-                        (e.stage == "octree" || e.stage == "gather" || e.stage == "interpolate");
-    stage_s[coarse ? "coarse_" + e.stage : e.stage] += Seconds(e.at, next);
-    first.emplace(e.stage, e.at);
+  void Add(const std::string& stage, Clock::time_point at) {
+    Close(at);
+    if (stage == "tile") {
+      in_tiles_ = true;
+      if (tile_open_) tile_s_.push_back(Seconds(tile_at_, at));
+      tile_open_ = true, tile_at_ = at;
+    }
+    first_.emplace(stage, at);
+    last_stage_ = stage, last_at_ = at;
+    // Until the first "tile" event these stages are the coarse cloud's, if the bake is tiled.
+    last_before_tiles_ =
+        !in_tiles_ && (stage == "octree" || stage == "gather" || stage == "interpolate");
   }
-  // Per tile: from its "tile" event to the next one (the last to the end).
-  std::vector<Clock::time_point> tile_starts;
-  for (const Event& e : events) {
-    if (e.stage == "tile") tile_starts.push_back(e.at);
+
+  void Finish(bool tiled, Clock::time_point end, json& j) {
+    Close(end);
+    if (tile_open_) tile_s_.push_back(Seconds(tile_at_, end));
+    std::map<std::string, double> stage_s = stage_s_;  // wall seconds to the next event, per stage
+    for (const auto& [stage, s] : before_tiles_s_) stage_s[tiled ? "coarse_" + stage : stage] += s;
+    auto span = [&](const std::string& from, const std::string& to) -> json {
+      const auto a = first_.find(from), b = first_.find(to);
+      if (a == first_.end() || b == first_.end()) return nullptr;
+      return Seconds(a->second, b->second);
+    };
+    j["stage_s"] = stage_s;
+    j["before_setup_s"] =
+        first_.count("setup") ? json(Seconds(start_, first_["setup"])) : json(nullptr);
+    j["shadow_maps_s"] = span("plan", "shadows");
+    j["coarse_cloud_s"] = span("shadows", "tile");
+    j["tiles_s"] = first_.count("tile") ? json(Seconds(first_["tile"], end)) : json(nullptr);
+    double sum = 0, max = 0;
+    for (double s : tile_s_) sum += s, max = std::max(max, s);
+    j["tile_s_max"] = tile_s_.empty() ? json(nullptr) : json(max);
+    j["tile_s_mean"] =
+        tile_s_.empty() ? json(nullptr) : json(sum / static_cast<double>(tile_s_.size()));
   }
-  for (size_t t = 0; t < tile_starts.size(); ++t) {
-    tile_s.push_back(
-        Seconds(tile_starts[t], t + 1 < tile_starts.size() ? tile_starts[t + 1] : end));
+
+ private:
+  // The last event's stage runs until `at`; before the first event, "validate" does.
+  void Close(Clock::time_point at) {
+    const double s = Seconds(last_at_, at);
+    if (last_stage_.empty()) {
+      stage_s_["validate"] += s;
+    } else {
+      (last_before_tiles_ ? before_tiles_s_ : stage_s_)[last_stage_] += s;
+    }
   }
-  auto span = [&](const std::string& from, const std::string& to) -> json {
-    const auto a = first.find(from), b = first.find(to);
-    if (a == first.end() || b == first.end()) return nullptr;
-    return Seconds(a->second, b->second);
-  };
-  j["stage_s"] = stage_s;
-  j["before_setup_s"] = first.count("setup") ? json(Seconds(start, first["setup"])) : json(nullptr);
-  j["shadow_maps_s"] = span("plan", "shadows");
-  j["coarse_cloud_s"] = span("shadows", "tile");
-  j["tiles_s"] = first.count("tile") ? json(Seconds(first["tile"], end)) : json(nullptr);
-  double sum = 0, max = 0;
-  for (double s : tile_s) sum += s, max = std::max(max, s);
-  j["tile_s_max"] = tile_s.empty() ? json(nullptr) : json(max);
-  j["tile_s_mean"] =
-      tile_s.empty() ? json(nullptr) : json(sum / static_cast<double>(tile_s.size()));
-}
+
+  Clock::time_point start_, last_at_, tile_at_;
+  std::string last_stage_;
+  bool in_tiles_ = false, last_before_tiles_ = false, tile_open_ = false;
+  std::map<std::string, double> stage_s_, before_tiles_s_;
+  std::map<std::string, Clock::time_point> first_;  // each stage's first event
+  std::vector<double> tile_s_;                      // per tile: its event to the next one's
+};
 
 // One case, in this process. Prints one JSON object; returns the exit code.
 int RunCase(const Flags& f) {
@@ -333,10 +347,10 @@ int RunCase(const Flags& f) {
   // Bake-internal, so not in a job file: set here for both kinds of input.
   if (f.sun_on_disk) input->settings.sun_resident_bytes = -1;
   const Clock::time_point t1 = Clock::now();
-  std::vector<Event> events;
+  StageClock stages(t1);
   std::string device;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
-    events.push_back({p.stage, Clock::now()});
+    stages.Add(p.stage, Clock::now());
     const std::string prefix = "Vulkan device: ";
     if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
       device = p.message.substr(prefix.size());
@@ -387,7 +401,7 @@ int RunCase(const Flags& f) {
   } else {
     j["mesh_blob_mib"] = j["mesh_cache_mib"] = j["mesh_loads"] = nullptr;
   }
-  AddStageTimes(events, plan.tiled, t1, t2, j);
+  stages.Finish(plan.tiled, t2, j);
   j["warnings"] = out->warnings.size();
   if (!out->warnings.empty())
     j["first_warning"] = out->warnings[0].entity_id + ": " + out->warnings[0].message;

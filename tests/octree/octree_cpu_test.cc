@@ -79,10 +79,11 @@ TEST(OctreeCpuTest, WellFormedAndRootSumsAllSurfels) {
     total += x.area;
   }
   const OctreeNode& root = t->nodes[0];
+  const NodeSh root_sh = t->ShOf(0, s);
   // Float sums of 20k terms: relative error ~1e-5 of the magnitudes summed (area·2π, power·B·π).
-  for (int k = 0; k < kShCoeffs; ++k) EXPECT_NEAR(root.sh_area[k], area[k], 1e-4 * total * 6.3);
+  for (int k = 0; k < kShCoeffs; ++k) EXPECT_NEAR(root_sh.area[k], area[k], 1e-4 * total * 6.3);
   for (int k = 0; k < 3 * kShCoeffs; ++k) {
-    EXPECT_NEAR(root.sh_power[k], power[k], 1e-4 * total * 31.5);
+    EXPECT_NEAR(root_sh.power[k], power[k], 1e-4 * total * 31.5);
   }
   for (int a = 0; a < 3; ++a) EXPECT_NEAR(root.mean_position[a], wpos[a] / total, 1e-4);
   EXPECT_GT(t->nodes.size(), s.size() / 2);  // most random surfels get their own leaf
@@ -108,6 +109,10 @@ TEST(OctreeCpuTest, SurfelsSortedLikeTheTreeBuildTheSameTree) {
   ASSERT_EQ(again->nodes.size(), t->nodes.size());
   for (size_t j = 0; j < t->nodes.size(); ++j) {
     ASSERT_EQ(std::memcmp(&again->nodes[j], &t->nodes[j], sizeof(OctreeNode)), 0) << "node " << j;
+  }
+  ASSERT_EQ(again->sh.size(), t->sh.size());
+  for (size_t j = 0; j < t->sh.size(); ++j) {
+    ASSERT_EQ(std::memcmp(&again->sh[j], &t->sh[j], sizeof(NodeSh)), 0) << "SH " << j;
   }
 }
 

@@ -30,7 +30,7 @@ void ExpectClose(float gpu, float cpu, float scale, const char* what, size_t nod
   ASSERT_NEAR(gpu, cpu, tol) << what << " of node " << node;
 }
 
-void ExpectMatchesReference(const Octree& g, const Octree& c) {
+void ExpectMatchesReference(const Octree& g, const Octree& c, const std::vector<Surfel>& s) {
   ASSERT_EQ(g.surfel_order, c.surfel_order);
   ASSERT_EQ(g.surfel_keys, c.surfel_keys);
   ASSERT_EQ(g.nodes.size(), c.nodes.size());
@@ -48,10 +48,12 @@ void ExpectMatchesReference(const Octree& g, const Octree& c) {
       ExpectClose(a.mean_position[k], b.mean_position[k], 10.0f, "mean position", j);
       ExpectClose(a.mean_normal[k], b.mean_normal[k], 1.0f, "mean normal", j);
     }
-    for (int k = 0; k < kShCoeffs; ++k)
-      ExpectClose(a.sh_area[k], b.sh_area[k], b.area, "sh_area", j);
+    // Leaves of one surfel keep no SH (both make it from the surfel), the rest the same entry.
+    ASSERT_EQ(a.sh, b.sh) << "node " << j;
+    const NodeSh x = g.ShOf(j, s), y = c.ShOf(j, s);
+    for (int k = 0; k < kShCoeffs; ++k) ExpectClose(x.area[k], y.area[k], b.area, "sh_area", j);
     for (int k = 0; k < 3 * kShCoeffs; ++k) {
-      ExpectClose(a.sh_power[k], b.sh_power[k], 10.0f * b.area, "sh_power", j);
+      ExpectClose(x.power[k], y.power[k], 10.0f * b.area, "sh_power", j);
     }
   }
 }
@@ -63,7 +65,7 @@ TEST(OctreeGpuTest, MatchesCpuReferenceOn100kSurfels) {
   absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
   ASSERT_TRUE(c.ok()) << c.status();
   ExpectWellFormed(*g, s);
-  ExpectMatchesReference(*g, *c);
+  ExpectMatchesReference(*g, *c, s);
 }
 
 TEST(OctreeGpuTest, SortedOrderEqualsStableSortByKey) {
@@ -86,7 +88,7 @@ TEST(OctreeGpuTest, SortedOrderEqualsStableSortByKey) {
   absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
   ASSERT_TRUE(c.ok()) << c.status();
   ExpectWellFormed(*g, s);
-  ExpectMatchesReference(*g, *c);
+  ExpectMatchesReference(*g, *c, s);
 }
 
 TEST(OctreeGpuTest, TwoBuildsAreBitIdentical) {
@@ -102,8 +104,11 @@ TEST(OctreeGpuTest, TwoBuildsAreBitIdentical) {
     ASSERT_EQ(std::memcmp(&x.area, &y.area, sizeof(float)), 0) << j;
     ASSERT_EQ(std::memcmp(&x.mean_position, &y.mean_position, sizeof(glm::vec3)), 0) << j;
     ASSERT_EQ(std::memcmp(&x.mean_normal, &y.mean_normal, sizeof(glm::vec3)), 0) << j;
-    ASSERT_EQ(std::memcmp(x.sh_area.data(), y.sh_area.data(), sizeof(x.sh_area)), 0) << j;
-    ASSERT_EQ(std::memcmp(x.sh_power.data(), y.sh_power.data(), sizeof(x.sh_power)), 0) << j;
+    ASSERT_EQ(x.sh, y.sh) << j;
+  }
+  ASSERT_EQ(a->sh.size(), b->sh.size());
+  for (size_t j = 0; j < a->sh.size(); ++j) {
+    ASSERT_EQ(std::memcmp(&a->sh[j], &b->sh[j], sizeof(NodeSh)), 0) << "SH " << j;
   }
 }
 
@@ -118,7 +123,7 @@ TEST(OctreeGpuTest, SmallAndEmptyInputs) {
     absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
     ASSERT_TRUE(c.ok());
     ExpectWellFormed(*g, s);
-    ExpectMatchesReference(*g, *c);
+    ExpectMatchesReference(*g, *c, s);
   }
   std::vector<Surfel> bad = RandomSurfels(3, kBox, 1);
   bad[1].area = NAN;

@@ -49,10 +49,18 @@ inline void ExpectWellFormed(const Octree& tree, const std::vector<Surfel>& surf
   EXPECT_NEAR(tree.nodes[0].area, total, 1e-4 * total) << "root";
   std::vector<int> seen(surfels.size(), 0);
   std::vector<int> parents(tree.nodes.size(), 0);
+  std::vector<int> sh_used(tree.sh.size(), 0);
   for (uint32_t j = 0; j < tree.nodes.size(); ++j) {
     const OctreeNode& node = tree.nodes[j];
     ASSERT_LE(node.level, uint32_t(kOctreeDepth)) << "node " << j;
     ASSERT_GT(node.count, 0u) << "node " << j;
+    // A leaf of one surfel keeps no SH; every other node its own entry.
+    if (node.is_leaf() && node.count == 1) {
+      ASSERT_EQ(node.sh, kSurfelSh) << "leaf " << j;
+    } else {
+      ASSERT_LT(node.sh, tree.sh.size()) << "node " << j;
+      ++sh_used[node.sh];
+    }
     if (node.is_leaf()) {
       for (uint32_t i = node.first; i < node.first + node.count; ++i) {
         ASSERT_LT(i, surfels.size()) << "leaf " << j;
@@ -84,6 +92,7 @@ inline void ExpectWellFormed(const Octree& tree, const std::vector<Surfel>& surf
   }
   for (size_t c = 1; c < parents.size(); ++c) ASSERT_EQ(parents[c], 1) << "node " << c;
   for (size_t i = 0; i < seen.size(); ++i) ASSERT_EQ(seen[i], 1) << "surfel " << i;
+  for (size_t k = 0; k < sh_used.size(); ++k) ASSERT_EQ(sh_used[k], 1) << "SH " << k;
 }
 
 }  // namespace cloudgi

@@ -31,6 +31,7 @@ struct Setup {
   // The tree the gather walks (Octree::nodes, chains already folded): MakeSetup's `tree`, which
   // must outlive the setup.
   const std::vector<OctreeNode>* nodes = nullptr;
+  const std::vector<NodeSh>* sh = nullptr;  // Octree::sh of the same tree
 };
 
 // A receiver as the gather uses it: offset origin and tangent frame.
@@ -66,10 +67,13 @@ Frame MakeFrame(const Receiver& r, uint32_t index, const Setup& setup);
 glm::vec3 ConcentricHemisphere(float u, float v);
 
 enum class NodeAction { kCull, kDescend, kAggregate };
-NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s);
+// `sorted` = SortedSurfels (a leaf of one surfel has its SH made from it).
+NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s,
+                        const std::vector<Surfel>& sorted);
 
 // The node as one SH disk facing the receiver; false when its projected area is not positive.
-bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, Element* e);
+bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s,
+                      const std::vector<Surfel>& sorted, Element* e);
 // A surfel as a disk; false when its centre is not above the receiver's tangent plane.
 bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element* e);
 

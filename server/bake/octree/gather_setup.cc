@@ -109,6 +109,14 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
                                                      " octree nodes exceed ", kMaxGatherNodes,
                                                      " per gather; tile the scene further"));
   }
+  for (size_t j = 0; j < tree.nodes.size(); ++j) {
+    const OctreeNode& node = tree.nodes[j];
+    const bool single = node.is_leaf() && node.count == 1;
+    if (node.sh == kSurfelSh ? !single : node.sh >= tree.sh.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("gather: octree node ", j, " has SH ", node.sh, " of ", tree.sh.size()));
+    }
+  }
   for (size_t i = 0; i < receivers.size(); ++i) {
     const Receiver& r = receivers[i];
     if (!Finite(r.position) || !Finite(r.normal) ||
@@ -130,6 +138,7 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   s.pad = options.disk_factor * std::sqrt(max_area / kPi);
   s.offset = options.offset_factor * s.pad;
   s.nodes = &tree.nodes;
+  s.sh = &tree.sh;
   std::mt19937 rng(kJitterSeed);
   const auto unit = [&rng] { return float(rng() >> 8) * (1.0f / 16777216.0f); };
   s.dirs.reserve(size_t(s.patterns) * s.cells);
@@ -167,7 +176,15 @@ Frame MakeFrame(const Receiver& r, uint32_t index, const Setup& setup) {
   return f;
 }
 
-NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s) {
+const NodeSh& ShOf(const OctreeNode& node, const Setup& s, const std::vector<Surfel>& sorted,
+                   NodeSh* made) {
+  if (node.sh != kSurfelSh) return (*s.sh)[node.sh];
+  *made = SurfelNodeSh(sorted[node.first]);
+  return *made;
+}
+
+NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s,
+                        const std::vector<Surfel>& sorted) {
   const glm::vec3 c = 0.5f * (node.lo + node.hi) - f.origin;
   const glm::vec3 h = 0.5f * (node.hi - node.lo);
   // Every disk on or behind the tangent plane: nothing of the node is seen. A disk rises
@@ -203,25 +220,30 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s) 
   // surfels out to hundreds of metres, so it grew with the world's area (docs/tiles.md).
   const glm::vec3 d = glm::normalize(f.origin - node.mean_position);  // as AggregateElement's
   const std::array<float, kShCoeffs> y = ShEval2(d);
+  NodeSh made;
+  const NodeSh& sh = ShOf(node, s, sorted, &made);
   float projected = 0.0f;
-  for (int k = 0; k < kShCoeffs; ++k) projected += node.sh_area[k] * y[k];
+  for (int k = 0; k < kShCoeffs; ++k) projected += sh.area[k] * y[k];
   const float toward = node.area * glm::dot(node.mean_normal, d);  // A_front − A_back, m²
   const float front = 0.5f * projected + 0.5f * toward, back = 0.5f * projected - 0.5f * toward;
   return projected > 0.0f && back >= kClosedBackFraction * front ? NodeAction::kAggregate
                                                                  : NodeAction::kDescend;
 }
 
-bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s, Element* e) {
+bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s,
+                      const std::vector<Surfel>& sorted, Element* e) {
   const glm::vec3 rel = node.mean_position - f.origin;
   const glm::vec3 d = glm::normalize(-rel);  // from the node towards the receiver
   const std::array<float, kShCoeffs> y = ShEval2(d);
+  NodeSh made;
+  const NodeSh& sh = ShOf(node, s, sorted, &made);
   float area = 0.0f;
   glm::vec3 power(0.0f);
   for (int k = 0; k < kShCoeffs; ++k) {
-    area += node.sh_area[k] * y[k];
-    power.x += node.sh_power[k] * y[k];
-    power.y += node.sh_power[kShCoeffs + k] * y[k];
-    power.z += node.sh_power[2 * kShCoeffs + k] * y[k];
+    area += sh.area[k] * y[k];
+    power.x += sh.power[k] * y[k];
+    power.y += sh.power[kShCoeffs + k] * y[k];
+    power.z += sh.power[2 * kShCoeffs + k] * y[k];
   }
   if (!(area > 0.0f)) return false;
   // Front-facing projected area max(cos, 0) = (|cos| + cos) / 2: the |cos| part from sh_area,
@@ -282,11 +304,11 @@ namespace {
 void Cut(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
          std::vector<Element>* out) {
   const OctreeNode& node = (*s.nodes)[index];
-  const NodeAction action = ClassifyNode(node, f, s);
+  const NodeAction action = ClassifyNode(node, f, s, sorted);
   if (action == NodeAction::kCull) return;
   Element e;
   if (action == NodeAction::kAggregate) {
-    if (AggregateElement(node, f, s, &e)) out->push_back(e);
+    if (AggregateElement(node, f, s, sorted, &e)) out->push_back(e);
     return;
   }
   if (node.is_leaf()) {

@@ -23,6 +23,15 @@ inline constexpr int kOctreeLevels = kOctreeDepth + 1;
 // 128 MiB storage-buffer binding (lavapipe's maxStorageBufferRange). Tiles keep below it.
 inline constexpr uint32_t kMaxOctreeSurfels = (128u << 20) / (3 * kShCoeffs * 4);
 
+// A node's SH coefficients of its surfels' projected area and power.
+struct NodeSh {
+  std::array<float, kShCoeffs> area{};       // of Σ A_i |d·n_i|, m²
+  std::array<float, 3 * kShCoeffs> power{};  // of Σ B_i A_i max(d·n_i, 0), lm; [rgb*9 + k]
+};
+
+// OctreeNode::sh of a leaf that holds one surfel.
+inline constexpr uint32_t kSurfelSh = 0xffffffffu;
+
 struct OctreeNode {
   uint32_t key = 0;    // the node's cell: Morton key >> 3·(kOctreeDepth − level)
   uint32_t level = 0;  // 0 = root cell .. kOctreeDepth = leaf
@@ -34,11 +43,17 @@ struct OctreeNode {
   glm::vec3 lo{0.0f}, hi{0.0f};   // bounds of the surfel positions, world m
   glm::vec3 mean_position{0.0f};  // Σ A_i p_i / Σ A_i (box centre when the area is 0)
   glm::vec3 mean_normal{0.0f};    // Σ A_i n_i / Σ A_i, NOT normalised: length 1 = all aligned
-  std::array<float, kShCoeffs> sh_area{};       // of Σ A_i |d·n_i|, m²
-  std::array<float, 3 * kShCoeffs> sh_power{};  // of Σ B_i A_i max(d·n_i, 0), lm; [rgb*9 + k]
+  // Its SH: Octree::sh[sh], or kSurfelSh for a leaf of one surfel, whose SH is its surfel's
+  // (SurfelSh), made when the gather needs it. Nearly every leaf holds one surfel (an interior
+  // tile of the 1 km² city: 18,993 of 19,012 leaves, of 28,481 nodes), and the SH was 144 of a
+  // node's 212 bytes: 2.6 MiB of that tile's 5.8 MiB tree, held through its gather.
+  uint32_t sh = kSurfelSh;
 
   bool is_leaf() const { return level == kOctreeDepth; }
 };
+
+// The SH of a leaf of one surfel.
+NodeSh SurfelNodeSh(const Surfel& surfel);
 
 struct Octree {
   Bounds bounds;  // as given; keys quantise the cube of side max extent anchored at bounds.lo
@@ -49,8 +64,12 @@ struct Octree {
   // would otherwise each sit at the end of a chain of single-child cells: the 1 km² city's coarse
   // cloud had 3.8 nodes per surfel, folded 1.5 (docs/indirect.md). Empty for no surfels.
   std::vector<OctreeNode> nodes;
+  std::vector<NodeSh> sh;              // of the nodes that are not leaves of one surfel
   std::vector<uint32_t> surfel_order;  // input indices sorted by (key, index)
   std::vector<uint32_t> surfel_keys;   // leaf key of surfel_order[i]
+
+  // nodes[j]'s SH; `surfels` are those the tree was built from.
+  NodeSh ShOf(size_t j, const std::vector<Surfel>& surfels) const;
 };
 
 // Interleaves the low 10 bits of x, y, z as ...z1y1x1z0y0x0 (x in bit 0).

@@ -21,7 +21,7 @@ std::string Vec(const glm::vec3& v) { return absl::StrCat("(", v.x, ", ", v.y, "
 
 // Leaf: sums over the surfels in sorted order; the weighted sums become means at the end.
 void AggregateLeaf(const std::vector<Surfel>& surfels, const std::vector<uint32_t>& order,
-                   OctreeNode* node) {
+                   OctreeNode* node, NodeSh* sh) {
   glm::vec3 wpos(0.0f), wnrm(0.0f);
   node->lo = glm::vec3(INFINITY);
   node->hi = glm::vec3(-INFINITY);
@@ -35,13 +35,14 @@ void AggregateLeaf(const std::vector<Surfel>& surfels, const std::vector<uint32_
     wpos += s.area * s.position;
     wnrm += s.area * s.normal;
     SurfelSh(s.normal, s.area, s.radiosity, &a, &p);
-    for (int k = 0; k < kShCoeffs; ++k) node->sh_area[k] += a[k];
-    for (int k = 0; k < 3 * kShCoeffs; ++k) node->sh_power[k] += p[k];
+    for (int k = 0; k < kShCoeffs; ++k) sh->area[k] += a[k];
+    for (int k = 0; k < 3 * kShCoeffs; ++k) sh->power[k] += p[k];
   }
   FinishMeans(wpos, wnrm, node);
 }
 
-void AggregateInner(const std::vector<OctreeNode>& nodes, OctreeNode* node) {
+void AggregateInner(const std::vector<OctreeNode>& nodes, const std::vector<NodeSh>& below,
+                    OctreeNode* node, NodeSh* sh) {
   glm::vec3 wpos(0.0f), wnrm(0.0f);
   node->lo = glm::vec3(INFINITY);
   node->hi = glm::vec3(-INFINITY);
@@ -52,8 +53,8 @@ void AggregateInner(const std::vector<OctreeNode>& nodes, OctreeNode* node) {
     node->hi = glm::max(node->hi, child.hi);
     wpos += child.area * child.mean_position;
     wnrm += child.area * child.mean_normal;
-    for (int k = 0; k < kShCoeffs; ++k) node->sh_area[k] += child.sh_area[k];
-    for (int k = 0; k < 3 * kShCoeffs; ++k) node->sh_power[k] += child.sh_power[k];
+    for (int k = 0; k < kShCoeffs; ++k) sh->area[k] += below[c].area[k];
+    for (int k = 0; k < 3 * kShCoeffs; ++k) sh->power[k] += below[c].power[k];
   }
   FinishMeans(wpos, wnrm, node);
 }
@@ -160,28 +161,38 @@ void FoldedTree::BeginLevel(size_t count) {
   standing_.reserve(count);
   // The leaves come first: the kept inner nodes, each with 2+ children, are fewer than them.
   if (kept_.empty()) kept_.reserve(2 * count);
+  // Inner nodes are fewer than the leaves, and leaves of one surfel keep no SH: in a tile,
+  // about a third of the nodes have one.
+  if (sh_.empty()) sh_.reserve(count);
 }
 
-void FoldedTree::Add(const OctreeNode& node) {
+void FoldedTree::Add(const OctreeNode& node, const NodeSh& sh) {
   if (!node.is_leaf() && node.count == 1) {  // the cell holds what its one child holds
     standing_.push_back(below_[node.first]);
     return;
   }
   standing_.push_back(static_cast<uint32_t>(kept_.size()));
   kept_.push_back(node);
+  if (node.is_leaf() && node.count == 1) {
+    kept_.back().sh = kSurfelSh;
+    return;
+  }
+  kept_.back().sh = static_cast<uint32_t>(sh_.size());
+  sh_.push_back(sh);
   if (node.is_leaf()) return;
   kept_.back().first = static_cast<uint32_t>(children_.size());
   for (uint32_t c = node.first; c < node.first + node.count; ++c) children_.push_back(below_[c]);
 }
 
-void FoldedTree::AddLevel(const std::vector<OctreeNode>& level) {
+void FoldedTree::AddLevel(const std::vector<OctreeNode>& level, const std::vector<NodeSh>& sh) {
   BeginLevel(level.size());
-  for (const OctreeNode& node : level) Add(node);
+  for (size_t j = 0; j < level.size(); ++j) Add(level[j], sh[j]);
 }
 
-absl::StatusOr<std::vector<OctreeNode>> FoldedTree::Finish() {
-  std::vector<OctreeNode> out;
-  if (kept_.empty()) return out;
+absl::Status FoldedTree::Finish(Octree* tree) {
+  tree->nodes.clear();
+  tree->sh.clear();
+  if (kept_.empty()) return absl::OkStatus();
   if (standing_.size() != 1) {
     return absl::InternalError(absl::StrCat("octree build: ", standing_.size(), " roots"));
   }
@@ -206,9 +217,21 @@ absl::StatusOr<std::vector<OctreeNode>> FoldedTree::Finish() {
   for (size_t k = 0; k < kept_.size(); ++k) {
     if (!kept_[k].is_leaf()) kept_[k].first = first[k];
   }
-  out.swap(kept_);
-  children_.clear(), below_.clear(), standing_.clear();
-  return out;
+  tree->nodes.swap(kept_);
+  tree->sh.swap(sh_);
+  children_.clear(), below_.clear(), standing_.clear(), kept_.clear(), sh_.clear();
+  return absl::OkStatus();
+}
+
+NodeSh SurfelNodeSh(const Surfel& surfel) {
+  NodeSh sh;
+  SurfelSh(surfel.normal, surfel.area, surfel.radiosity, &sh.area, &sh.power);
+  return sh;
+}
+
+NodeSh Octree::ShOf(size_t j, const std::vector<Surfel>& surfels) const {
+  const OctreeNode& node = nodes[j];
+  return node.sh == kSurfelSh ? SurfelNodeSh(surfels[surfel_order[node.first]]) : sh[node.sh];
 }
 
 void SortSurfelsLikeTree(Octree* tree, std::vector<Surfel>* surfels) {
@@ -253,15 +276,21 @@ absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const 
     below.clear();
     for (const OctreeNode& node : out) below.push_back(node.key);
   }
-  for (OctreeNode& leaf : levels[kOctreeDepth]) AggregateLeaf(surfels, order, &leaf);
+  std::vector<std::vector<NodeSh>> sh(kOctreeLevels);
+  for (int level = 0; level < kOctreeLevels; ++level) sh[level].resize(levels[level].size());
+  for (size_t j = 0; j < levels[kOctreeDepth].size(); ++j) {
+    AggregateLeaf(surfels, order, &levels[kOctreeDepth][j], &sh[kOctreeDepth][j]);
+  }
   for (int level = kOctreeDepth - 1; level >= 0; --level) {
-    for (OctreeNode& node : levels[level]) AggregateInner(levels[level + 1], &node);
+    for (size_t j = 0; j < levels[level].size(); ++j) {
+      AggregateInner(levels[level + 1], sh[level + 1], &levels[level][j], &sh[level][j]);
+    }
   }
   FoldedTree folded;
-  for (int level = kOctreeDepth; level >= 0; --level) folded.AddLevel(levels[level]);
+  for (int level = kOctreeDepth; level >= 0; --level) folded.AddLevel(levels[level], sh[level]);
   Octree tree;
   tree.bounds = bounds;
-  ASSIGN_OR_RETURN(tree.nodes, folded.Finish());
+  RETURN_IF_ERROR(folded.Finish(&tree));
   tree.surfel_order = std::move(order);
   tree.surfel_keys = std::move(sorted);
   return tree;

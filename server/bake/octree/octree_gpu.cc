@@ -91,9 +91,10 @@ void ReadLevel(const Level& level, FoldedTree* folded) {
       node.hi = glm::vec3(g.hi);
       node.mean_position = glm::vec3(g.mean_pos);
       node.mean_normal = glm::vec3(g.mean_nrm);
-      std::copy_n(area.begin() + size_t{j} * kShCoeffs, kShCoeffs, node.sh_area.begin());
-      std::copy_n(power.begin() + size_t{j} * 27, 27, node.sh_power.begin());
-      folded->Add(node);
+      NodeSh sh;
+      std::copy_n(area.begin() + size_t{j} * kShCoeffs, kShCoeffs, sh.area.begin());
+      std::copy_n(power.begin() + size_t{j} * 27, 27, sh.power.begin());
+      folded->Add(node, sh);
     }
   }
 }
@@ -198,7 +199,7 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
   RETURN_IF_ERROR(AggregateAndRead(ctx, k, surfel_buf, order, ReadMeta(meta, 1), levels, &folded));
   Octree tree;
   tree.bounds = bounds;
-  ASSIGN_OR_RETURN(tree.nodes, folded.Finish());
+  RETURN_IF_ERROR(folded.Finish(&tree));
   tree.surfel_order.resize(n);
   tree.surfel_keys.resize(n);
   order.Download(tree.surfel_order.data(), uint64_t{n} * 4);

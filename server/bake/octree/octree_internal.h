@@ -22,15 +22,18 @@ class FoldedTree {
  public:
   // Starts the next level, from the leaves (kOctreeDepth, the first call) up to the root (0).
   void BeginLevel(size_t count);
-  // The level's next node, in key order; an inner node's `first` indexes the level before.
-  void Add(const OctreeNode& node);
-  void AddLevel(const std::vector<OctreeNode>& level);  // BeginLevel + Add of each node
-  // The nodes breadth first from the root; empty when no node was added. InternalError when
-  // the top level does not hold exactly one node.
-  absl::StatusOr<std::vector<OctreeNode>> Finish();
+  // The level's next node and its SH, in key order; an inner node's `first` indexes the level
+  // before. A leaf of one surfel keeps no SH (OctreeNode::sh).
+  void Add(const OctreeNode& node, const NodeSh& sh);
+  // BeginLevel + Add of each node.
+  void AddLevel(const std::vector<OctreeNode>& level, const std::vector<NodeSh>& sh);
+  // tree->nodes breadth first from the root and tree->sh; empty when no node was added.
+  // InternalError when the top level does not hold exactly one node.
+  absl::Status Finish(Octree* tree);
 
  private:
   std::vector<OctreeNode> kept_;    // leaves and nodes of 2+ children; inner `first` into children_
+  std::vector<NodeSh> sh_;          // of the kept nodes but leaves of one surfel
   std::vector<uint32_t> children_;  // kept_ indices
   std::vector<uint32_t> below_;     // the kept_ node standing for each node of the level before
   std::vector<uint32_t> standing_;  // the same for the level being added

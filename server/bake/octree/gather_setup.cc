@@ -176,12 +176,17 @@ Frame MakeFrame(const Receiver& r, uint32_t index, const Setup& setup) {
   return f;
 }
 
+namespace {
+
+// The node's SH: its entry in the tree, or, for a leaf of one surfel, made from that surfel.
 const NodeSh& ShOf(const OctreeNode& node, const Setup& s, const std::vector<Surfel>& sorted,
                    NodeSh* made) {
   if (node.sh != kSurfelSh) return (*s.sh)[node.sh];
   *made = SurfelNodeSh(sorted[node.first]);
   return *made;
 }
+
+}  // namespace
 
 NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s,
                         const std::vector<Surfel>& sorted) {

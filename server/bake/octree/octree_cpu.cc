@@ -162,7 +162,7 @@ void FoldedTree::BeginLevel(size_t count) {
   // The leaves come first: the kept inner nodes, each with 2+ children, are fewer than them.
   if (kept_.empty()) kept_.reserve(2 * count);
   // Inner nodes are fewer than the leaves, and leaves of one surfel keep no SH: in a tile,
-  // about a third of the nodes have one.
+  // about a third of the nodes keep SH.
   if (sh_.empty()) sh_.reserve(count);
 }
 

@@ -275,7 +275,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       }
       std::optional<IndirectLight> light;
       if (indirect) {
-        TileScope scope{tile.nearby, far, &cache, release[t], to_file[t], tile.owned};
+        TileScope scope{tile.nearby, far, &cache, release[t], to_file[t], tile.owned, plan.tiled};
         // Incremental: surfels far enough from the edits keep their earlier light.
         TileScope::Keep keep{{}, {}, nullptr, bounce, {}, input.settings.reuse_threshold};
         ChangeBound edits;

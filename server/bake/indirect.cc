@@ -83,11 +83,12 @@ absl::StatusOr<std::vector<glm::vec3>> SpreadFromCoarse(const gpu::Context& ctx,
 // `fixed` (may be null): surfels that emit but are not gathered at (a tile's view of the world
 // beyond its margin), with `fixed_radiosity[k − 1]` their radiosity in bounce k; both are
 // emptied once the last gather's sources hold them. `seen` (may be null) receives, per bounce,
-// the radiosity that bounce's gather saw of each surfel of `set`.
+// the radiosity that bounce's gather saw of each surfel of `set`. `tiled`: a solve of a tiled
+// bake (a tile's or the coarse cloud's), which gives its freed heap back before each gather.
 using PerBounce = std::vector<std::vector<glm::vec3>>;
 absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     const gpu::Context& ctx, SurfelSet& set, const BakeInput& input, const BakeProgressFn& progress,
-    std::vector<bool>* inside, std::vector<Surfel>* fixed = nullptr,
+    bool tiled, std::vector<bool>* inside, std::vector<Surfel>* fixed = nullptr,
     PerBounce* fixed_radiosity = nullptr, PerBounce* seen = nullptr) {
   std::vector<Surfel>& surfels = set.surfels;
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
@@ -156,6 +157,10 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     // past the box's walls as a dark patch on the floor around it: from the next bounce on it
     // is left out of the tree (it hides nothing anyone should see).
     std::vector<float> back;
+    // The gather is a tile's peak, and it stacked on the heap that the surfel rasters, the far
+    // field and the octree build had freed: pages glibc keeps resident, more of them the larger
+    // the tile's far field (the 1 km² city: 8 MiB, the 0.06 km² city: 4; docs/tiles.md).
+    ReturnFreeHeap(tiled);
     ASSIGN_OR_RETURN(std::vector<glm::vec3> e,
                      GatherIrradiance(ctx, tree, sources, receivers, options, &back));
     for (size_t j = 0; j < back.size(); ++j) {
@@ -400,8 +405,9 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   std::vector<bool> inside;
   PerBounce seen;
   ASSIGN_OR_RETURN(std::vector<glm::vec3> e_in,
-                   SolveBounces(ctx, set, input, progress, &inside, tile ? &far.surfels : nullptr,
-                                tile ? &far.radiosity : nullptr, recorded ? &seen : nullptr));
+                   SolveBounces(ctx, set, input, progress, tile && tile->tiled, &inside,
+                                tile ? &far.surfels : nullptr, tile ? &far.radiosity : nullptr,
+                                recorded ? &seen : nullptr));
   if (recorded) {  // in raster order, gathered and kept surfels alike
     std::set<size_t> owned;
     if (tile) owned.insert(tile->owned.begin(), tile->owned.end());
@@ -461,7 +467,7 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
   std::vector<bool> inside;
   PerBounce seen;
   RETURN_IF_ERROR(
-      SolveBounces(ctx, set, input, progress, &inside, nullptr, nullptr, &seen).status());
+      SolveBounces(ctx, set, input, progress, true, &inside, nullptr, nullptr, &seen).status());
   // Sized exactly: the cloud is held through every tile, and vectors grown by push_back kept
   // up to twice its bytes (the 1 km² city: 2.5 MiB of heap for a 1.6 MiB cloud).
   const size_t kept = static_cast<size_t>(std::count(inside.begin(), inside.end(), false));

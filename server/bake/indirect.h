@@ -107,6 +107,9 @@ struct TileScope {
   // neighbours' their texels can blend in (the interpolation's reach); the margin's only light
   // them.
   std::vector<size_t> owned;
+  // A tile of a tiled bake, not an untiled incremental bake's one scope: freed heap goes back
+  // to the kernel between its stages (free_heap.h).
+  bool tiled = false;
   // Incremental bakes (incremental.h): a surfel of an owned model that was not edited keeps its
   // recorded light while the bound on its irradiance change stays below the threshold; it is
   // then a fixed source (its recorded B per bounce, moved by the change of its own B₀), not

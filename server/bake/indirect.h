@@ -108,7 +108,7 @@ struct TileScope {
   // them.
   std::vector<size_t> owned;
   // A tile of a tiled bake, not an untiled incremental bake's one scope: freed heap goes back
-  // to the kernel between its stages (free_heap.h).
+  // to the kernel before its gathers (free_heap.h).
   bool tiled = false;
   // Incremental bakes (incremental.h): a surfel of an owned model that was not edited keeps its
   // recorded light while the bound on its irradiance change stays below the threshold; it is

@@ -57,8 +57,8 @@ struct GatherOptions {
 // fraction of its cells whose nearest hit is the back of a surfel: near 1 for a point inside
 // closed geometry (the floor under a box), whose light nobody sees. InvalidArgument names a bad
 // receiver or option; ResourceExhausted when the tree does not fit one storage binding
-// (kMaxGatherNodes) or one receiver's cut exceeds ~2.8M disks (raise max_solid_angle). Needs
-// subgroup ballot/arithmetic.
+// (kMaxGatherNodes) or one receiver's cut exceeds one batch's element binding, ~350,000 disks
+// (raise max_solid_angle). Needs subgroup ballot/arithmetic.
 absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(
     const gpu::Context& ctx, const Octree& tree, const std::vector<Surfel>& surfels,
     const std::vector<Receiver>& receivers, const GatherOptions& options,

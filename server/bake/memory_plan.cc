@@ -259,8 +259,8 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& fact
   BakePlan plan;
   plan.memory_budget =
       s.memory_budget_bytes > 0 ? s.memory_budget_bytes : DefaultBakeMemoryBudget();
-  const int64_t sun_wanted = planner.SunBytes(s.sun_shadow_cache_bytes);
-  const int64_t sun_render = planner.Sun(s.sun_shadow_cache_bytes).render;
+  const Planner::SunCost sun = planner.Sun(s.sun_shadow_cache_bytes);
+  const int64_t sun_wanted = sun.cache + sun.render, sun_render = sun.render;
   const bool indirect = NeedsIndirect(input);
   const float margin =
       s.tile_margin > 0 ? s.tile_margin : DefaultTileMargin(MedianDensity(input, facts.meshes), s);
@@ -300,7 +300,7 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& fact
       const int64_t resident = s.sun_resident_bytes == 0
                                    ? kSunResidentBytes
                                    : std::max<int64_t>(s.sun_resident_bytes, 0);
-      p.sun_on_disk = p.tiled && sun_wanted > resident;
+      p.sun_on_disk = p.tiled && sun.cache > resident;
       p.memory.sun_cache = p.sun_on_disk ? sun_render : sun_wanted;
       return p;
     }
@@ -315,16 +315,9 @@ absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& fact
     p.memory.sun_cache = sun_render;
     return p;
   }
-  // Third: coarser sun maps, as much as the budget leaves.
-  constexpr int64_t kMinSunCache = 4 * kMiB;  // 1024² shadow texels
-  for (BakePlan& p : plans) {
-    for (int64_t cache = std::min(s.sun_shadow_cache_bytes, p.memory_budget - p.memory.Peak());
-         sun_wanted > 0 && cache >= kMinSunCache; cache = cache / 4 * 3) {
-      p.sun_cache_bytes = cache;
-      p.memory.sun_cache = planner.SunBytes(cache);
-      if (p.memory.Peak() <= p.memory_budget) return p;
-    }
-  }
+  // No third choice of coarser maps in memory: a map of the least size worth making (1024²)
+  // is rendered in the same batch of blocks as the full map on disk, and holds its texels too.
+  // A bake that wants a coarser sun sets BakeSettings::sun_shadow_cache_bytes.
   BakePlan& p = *std::min_element(
       plans.begin(), plans.end(),
       [](const BakePlan& a, const BakePlan& b) { return a.memory.Peak() < b.memory.Peak(); });

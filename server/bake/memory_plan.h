@@ -100,8 +100,8 @@ absl::StatusOr<SceneFacts> ReadSceneFacts(const BakeInput& input);
 // Plans `input` (validated) from its facts (ReadSceneFacts).
 //   tile_size > 0: that grid (when the bake has indirect light); the bake must fit the budget.
 //   tile_size = 0: untiled when it fits, else the largest tile of 1024, 512, …, 8 m that fits.
-// The sun maps stay in memory when that fits; else they go to temporary files; else they get
-// coarser until they fit.
+// The sun maps stay in memory when that fits; else they go to temporary files (a coarser map
+// in memory would need more: its blocks render in the same batch, and its texels stay).
 // RESOURCE_EXHAUSTED when nothing fits, naming --memory-budget (and --tile-size when it was
 // given), with the estimate's breakdown.
 absl::StatusOr<BakePlan> PlanBake(const BakeInput& input, const SceneFacts& facts);

@@ -80,8 +80,11 @@ SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& 
 inline constexpr int kSunRegionBlock = 512;
 int SunBlockSize();
 // Blocks recorded in one submission: their R32F + D32 images and one staging buffer hold
-// 12 bytes a texel, 48 MiB for 16 blocks of 512^2.
-inline constexpr int kSunBlockBatch = 16;
+// 12 bytes a texel, 12 MiB for 4 blocks of 512^2. A small world's whole map (the 0.06 km²
+// city's: 16 blocks) fit in one batch of 16, a large world's filled all 16 of each of its
+// batches, with the heap the earlier ones freed beneath: the 1 km² city's sun render peaked at
+// 158 MiB against 130. With 4: 119 against 109, in 2.7–3.1 s against 2.6 (1 km²).
+inline constexpr int kSunBlockBatch = 4;
 
 // A sun map's texels (R32F, width x height, row j = v; metres, 1e30 = nothing), in blocks of
 // kSunRegionBlock^2 that take space only once written (a partial map holds only what its

@@ -108,9 +108,10 @@ TEST(MemoryPlanTest, ABudgetTooSmallForOneTileIsRefusedNamingTheSetting) {
   EXPECT_THAT(plan.status().message(), HasSubstr("tiles of 64 m"));
 }
 
-// Over the budget, the sun maps first move to temporary files at the resolution asked; when
-// even the tile being rendered does not fit, they get coarser.
-TEST(MemoryPlanTest, TheSunCacheGoesToDiskThenShrinksToWhatTheBudgetLeaves) {
+// Over the budget, the sun maps move to temporary files at the resolution asked; when even
+// the blocks being rendered do not fit, the bake is refused before it starts. (A coarser map
+// in memory would cost more: its blocks render in the same batch and its texels stay.)
+TEST(MemoryPlanTest, TheSunCacheGoesToDiskThenTheBakeIsRefused) {
   BakeInput in = City();
   in.settings.bounces = 0;  // direct light only: nothing to tile, the sun cache is what gives
   in.scene.environment.sky_radiance = glm::vec3(0.0f);
@@ -128,15 +129,15 @@ TEST(MemoryPlanTest, TheSunCacheGoesToDiskThenShrinksToWhatTheBudgetLeaves) {
   EXPECT_FALSE(disk->tiled);
   EXPECT_TRUE(disk->sun_on_disk);
   EXPECT_EQ(disk->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);  // full resolution
-  EXPECT_LT(disk->memory.sun_cache, full->memory.sun_cache / 2);         // only the tile rendering
+  EXPECT_LT(disk->memory.sun_cache, full->memory.sun_cache / 16);        // only the blocks rendered
+  EXPECT_GT(disk->memory.sun_cache, 0);
   EXPECT_LE(disk->memory.Peak(), in.settings.memory_budget_bytes) << disk->memory.Describe();
 
-  in.settings.memory_budget_bytes = without_sun + disk->memory.sun_cache / 2;
-  absl::StatusOr<BakePlan> coarse = Plan(in);
-  ASSERT_TRUE(coarse.ok()) << coarse.status();
-  EXPECT_FALSE(coarse->sun_on_disk);
-  EXPECT_LT(coarse->sun_cache_bytes, in.settings.sun_shadow_cache_bytes);
-  EXPECT_LE(coarse->memory.Peak(), in.settings.memory_budget_bytes) << coarse->memory.Describe();
+  in.settings.memory_budget_bytes = without_sun + disk->memory.sun_cache - 1;
+  absl::StatusOr<BakePlan> refused = Plan(in);
+  ASSERT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted) << refused.status();
+  EXPECT_THAT(refused.status().message(), HasSubstr("--memory-budget"));
+  EXPECT_THAT(refused.status().message(), HasSubstr("sun cache"));
 }
 
 // A tiled bake's memory is set by its tile: a sun map over kSunResidentBytes goes to the
@@ -163,10 +164,11 @@ TEST(MemoryPlanTest, ATiledBakeKeepsALargeSunMapOnDisk) {
 // bench_tiles compares its worlds), a larger value keeps a large one in memory.
 TEST(MemoryPlanTest, TheResidentSunMapLimitIsASetting) {
   BakeInput in = City();
+  in.settings.texel_density = 8.0f;
   in.settings.tile_size = 64.0f;
   absl::StatusOr<BakePlan> plan = Plan(in);
   ASSERT_TRUE(plan.ok()) << plan.status();
-  ASSERT_TRUE(plan->sun_on_disk);  // the default city's maps are over kSunResidentBytes
+  ASSERT_TRUE(plan->sun_on_disk);  // the city's maps at 8 texels/m are over kSunResidentBytes
   in.settings.sun_resident_bytes = int64_t{1} << 40;
   plan = Plan(in);
   ASSERT_TRUE(plan.ok()) << plan.status();

@@ -215,11 +215,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   const bool indirect = NeedsIndirect(input);
   std::optional<CoarseCloud> coarse;
   if (plan.tiled && !reuse) {
-    std::vector<std::vector<size_t>> owned_groups;
-    for (const Tile& tile : tiles) owned_groups.push_back(tile.owned);
-    ASSIGN_OR_RETURN(coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct,
-                                                          passes.textures, input, owned_groups,
-                                                          shadows, sizes, progress, sun_masks));
+    ASSIGN_OR_RETURN(
+        coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct, passes.textures,
+                                             input, tiles, shadows, sizes, progress, sun_masks));
     out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
     out.plan.coarse_cloud_bytes = coarse->Bytes();
     ReturnFreeHeap(plan.tiled);

@@ -25,27 +25,38 @@ int64_t NormalBucket(const glm::vec3& n) {
 
 FarField MergeFarField(const CoarseCloud& coarse, const std::vector<bool>& near,
                        const Bounds& receivers, float ratio) {
+  std::vector<const std::vector<glm::vec3>*> radiosity;
+  for (const std::vector<glm::vec3>& b : coarse.radiosity) radiosity.push_back(&b);
+  return MergeFarField(coarse.surfels, coarse.models, radiosity, nullptr, near, receivers, ratio);
+}
+
+FarField MergeFarField(const std::vector<Surfel>& surfels, const std::vector<int32_t>& models,
+                       const std::vector<const std::vector<glm::vec3>*>& radiosity,
+                       const std::vector<bool>* skip, const std::vector<bool>& near,
+                       const Bounds& receivers, float ratio) {
   FarField out;
-  const size_t bounces = coarse.radiosity.size();
+  const size_t bounces = radiosity.size();
   out.radiosity.resize(bounces);
+  const auto is_far = [&](size_t i) {
+    return !near[static_cast<size_t>(models[i])] && !(skip && (*skip)[i]);
+  };
   double area_sum = 0;
   size_t far = 0;
-  for (size_t i = 0; i < coarse.surfels.size(); ++i) {
-    if (near[static_cast<size_t>(coarse.models[i])]) continue;
-    area_sum += coarse.surfels[i].area, ++far;
+  for (size_t i = 0; i < surfels.size(); ++i) {
+    if (is_far(i)) area_sum += surfels[i].area, ++far;
   }
   if (far == 0) return out;
-  // The coarse cloud's spacing (m): the smallest cell side worth merging into.
+  // The cloud's spacing (m): the smallest cell side worth merging into.
   const float base = std::max(1e-4f, static_cast<float>(std::sqrt(area_sum / far)));
   using Key = std::array<int64_t, 5>;  // level, cell x, y, z, normal bucket
   std::vector<std::pair<Key, uint32_t>> cells;
   auto keep = [&](size_t i) {
-    out.surfels.push_back(coarse.surfels[i]);
-    for (size_t k = 0; k < bounces; ++k) out.radiosity[k].push_back(coarse.radiosity[k][i]);
+    out.surfels.push_back(surfels[i]);
+    for (size_t k = 0; k < bounces; ++k) out.radiosity[k].push_back((*radiosity[k])[i]);
   };
-  for (size_t i = 0; i < coarse.surfels.size(); ++i) {
-    if (near[static_cast<size_t>(coarse.models[i])]) continue;
-    const Surfel& s = coarse.surfels[i];
+  for (size_t i = 0; i < surfels.size(); ++i) {
+    if (!is_far(i)) continue;
+    const Surfel& s = surfels[i];
     const float want = ratio * DistanceToBox(s.position, receivers);
     if (!(want >= 2.0f * base)) {
       keep(i);
@@ -66,14 +77,14 @@ FarField MergeFarField(const CoarseCloud& coarse, const std::vector<bool>& near,
     std::vector<glm::dvec3> power(bounces, glm::dvec3(0.0));
     for (; end < cells.size() && cells[end].first == cells[begin].first; ++end) {
       const uint32_t i = cells[end].second;
-      const Surfel& s = coarse.surfels[i];
+      const Surfel& s = surfels[i];
       const double a = s.area;
       area += a;
       position += a * glm::dvec3(s.position);
       normal += a * glm::dvec3(s.normal);
       albedo += a * glm::dvec3(s.albedo);
       emission += a * glm::dvec3(s.emission);
-      for (size_t k = 0; k < bounces; ++k) power[k] += a * glm::dvec3(coarse.radiosity[k][i]);
+      for (size_t k = 0; k < bounces; ++k) power[k] += a * glm::dvec3((*radiosity[k])[i]);
     }
     // One bucket's normals share the sign of their largest component, so |Σ A n| ≥ Σ A / √3.
     const double projected = glm::length(normal);

@@ -26,12 +26,19 @@ struct FarField {
   std::vector<std::vector<glm::vec3>> radiosity;  // [bounce − 1][surfel], lm/m²
 };
 
-// The coarse surfels of models with !near[model] (scene-order index), merged by cell: cells on
-// a power-of-two ladder of sides (the coarse spacing × 2^L, the largest not above
-// ratio × distance to `receivers`), one cluster per cell and per dominant normal axis (±x, ±y,
-// ±z: a wall and the ground beside it never merge). A cluster keeps its members' power per
-// bounce: area = |Σ A n| (projected on the mean normal), B = Σ A B / area. Surfels nearer than
-// two coarse spacings' worth of cell stay as they are. Deterministic (cell order).
+// The surfels of models with !near[model] (scene-order index) and !skip[i], merged by cell:
+// cells on a power-of-two ladder of sides (the cloud's mean spacing × 2^L, the largest not
+// above ratio × distance to `receivers`), one cluster per cell and per dominant normal axis
+// (±x, ±y, ±z: a wall and the ground beside it never merge). A cluster keeps its members' power
+// per bounce: area = |Σ A n| (projected on the mean normal), B = Σ A B / area. Surfels nearer
+// than two spacings' worth of cell stay as they are. Deterministic (cell order).
+// `radiosity[k][i]` is surfel i's radiosity in bounce k + 1 (lm/m²); `skip` may be null.
+FarField MergeFarField(const std::vector<Surfel>& surfels, const std::vector<int32_t>& models,
+                       const std::vector<const std::vector<glm::vec3>*>& radiosity,
+                       const std::vector<bool>* skip, const std::vector<bool>& near,
+                       const Bounds& receivers, float ratio = kFarClusterRatio);
+
+// A tile's far field: the coarse cloud's surfels of the models it does not hold.
 FarField MergeFarField(const CoarseCloud& coarse, const std::vector<bool>& near,
                        const Bounds& receivers, float ratio = kFarClusterRatio);
 

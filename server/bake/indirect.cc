@@ -71,6 +71,104 @@ absl::StatusOr<std::vector<glm::vec3>> SpreadFromCoarse(const gpu::Context& ctx,
   return e;
 }
 
+// A tiled bake's coarse solve in parts (issue 5): the receivers of a few neighbouring tiles at
+// a time, lit by the coarse surfels of the models within their margins as they are and by the
+// rest of the world merged into clusters as a tile's far field is (far_field.h). One tree over
+// every coarse surfel grew the solve's memory with the world's area (the 1 km² city's solve
+// peaked at 137.6 MiB whole, 134.2 in parts; 118.8 at 0.06 km²).
+struct SolvePart {
+  size_t begin = 0, end = 0;   // the part's receivers: set.surfels[begin, end)
+  std::vector<size_t> nearby;  // scene-order model indices whose surfels are seen as they are
+};
+struct SolveParts {
+  std::vector<SolvePart> parts;
+  size_t model_count = 0;  // scene models
+  float ratio = kFarClusterRatio;
+};
+
+using PerBounce = std::vector<std::vector<glm::vec3>>;
+
+// One gather: the octree over `sources` (reordered like the tree, which the gather reads in
+// place), then E and the back fraction at `receivers`. `what` names the bounce (and part) in
+// the "octree" and "gather" progress events, by which benchmarks time the stages.
+absl::StatusOr<std::vector<glm::vec3>> GatherFrom(
+    const gpu::Context& ctx, std::vector<Surfel>& sources, const Bounds& bounds,
+    const std::vector<Receiver>& receivers, const GatherOptions& options, bool tiled,
+    const BakeProgressFn& progress, const std::string& what, std::vector<float>* back) {
+  if (progress) progress({"octree", 0.0, absl::StrCat(what, ": ", sources.size(), " surfels")});
+  ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds));
+  SortSurfelsLikeTree(&tree, &sources);
+  if (progress) {
+    progress({"gather", 0.0, absl::StrCat(what, ": ", receivers.size(), " receivers")});
+  }
+  // The gather is a tile's peak, and it stacked on the heap that the surfel rasters, the far
+  // field and the octree build had freed: pages glibc keeps resident, more of them the larger
+  // the tile's far field (the 1 km² city: 8 MiB, the 0.06 km² city: 4; docs/tiles.md).
+  ReturnFreeHeap(tiled);
+  return GatherIrradiance(ctx, tree, sources, receivers, options, back);
+}
+
+// One bounce of a solve in parts: E (and the back fraction) at `receivers`, the surfels
+// `index` (ascending) of `set`, whose radiosity is B_{k−1}; surfels `inside` are not seen.
+absl::Status GatherInParts(const gpu::Context& ctx, const SurfelSet& set,
+                           const std::vector<bool>& inside, const SolveParts& parts,
+                           const std::vector<Receiver>& receivers,
+                           const std::vector<uint32_t>& index, const GatherOptions& options,
+                           const BakeProgressFn& progress, const std::string& what,
+                           std::vector<glm::vec3>* e, std::vector<float>* back) {
+  const std::vector<Surfel>& surfels = set.surfels;
+  // Each model's surfels are contiguous (the set is made model by model): [first, last).
+  std::vector<std::pair<size_t, size_t>> range(parts.model_count, {0, 0});
+  for (size_t i = surfels.size(); i-- > 0;) {
+    auto& r = range[static_cast<size_t>(set.models[i])];
+    if (r.second == 0) r.second = i + 1;
+    r.first = i;
+  }
+  std::vector<glm::vec3> b(surfels.size());
+  for (size_t i = 0; i < surfels.size(); ++i) b[i] = surfels[i].radiosity;
+  const std::vector<const std::vector<glm::vec3>*> per_bounce = {&b};
+  e->assign(receivers.size(), glm::vec3(0.0f));
+  back->assign(receivers.size(), 0.0f);
+  std::vector<Surfel> sources;
+  for (size_t p = 0; p < parts.parts.size(); ++p) {
+    const SolvePart& part = parts.parts[p];
+    const size_t j0 = static_cast<size_t>(std::lower_bound(index.begin(), index.end(), part.begin) -
+                                          index.begin());
+    const size_t j1 =
+        static_cast<size_t>(std::lower_bound(index.begin(), index.end(), part.end) - index.begin());
+    if (j0 == j1) continue;
+    std::vector<bool> near(parts.model_count, false);
+    sources.clear();
+    Bounds near_bounds{surfels[index[j0]].position, surfels[index[j0]].position};
+    for (const size_t m : part.nearby) {
+      near[m] = true;
+      for (size_t i = range[m].first; i < range[m].second; ++i) {
+        near_bounds.lo = glm::min(near_bounds.lo, surfels[i].position);
+        near_bounds.hi = glm::max(near_bounds.hi, surfels[i].position);
+        if (!inside[i]) sources.push_back(surfels[i]);
+      }
+    }
+    FarField far =
+        MergeFarField(surfels, set.models, per_bounce, &inside, near, near_bounds, parts.ratio);
+    for (size_t i = 0; i < far.surfels.size(); ++i) {
+      sources.push_back(far.surfels[i]);
+      sources.back().radiosity = far.radiosity[0][i];
+    }
+    far = FarField();
+    const std::vector<Receiver> mine(receivers.begin() + static_cast<ptrdiff_t>(j0),
+                                     receivers.begin() + static_cast<ptrdiff_t>(j1));
+    std::vector<float> mine_back;
+    const Bounds bounds = sources.empty() ? near_bounds : SurfelBounds(sources);
+    ASSIGN_OR_RETURN(
+        const std::vector<glm::vec3> got,
+        GatherFrom(ctx, sources, bounds, mine, options, true, progress,
+                   absl::StrCat(what, ", part ", p + 1, " of ", parts.parts.size()), &mine_back));
+    std::copy(got.begin(), got.end(), e->begin() + static_cast<ptrdiff_t>(j0));
+    std::copy(mine_back.begin(), mine_back.end(), back->begin() + static_cast<ptrdiff_t>(j0));
+  }
+  return absl::OkStatus();
+}
+
 // The bounces (design §4 step 6). B₀ = emission + ρ·E_direct; bounce k gathers E_k from B_{k−1}
 // and sets B_k = emission + ρ·(E_direct + E_k), so E_k holds the light that bounced 1..k times
 // (and the sky). E_indirect = E_N. bounces = 0 gathers once with B = emission: sky (with its
@@ -85,11 +183,12 @@ absl::StatusOr<std::vector<glm::vec3>> SpreadFromCoarse(const gpu::Context& ctx,
 // emptied once the last gather's sources hold them. `seen` (may be null) receives, per bounce,
 // the radiosity that bounce's gather saw of each surfel of `set`. `tiled`: a solve of a tiled
 // bake (a tile's or the coarse cloud's), which gives its freed heap back before each gather.
-using PerBounce = std::vector<std::vector<glm::vec3>>;
+// `parts` (may be null; not with `fixed`): each bounce gathers part by part (SolveParts).
 absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
     const gpu::Context& ctx, SurfelSet& set, const BakeInput& input, const BakeProgressFn& progress,
     bool tiled, std::vector<bool>* inside, std::vector<Surfel>* fixed = nullptr,
-    PerBounce* fixed_radiosity = nullptr, PerBounce* seen = nullptr) {
+    PerBounce* fixed_radiosity = nullptr, PerBounce* seen = nullptr,
+    const SolveParts* parts = nullptr) {
   std::vector<Surfel>& surfels = set.surfels;
   std::vector<glm::vec3> e_in(surfels.size(), glm::vec3(0.0f));
   if (surfels.empty()) return e_in;
@@ -105,7 +204,7 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   options.sky_radiance = input.scene.environment.sky_radiance;
   options.max_solid_angle = kBakeMaxSolidAngle;
   options.far_distance = kFarAggregateDistance;
-  if (fixed) {  // the cut as the fine surfels ask for it, not the coarse cloud (gather.h)
+  if (fixed || parts) {  // the cut as the surfels ask for it, not the clusters (gather.h)
     for (const Surfel& sf : surfels) options.pad_area = std::max(options.pad_area, sf.area);
   }
   const int bounces = input.settings.bounces;
@@ -116,55 +215,48 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   const int gathers = std::max(1, bounces);
   inside->assign(surfels.size(), false);
   std::vector<Surfel> sources;  // the surfels seen: all but those found inside closed geometry
-  sources.reserve(surfels.size() + (fixed ? fixed->size() : 0));  // not twice that by doubling
+  if (!parts) sources.reserve(surfels.size() + (fixed ? fixed->size() : 0));  // not twice that
   for (int k = 1; k <= gathers; ++k) {
-    sources.clear();
-    for (size_t i = 0; i < surfels.size(); ++i) {
-      if (!(*inside)[i]) sources.push_back(surfels[i]);
-    }
-    if (fixed) {
-      const std::vector<glm::vec3>& b = (*fixed_radiosity)[static_cast<size_t>(k - 1)];
-      for (size_t i = 0; i < fixed->size(); ++i) {
-        sources.push_back((*fixed)[i]);
-        sources.back().radiosity = b[i];
-      }
-    }
     const bool last = k == gathers;
-    if (last && fixed) {
-      // The sources hold the far field now. Its own copy, kept through the last gather (the
-      // tile's peak), would cost ~0.9 MiB in an interior tile of the 1 km² city (~12,000 far
-      // surfels).
-      std::vector<Surfel>().swap(*fixed);
-      PerBounce().swap(*fixed_radiosity);
-    }
     if (seen) {
       seen->emplace_back(surfels.size());
       for (size_t i = 0; i < surfels.size(); ++i) seen->back()[i] = surfels[i].radiosity;
     }
     const std::vector<Receiver>& receivers = last ? all : coarse;
-    // One "octree" and one "gather" event per bounce: benchmarks time the stages by them.
-    if (progress) {
-      progress({"octree", 0.0,
-                absl::StrCat("bounce ", k, " of ", gathers, ": ", sources.size(), " surfels")});
-    }
-    ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds));
-    SortSurfelsLikeTree(&tree, &sources);  // the gather reads them in place
-    if (progress) {
-      progress({"gather", 0.0,
-                absl::StrCat("bounce ", k, " of ", gathers, ": ", receivers.size(), " receivers")});
-    }
+    const std::vector<uint32_t>& index = last ? all_index : coarse_index;
+    const std::string what = absl::StrCat("bounce ", k, " of ", gathers);
     // A surfel inside closed geometry (the floor under a box) is black, and its disk pokes out
     // past the box's walls as a dark patch on the floor around it: from the next bounce on it
     // is left out of the tree (it hides nothing anyone should see).
     std::vector<float> back;
-    // The gather is a tile's peak, and it stacked on the heap that the surfel rasters, the far
-    // field and the octree build had freed: pages glibc keeps resident, more of them the larger
-    // the tile's far field (the 1 km² city: 8 MiB, the 0.06 km² city: 4; docs/tiles.md).
-    ReturnFreeHeap(tiled);
-    ASSIGN_OR_RETURN(std::vector<glm::vec3> e,
-                     GatherIrradiance(ctx, tree, sources, receivers, options, &back));
+    std::vector<glm::vec3> e;
+    if (parts) {
+      RETURN_IF_ERROR(GatherInParts(ctx, set, *inside, *parts, receivers, index, options, progress,
+                                    what, &e, &back));
+    } else {
+      sources.clear();
+      for (size_t i = 0; i < surfels.size(); ++i) {
+        if (!(*inside)[i]) sources.push_back(surfels[i]);
+      }
+      if (fixed) {
+        const std::vector<glm::vec3>& b = (*fixed_radiosity)[static_cast<size_t>(k - 1)];
+        for (size_t i = 0; i < fixed->size(); ++i) {
+          sources.push_back((*fixed)[i]);
+          sources.back().radiosity = b[i];
+        }
+      }
+      if (last && fixed) {
+        // The sources hold the far field now. Its own copy, kept through the last gather (the
+        // tile's peak), would cost ~0.9 MiB in an interior tile of the 1 km² city (~12,000 far
+        // surfels).
+        std::vector<Surfel>().swap(*fixed);
+        PerBounce().swap(*fixed_radiosity);
+      }
+      ASSIGN_OR_RETURN(
+          e, GatherFrom(ctx, sources, bounds, receivers, options, tiled, progress, what, &back));
+    }
     for (size_t j = 0; j < back.size(); ++j) {
-      const size_t i = last ? all_index[j] : coarse_index[j];
+      const size_t i = index[j];
       (*inside)[i] = (*inside)[i] || back[j] > kInsideBackFraction;
     }
     if (last) {  // surfels that are not final receivers keep the previous bounce's E
@@ -450,15 +542,30 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
 
 absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
     const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-    TextureCache& textures, const BakeInput& input, const std::vector<std::vector<size_t>>& groups,
+    TextureCache& textures, const BakeInput& input, const std::vector<Tile>& tiles,
     ShadowMapCache& shadows, const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
     const SunMaskFn& sun_masks) {
   SurfelSet set;
   const SurfelPasses passes{gbuffer_pass, direct_pass, textures, shadows, sun_masks};
-  for (const std::vector<size_t>& group : groups) {
-    ASSIGN_OR_RETURN(const SurfelSet part,
-                     MakeSurfelSet(ctx, passes, input, lightmap_sizes, group, kCoarseCloudScale));
-    set.Append(part);
+  SolveParts parts;
+  parts.model_count = input.scene.models.size();
+  parts.ratio = input.settings.far_cluster_ratio;
+  std::vector<size_t> tile_begin;  // each tile's first surfel in the set
+  std::vector<int64_t> counts;
+  for (const Tile& tile : tiles) {
+    ASSIGN_OR_RETURN(const SurfelSet made, MakeSurfelSet(ctx, passes, input, lightmap_sizes,
+                                                         tile.owned, kCoarseCloudScale));
+    tile_begin.push_back(set.surfels.size());
+    counts.push_back(static_cast<int64_t>(made.surfels.size()));
+    set.Append(made);
+    // Each tile's rasters, masks and lamp renders leave freed heap behind that glibc keeps
+    // resident, and the cloud's own growth fragments it: untrimmed, the 1 km² city's RSS rose
+    // 14 MiB over its 64 tiles here (1.6 of it the cloud) and peaked at 163 MiB; trimmed, 150.
+    ReturnFreeHeap(true);  // a coarse cloud is made in tiled bakes only
+  }
+  tile_begin.push_back(set.surfels.size());
+  for (TileRun& run : TileRuns(tiles, counts, kCoarsePartSurfels)) {
+    parts.parts.push_back({tile_begin[run.first], tile_begin[run.end], std::move(run.nearby)});
   }
   // The bounces read no shadow map, and the maps' freed pages would stay resident under the
   // solve (the 1 km² city: 183 MiB at its start, 119 with them returned).
@@ -467,7 +574,8 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
   std::vector<bool> inside;
   PerBounce seen;
   RETURN_IF_ERROR(
-      SolveBounces(ctx, set, input, progress, true, &inside, nullptr, nullptr, &seen).status());
+      SolveBounces(ctx, set, input, progress, true, &inside, nullptr, nullptr, &seen, &parts)
+          .status());
   // Sized exactly: the cloud is held through every tile, and vectors grown by push_back kept
   // up to twice its bytes (the 1 km² city: 2.5 MiB of heap for a 1.6 MiB cloud).
   const size_t kept = static_cast<size_t>(std::count(inside.begin(), inside.end(), false));

@@ -25,6 +25,7 @@
 #include "server/bake/octree/surfel.h"
 #include "server/bake/shadow_cache.h"
 #include "server/bake/surfel_cache.h"
+#include "server/bake/tiles.h"
 #include "server/gpu/context.h"
 #include "server/gpu/pipeline.h"
 
@@ -78,6 +79,11 @@ struct InterpolationOptions {
 // rasters of kCoarseCloudScale × the indirect raster side (a quarter of the surfels), bounced
 // through the whole scene once per bake.
 inline constexpr float kCoarseCloudScale = 0.5f;
+// Its bounces gather in parts (ComputeCoarse), a row of tiles at a time until a part holds this
+// many surfels (TileRuns): the 1 km² city's 21,000 in 8 parts, one per row of 128 m tiles. A
+// part per tile cost its solve 9 s more than the whole world at once (64 trees, 64 small
+// gathers), a part per row ~2 s.
+inline constexpr int64_t kCoarsePartSurfels = 4096;
 // Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
 // solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).
 struct CoarseCloud {
@@ -143,14 +149,17 @@ class IndirectLight {
       const SunMaskFn& sun_masks = nullptr, const TileScope* tile = nullptr,
       std::map<size_t, RecordedModel>* recorded = nullptr);
 
-  // The coarse whole-scene cloud of a tiled bake: surfels of every model, made group by group
-  // (a tile's models: the lamps that reach them are mostly the same), then bounced together.
+  // The coarse whole-scene cloud of a tiled bake: surfels of every model, made tile by tile
+  // (a tile's owned models: the lamps that reach them are mostly the same), then bounced in
+  // parts: each bounce gathers at the surfels of a row of tiles at a time (at most a few
+  // thousand), which see the coarse surfels within those tiles' margins as they are and the
+  // rest merged into a far field (far_field.h), so that the solve's memory does not grow with
+  // the world.
   static absl::StatusOr<CoarseCloud> ComputeCoarse(
       const gpu::Context& ctx, const GBufferPass& gbuffer_pass, const DirectLightPass& direct_pass,
-      TextureCache& textures, const BakeInput& input,
-      const std::vector<std::vector<size_t>>& groups, ShadowMapCache& shadows,
-      const std::vector<int>& lightmap_sizes, const BakeProgressFn& progress,
-      const SunMaskFn& sun_masks = nullptr);
+      TextureCache& textures, const BakeInput& input, const std::vector<Tile>& tiles,
+      ShadowMapCache& shadows, const std::vector<int>& lightmap_sizes,
+      const BakeProgressFn& progress, const SunMaskFn& sun_masks = nullptr);
 
   // Builds the interpolation grid over given surfels, their E_indirect (lux) and the scene-order
   // index of each one's model (empty: all of one unnamed model; tests).

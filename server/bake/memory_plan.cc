@@ -175,7 +175,24 @@ class Planner {
                 (input_.base && !input_.settings.exact ? 2 : 1);
     if (tiled) {
       e.coarse_cloud = coarse_total_ * static_cast<int64_t>(sizeof(Surfel) + 4 + 12 * bounces);
-      e.coarse_solve = coarse_total_ * kBytesPerReceiver;
+      // The coarse solve runs in parts (IndirectLight::ComputeCoarse): the whole set held
+      // (Surfel, E_direct, model, flags, E, the radiosity seen per bounce), and one part's
+      // near surfels as receivers and sources at a time, with its far field (at most the
+      // coarse cloud, as a tile's).
+      std::vector<int64_t> counts;
+      for (const Tile& tile : tiles) {
+        counts.push_back(0);
+        for (const size_t m : tile.owned) counts.back() += costs_[m].coarse;
+      }
+      int64_t part = 0;
+      for (const TileRun& run : TileRuns(tiles, counts, kCoarsePartSurfels)) {
+        int64_t near = 0;
+        for (const size_t m : run.nearby) near += costs_[m].coarse;
+        part = std::max(part, near);
+      }
+      e.coarse_solve =
+          coarse_total_ * static_cast<int64_t>(sizeof(Surfel) + 12 + 4 + 2 + 12 + 12 * bounces) +
+          part * kBytesPerReceiver + coarse_total_ * kBytesPerSource;
     }
     for (size_t t = 0; t < tiles.size(); ++t) {
       int64_t fine = 0;

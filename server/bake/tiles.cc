@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <map>
+#include <set>
 #include <utility>
 
 namespace cloudgi {
@@ -37,6 +38,27 @@ std::vector<Tile> PlanTiles(const std::vector<Bounds>& model_bounds, float size,
   out.reserve(tiles.size());
   for (auto& [key, t] : tiles) out.push_back(std::move(t));
   return out;
+}
+
+std::vector<TileRun> TileRuns(const std::vector<Tile>& tiles, const std::vector<int64_t>& counts,
+                              int64_t at_least) {
+  std::vector<TileRun> runs;
+  std::set<size_t> seen;  // the last run's nearby models
+  int64_t held = 0;
+  for (size_t t = 0; t < tiles.size(); ++t) {
+    if (runs.empty() || held >= at_least || tiles[t].cell.y != tiles[t - 1].cell.y) {
+      runs.push_back({t, t, {}});
+      seen.clear();
+      held = 0;
+    }
+    TileRun& run = runs.back();
+    run.end = t + 1;
+    held += counts[t];
+    for (const size_t m : tiles[t].nearby) {
+      if (seen.insert(m).second) run.nearby.push_back(m);
+    }
+  }
+  return runs;
 }
 
 }  // namespace cloudgi

@@ -7,6 +7,7 @@
 #define CLOUDGI_SERVER_BAKE_TILES_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -26,6 +27,16 @@ struct Tile {
 // `nearby` models.
 std::vector<Tile> PlanTiles(const std::vector<Bounds>& model_bounds, float size, float margin,
                             glm::vec2 origin = glm::vec2(0.0f));
+
+// Tiles taken together (a tiled bake's coarse solve, indirect.h): runs of consecutive tiles of
+// one row (the same cell.y), each closed once its `counts` reach `at_least` or its row ends.
+// `nearby` is the union of the run's tiles' nearby models, in order of first appearance.
+struct TileRun {
+  size_t first = 0, end = 0;  // tiles[first, end)
+  std::vector<size_t> nearby;
+};
+std::vector<TileRun> TileRuns(const std::vector<Tile>& tiles, const std::vector<int64_t>& counts,
+                              int64_t at_least);
 
 }  // namespace cloudgi
 

@@ -244,6 +244,49 @@ TEST(TilesTest, ModelsBelongToTheTileOfTheirCentreAndMarginsReachNeighbours) {
   EXPECT_EQ(PlanTiles(models, 10.0f, 2.0f, {5.0f, 5.0f}).front().cell, glm::ivec2(-1, -1));
 }
 
+// The coarse solve's parts: runs of one row's tiles, closed at the count asked or the row's end,
+// seeing the union of their tiles' nearby models once each.
+TEST(TilesTest, RunsStayInTheirRowAndCloseAtTheCountAsked) {
+  std::vector<Tile> tiles(5);
+  const glm::ivec2 cells[] = {{0, 0}, {1, 0}, {2, 0}, {0, 1}, {1, 1}};
+  const std::vector<std::vector<size_t>> nearby = {{0, 1}, {1, 2}, {2, 3}, {4}, {4, 5}};
+  for (size_t t = 0; t < tiles.size(); ++t) tiles[t].cell = cells[t], tiles[t].nearby = nearby[t];
+  const std::vector<TileRun> runs = TileRuns(tiles, {3, 3, 3, 1, 1}, 5);
+  ASSERT_EQ(runs.size(), 3u);
+  EXPECT_EQ(runs[0].first, 0u);  // 3 + 3 reach 5: closed after the second tile
+  EXPECT_EQ(runs[0].end, 2u);
+  EXPECT_EQ(runs[0].nearby, (std::vector<size_t>{0, 1, 2}));
+  EXPECT_EQ(runs[1].first, 2u);  // the row ends under 5
+  EXPECT_EQ(runs[1].end, 3u);
+  EXPECT_EQ(runs[2].first, 3u);  // a new row starts a new run
+  EXPECT_EQ(runs[2].end, 5u);
+  EXPECT_EQ(runs[2].nearby, (std::vector<size_t>{4, 5}));
+  EXPECT_EQ(TileRuns(tiles, {3, 3, 3, 1, 1}, 1).size(), 5u);  // one tile each
+  EXPECT_TRUE(TileRuns({}, {}, 5).empty());
+}
+
+// The far field of any cloud leaves out the surfels it is told to skip (those found inside
+// closed geometry in a coarse solve's earlier bounce), as it leaves out near models.
+TEST(FarFieldTest, SkippedSurfelsAreLeftOut) {
+  std::vector<Surfel> surfels(3);
+  for (size_t i = 0; i < surfels.size(); ++i) {
+    surfels[i].position = glm::vec3(100.0f + 10.0f * static_cast<float>(i), 0, 0);
+    surfels[i].normal = glm::vec3(0, 1, 0);
+    surfels[i].area = 1.0f;
+  }
+  const std::vector<int32_t> models = {0, 1, 1};
+  const std::vector<glm::vec3> b = {glm::vec3(1), glm::vec3(2), glm::vec3(4)};
+  const std::vector<bool> skip = {false, false, true}, near = {false, false};
+  const Bounds receivers{{0, 0, 0}, {1, 1, 1}};
+  const FarField all = MergeFarField(surfels, models, {&b}, nullptr, near, receivers, 0.0f);
+  ASSERT_EQ(all.surfels.size(), 3u);  // ratio 0: every surfel as it is
+  const FarField some = MergeFarField(surfels, models, {&b}, &skip, near, receivers, 0.0f);
+  ASSERT_EQ(some.surfels.size(), 2u);
+  EXPECT_EQ(some.radiosity[0], (std::vector<glm::vec3>{glm::vec3(1), glm::vec3(2)}));
+  const FarField none = MergeFarField(surfels, models, {&b}, &skip, {true, true}, receivers);
+  EXPECT_TRUE(none.surfels.empty());
+}
+
 // A 200 m ground strip (model 1) and a wall (model 2) seen from a tile at the origin, whose own
 // model 0 must not appear in its far field.
 TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {

@@ -226,7 +226,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   // A tiled bake's finished lightmaps wait in a file for the end (lightmap_spill.h).
   std::optional<LightmapSpill> spill;
   if (plan.tiled) {
-    ASSIGN_OR_RETURN(spill, LightmapSpill::Create());
+    ASSIGN_OR_RETURN(spill, LightmapSpill::Create(count));
   }
   std::map<size_t, RecordedModel> recorded;  // surfels of the models baked, by scene index
   BakeRecord now;                            // the record entries of the models baked so far

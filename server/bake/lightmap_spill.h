@@ -8,8 +8,8 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <map>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "common/lightmap.h"
@@ -20,31 +20,41 @@ namespace cloudgi {
 
 class LightmapSpill {
  public:
-  static absl::StatusOr<LightmapSpill> Create();
+  // For the models of scene-order index 0 .. models − 1. Its index is sized here, once: grown
+  // model by model through the tiles, its entries pinned heap pages between the tiles' own
+  // (the 1 km² city: two maps of 2,498 nodes with their model ids, ~0.5 MiB).
+  static absl::StatusOr<LightmapSpill> Create(size_t models);
 
-  // Writes model `index`'s lightmap (EncodeLightmap's bytes) at the end of the file.
+  // Writes model `index`'s lightmap (its id, then EncodeLightmap's bytes) at the end of the file.
   absl::Status Put(size_t index, const Lightmap& lightmap);
-  bool Has(size_t index) const { return lightmaps_.count(index) > 0; }
+  bool Has(size_t index) const { return index < lightmaps_.size() && lightmaps_[index].bytes > 0; }
   // Reads it back, bit for bit what Put wrote; it stays in the file.
   absl::StatusOr<Lightmap> Get(size_t index) const;
 
   // The same for model `index`'s record entry (EncodeBakeRecord's bytes of it alone).
   absl::Status PutRecord(size_t index, std::string id, RecordedModel entry);
-  bool HasRecord(size_t index) const { return records_.count(index) > 0; }
+  bool HasRecord(size_t index) const {
+    return index < records_.size() && records_[index].bytes > 0;
+  }
   absl::StatusOr<RecordedModel> GetRecord(size_t index) const;
 
  private:
   struct Entry {
-    int64_t offset = 0, bytes = 0;
-    std::string model_id;
+    int64_t offset = 0;  // the model id's first byte in the file; the payload follows it
+    int64_t bytes = 0;   // id and payload; 0 = not kept
+    int64_t id_bytes = 0;
   };
-  absl::StatusOr<Entry> Append(const std::string& bytes, std::string model_id);
-  absl::StatusOr<std::string> Read(const std::map<size_t, Entry>& entries, size_t index,
-                                   const char* what) const;
+  struct Stored {
+    std::string model_id, payload;
+  };
+  absl::Status Append(size_t index, const std::string& model_id, const std::string& payload,
+                      std::vector<Entry>& entries, const char* what);
+  absl::StatusOr<Stored> Read(const std::vector<Entry>& entries, size_t index,
+                              const char* what) const;
 
   TempFile file_;
   int64_t end_ = 0;
-  std::map<size_t, Entry> lightmaps_, records_;
+  std::vector<Entry> lightmaps_, records_;  // by scene-order model index
 };
 
 }  // namespace cloudgi

@@ -23,7 +23,7 @@ Lightmap Ramp(const char* id, int w, int h, float scale) {
 }
 
 TEST(LightmapSpillTest, LightmapsComeBackBitForBit) {
-  absl::StatusOr<LightmapSpill> spill = LightmapSpill::Create();
+  absl::StatusOr<LightmapSpill> spill = LightmapSpill::Create(21);
   ASSERT_TRUE(spill.ok()) << spill.status();
   const std::vector<Lightmap> made = {Ramp("a", 4, 4, 1.0f), Ramp("b", 33, 7, 0.01f),
                                       Ramp("c", 1, 1, 1e4f)};
@@ -40,6 +40,12 @@ TEST(LightmapSpillTest, LightmapsComeBackBitForBit) {
   }
   const absl::StatusOr<Lightmap> missing = spill->Get(1);
   EXPECT_FALSE(missing.ok());
+  // An index past the models planned is refused, and nothing kept is lost.
+  const absl::Status past = spill->Put(21, made[0]);
+  EXPECT_EQ(past.code(), absl::StatusCode::kInternal) << past;
+  EXPECT_NE(past.message().find("21"), absl::string_view::npos) << past;
+  EXPECT_FALSE(spill->Has(21));
+  EXPECT_TRUE(spill->Get(20).ok());
 }
 
 RecordedModel Entry(int surfels, int bounces, float seed) {
@@ -67,7 +73,7 @@ RecordedModel Entry(int surfels, int bounces, float seed) {
 }
 
 TEST(LightmapSpillTest, RecordEntriesComeBackBitForBit) {
-  absl::StatusOr<LightmapSpill> spill = LightmapSpill::Create();
+  absl::StatusOr<LightmapSpill> spill = LightmapSpill::Create(4);
   ASSERT_TRUE(spill.ok()) << spill.status();
   const std::vector<RecordedModel> made = {Entry(5, 2, 1.5f), Entry(0, 1, 2.0f), Entry(1, 3, 4.0f)};
   ASSERT_TRUE(spill->Put(0, Ramp("m0", 2, 2, 1.0f)).ok());  // lightmaps and entries interleave

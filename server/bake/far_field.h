@@ -4,7 +4,8 @@
 // with the world, and the whole bake quadratic in its area. So far surfels are merged into
 // clusters whose side grows in proportion to their distance from the tile's receivers: the
 // solid angle a cluster subtends stays below what the gather merges into one node anyway, and
-// the number of clusters grows only with the logarithm of the world's size.
+// the number of clusters grows only with the logarithm of the world's size. The coarse cloud's
+// own solve sees the world beyond a part's tiles the same way (indirect.cc, SolveParts).
 #ifndef CLOUDGI_SERVER_BAKE_FAR_FIELD_H_
 #define CLOUDGI_SERVER_BAKE_FAR_FIELD_H_
 

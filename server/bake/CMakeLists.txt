@@ -19,6 +19,7 @@ add_library(cloudgi_bake STATIC
   incremental.cc
   indirect.cc
   indirect_interpolate.cc
+  indirect_solve.cc
   lights.cc
   memory_plan.cc
   mesh_source.cc

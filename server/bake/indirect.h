@@ -82,7 +82,7 @@ inline constexpr float kCoarseCloudScale = 0.5f;
 // Its bounces gather in parts (ComputeCoarse), a row of tiles at a time until a part holds this
 // many surfels (TileRuns): the 1 km² city's 21,000 in 8 parts, one per row of 128 m tiles. A
 // part per tile cost its solve 9 s more than the whole world at once (64 trees, 64 small
-// gathers), a part per row ~2 s.
+// gathers); a part per row costs what the machine's drift hides.
 inline constexpr int64_t kCoarsePartSurfels = 4096;
 // Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
 // solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).

@@ -137,10 +137,6 @@ class Planner {
     }
     return cost;
   }
-  int64_t SunBytes(int64_t cache_bytes) const {
-    const SunCost c = Sun(cache_bytes);
-    return c.cache + c.render;
-  }
 
   // BakePlan::mesh_cache_bytes for these tiles.
   int64_t MeshCacheBytes(const std::vector<Tile>& tiles, bool tiled) const {

@@ -37,6 +37,8 @@
 //   coarse_cloud_s  the coarse cloud's surfels and bounces ("shadows" to the first "tile")
 //   tiles_s         every tile: fine surfels, bounces, gathers and its models' bakes (first
 //                   "tile" to the end), with tile_s_max and tile_s_mean per tile
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -329,6 +331,14 @@ class StageClock {
   std::vector<double> tile_s_;                      // per tile: its event to the next one's
 };
 
+// Bytes in live heap blocks (glibc's mallinfo2: arena and mmapped blocks in use, every thread's
+// arena), the caller's and the Vulkan driver's included. Unlike the peak RSS it does not depend
+// on which freed pages glibc still holds, so it moves by the bytes a change keeps or frees.
+double LiveHeapMib() {
+  const struct mallinfo2 m = mallinfo2();
+  return static_cast<double>(m.uordblks + m.hblkhd) / kMiB;
+}
+
 // One case, in this process. Prints one JSON object; returns the exit code.
 int RunCase(const Flags& f) {
   const float side = f.sides[0];
@@ -346,11 +356,14 @@ int RunCase(const Flags& f) {
   }
   // Bake-internal, so not in a job file: set here for both kinds of input.
   if (f.sun_on_disk) input->settings.sun_resident_bytes = -1;
+  const double input_heap = LiveHeapMib();
+  std::vector<double> tile_heap;  // at each tile's start
   const Clock::time_point t1 = Clock::now();
   StageClock stages(t1);
   std::string device;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
     stages.Add(p.stage, Clock::now());
+    if (p.stage == "tile") tile_heap.push_back(LiveHeapMib());
     const std::string prefix = "Vulkan device: ";
     if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
       device = p.message.substr(prefix.size());
@@ -402,6 +415,14 @@ int RunCase(const Flags& f) {
     j["mesh_blob_mib"] = j["mesh_cache_mib"] = j["mesh_loads"] = nullptr;
   }
   stages.Finish(plan.tiled, t2, j);
+  // What the bake holds between its tiles, apart from its input (docs/benchmarks.md).
+  j["input_heap_mib"] = input_heap;
+  if (tile_heap.empty()) {
+    j["tile_start_heap_mib"] = nullptr;
+  } else {
+    std::sort(tile_heap.begin(), tile_heap.end());
+    j["tile_start_heap_mib"] = tile_heap[tile_heap.size() / 2];  // the median
+  }
   j["warnings"] = out->warnings.size();
   if (!out->warnings.empty())
     j["first_warning"] = out->warnings[0].entity_id + ": " + out->warnings[0].message;
@@ -468,6 +489,15 @@ json Summary(const json& cases) {
         lo_cost > 0 ? json((*hi)["per_texel_us"].get<double>() / lo_cost) : json(nullptr);
     s["rss_growth_mib"] = rss_growth;
     s["coarse_cloud_growth_mib"] = coarse_growth;
+    // Where the growth is: the input's own live heap, and the live heap between tiles (input
+    // included). Null when a case was not tiled.
+    const auto growth = [&](const char* key) {
+      return (*hi)[key].is_number() && (*lo)[key].is_number()
+                 ? json((*hi)[key].get<double>() - (*lo)[key].get<double>())
+                 : json(nullptr);
+    };
+    s["input_heap_growth_mib"] = growth("input_heap_mib");
+    s["tile_start_heap_growth_mib"] = growth("tile_start_heap_mib");
     s["largest_coarse_cloud_mib"] = (*hi)["coarse_cloud_mib"];
     // Issue 5: the peak RSS may grow with the world by no more than the coarse cloud, the one
     // whole-world structure of a tiled bake.
@@ -475,8 +505,9 @@ json Summary(const json& cases) {
     s["per_texel_cost_within_aim"] =
         lo_cost > 0 && (*hi)["per_texel_us"].get<double>() / lo_cost <= kTargetPerTexelCostRatio;
   } else {
-    for (const char* key : {"per_texel_cost_ratio_largest_over_smallest", "rss_growth_mib",
-                            "coarse_cloud_growth_mib"})
+    for (const char* key :
+         {"per_texel_cost_ratio_largest_over_smallest", "rss_growth_mib", "coarse_cloud_growth_mib",
+          "input_heap_growth_mib", "tile_start_heap_growth_mib"})
       s[key] = nullptr;
   }
   // rss_growth_max_mib: the largest world's coarse cloud (null without two worlds).

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <set>
 #include <utility>
@@ -81,7 +82,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     reuse = PlanDirectReach(input.scene, bounds, *base, plan.margin);
     if (!reuse->full.empty()) full_reason = reuse->full, reuse.reset();
   }
-  std::vector<Tile> tiles = reuse ? TilesToRebake(plan, reuse->rebake) : plan.tiles;
+  std::vector<Tile> rebake_tiles;  // the plan's own when not incremental: no copy of its lists
+  if (reuse) rebake_tiles = TilesToRebake(plan, reuse->rebake);
+  const std::vector<Tile>& tiles = reuse ? rebake_tiles : plan.tiles;
   // Every event carries the tiles finished so far (a tiled bake's progress per tile).
   int tiles_done = 0;
   int tiles_total = plan.tiled || reuse ? static_cast<int>(tiles.size()) : 0;
@@ -222,7 +225,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     out.plan.coarse_cloud_bytes = coarse->Bytes();
     ReturnFreeHeap(plan.tiled);
   }
-  std::vector<std::optional<Lightmap>> lightmaps(count);
+  // By scene index: the lightmaps baked and not (yet) in the spill. A tiled bake's hold one
+  // model's at a time; a slot per model was 72 B × the scene's models through every tile.
+  std::map<size_t, Lightmap> lightmaps;
   // A tiled bake's finished lightmaps wait in a file for the end (lightmap_spill.h).
   std::optional<LightmapSpill> spill;
   if (plan.tiled) {
@@ -311,7 +316,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
         // Progress counts models in the order they are baked (tile by tile).
         const Reporter report{progress, baked++, std::max<size_t>(to_bake, 1), model.id};
         ASSIGN_OR_RETURN(
-            lightmaps[index],
+            Lightmap baked_map,
             BakeModel(ctx, passes, input, shadows, suns, model, static_cast<int32_t>(index),
                       sizes[index], report, &out.warnings, light ? &*light : nullptr));
         RecordedModel& entry = now.models[model.id];
@@ -320,10 +325,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
           recorded.erase(it);
         }
         entry.bounds = bounds[index];
-        entry.mean_irradiance = MeanIrradiance(*lightmaps[index]);
+        entry.mean_irradiance = MeanIrradiance(baked_map);
         if (spill) {
-          RETURN_IF_ERROR(spill->Put(index, *lightmaps[index]));
-          lightmaps[index].reset();
+          RETURN_IF_ERROR(spill->Put(index, baked_map));
+        } else {
+          lightmaps.insert_or_assign(index, std::move(baked_map));
         }
         // Its kept surfels' light is as old as their drift says.
         entry.reuse_bound = 0;
@@ -406,8 +412,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       ASSIGN_OR_RETURN(all[i], spill->Get(i));
       continue;
     }
-    if (lightmaps[i]) all[i] = std::move(*lightmaps[i]);
-    fixed[i] = !lightmaps[i].has_value();
+    const auto it = lightmaps.find(i);
+    fixed[i] = it == lightmaps.end();
+    if (!fixed[i]) all[i] = std::move(it->second);
   }
   if (input.settings.stitch_seams) {
     std::vector<SeamEdge> seams;

@@ -251,6 +251,10 @@ float DefaultTileMargin(double texel_density, const BakeSettings& settings) {
 absl::StatusOr<SceneFacts> ReadSceneFacts(const BakeInput& input) {
   SceneFacts f;
   const BakeSettings& s = input.settings;
+  // Held through the bake: sized once, not grown to up to twice the scene's models.
+  const size_t n = input.scene.models.size();
+  f.models.reserve(n), f.sizes.reserve(n), f.bounds.reserve(n), f.extents.reserve(n);
+  f.meshes.reserve(n);
   for (const auto& [id, model] : input.scene.models) {
     ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, model));
     const MeshData& mesh = *held;

@@ -80,14 +80,15 @@ ShadowPlan PlanShadow(const Light& light, const std::vector<ModelExtent>& models
   // The receiver needing the most texels: the largest distance x density product.
   double need = 0, far = 0;
   bool receivers = false;
-  for (const ModelExtent& m : models) {
+  for (size_t i = 0; i < models.size(); ++i) {
+    const ModelExtent& m = models[i];
     if (!in_range(m.bounds)) continue;
     receivers = true;
     double d = FarthestDistance(light.position, m.bounds);
     far = std::max(far, d);
     if (light.range > 0) d = std::min(d, static_cast<double>(light.range));
     need = std::max(need, d * m.density);
-    if (m.model->casts_shadows) plan.casters.push_back(m.model->id);
+    if (m.model->casts_shadows) plan.casters.push_back(static_cast<uint32_t>(i));
   }
   if (!receivers || plan.casters.empty()) {
     plan.casters.clear();
@@ -212,11 +213,13 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
         .Update(ctx);
     return sets[hash] = set;
   };
-  for (const ModelExtent& m : models) {
+  g.models.resize(models.size());
+  for (size_t i = 0; i < models.size(); ++i) {
+    const ModelExtent& m = models[i];
     if (!m.model->casts_shadows) continue;
     ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(input, *m.model));
     const MeshData& mesh = *held;
-    CasterModel& caster = g.models[m.model->id];
+    CasterModel& caster = g.models[i];
     caster.model = m.model;
     caster.key = CasterKey(*m.model, scene);
     // Opaque primitives first, as one draw.
@@ -245,10 +248,9 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
   return g;
 }
 
-const std::string& CasterGeometry::KeyOf(const std::string& id) const {
+const std::string& CasterGeometry::KeyOf(uint32_t index) const {
   static const std::string* const kNone = new std::string();
-  const auto it = models.find(id);
-  return it == models.end() ? *kNone : it->second.key;
+  return index < models.size() && models[index].model ? models[index].key : *kNone;
 }
 
 void CasterBatch::Clear() {
@@ -258,15 +260,15 @@ void CasterBatch::Clear() {
 }
 
 absl::StatusOr<size_t> CasterBatch::Add(const CasterGeometry& geometry,
-                                        const std::vector<std::string>& ids) {
+                                        const std::vector<uint32_t>& casters) {
   const size_t first_draw = draws_.size();
-  for (const std::string& id : ids) {
-    const auto it = geometry.models.find(id);
-    if (it == geometry.models.end()) continue;
-    const Model& model = *it->second.model;
+  for (const uint32_t index : casters) {
+    if (index >= geometry.models.size() || !geometry.models[index].model) continue;
+    const CasterModel& caster = geometry.models[index];
+    const Model& model = *caster.model;
     ASSIGN_OR_RETURN(const std::shared_ptr<const MeshData> held, MeshOf(*geometry.input, model));
     const MeshData& mesh = *held;
-    for (const CasterDraw& d : it->second.draws) {
+    for (const CasterDraw& d : caster.draws) {
       Draw draw{static_cast<uint32_t>(corners_.size()), 0, d.material, d.set};
       for (size_t p = 0; p < mesh.primitives.size(); ++p) {
         if (d.primitive >= 0 ? p != static_cast<size_t>(d.primitive)
@@ -321,8 +323,8 @@ std::string MapKey(const Light& light, const ShadowPlan& plan, const CasterGeome
   c.Float(plan.near_distance), c.Float(plan.far_distance);
   for (int f = 0; f < plan.faces; ++f) c.Mat(plan.view.view_proj[f]);
   c.Int(static_cast<int64_t>(plan.casters.size()));
-  for (const std::string& id : plan.casters) {
-    const std::string& key = casters.KeyOf(id);
+  for (const uint32_t index : plan.casters) {
+    const std::string& key = casters.KeyOf(index);
     if (key.empty()) return "";
     c.Str(key);
   }

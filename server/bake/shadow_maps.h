@@ -59,7 +59,10 @@ struct ShadowPlan {
   int resolution = 0;                         // texels per face side
   float near_distance = 0, far_distance = 0;  // metres from the light
   GpuShadowView view{};
-  std::vector<std::string> casters;  // model ids, scene order
+  // The casters within range: indices into the ModelExtents it was planned from (scene order),
+  // which the CasterGeometry drawing it was built from too. Indices, not ids: a bake holds a
+  // plan per light, and ids made the plans of the 1 km² city's 491 lamps ~30,000 strings.
+  std::vector<uint32_t> casters;
 };
 
 // The resolution rule: a receiver at distance `far` (metres, its farthest point from the light,
@@ -95,7 +98,7 @@ struct CasterDraw {
 };
 
 struct CasterModel {
-  const Model* model = nullptr;
+  const Model* model = nullptr;  // null: casts no shadow
   std::vector<CasterDraw> draws;
   std::string key;  // CasterKey (canon.h): what its shadow depends on
 };
@@ -105,15 +108,18 @@ struct CasterModel {
 // a whole-scene vertex buffer held for the bake grew with the world, ~20 B per triangle corner
 // (docs/tiles.md), while a render draws only the casters within a light's range or a sun block.
 struct CasterGeometry {
-  const BakeInput* input = nullptr;           // the scene and its meshes (MeshOf); not owned
-  gpu::DescriptorPool pool;                   // owns the draws' sets
-  std::map<std::string, CasterModel> models;  // by model id
+  const BakeInput* input = nullptr;  // the scene and its meshes (MeshOf); not owned
+  gpu::DescriptorPool pool;          // owns the draws' sets
+  // By index into the ModelExtents it was built from (scene order). A vector, not a map by
+  // id: it is held through the bake, and the map's nodes and id copies were ~0.3 MiB of the
+  // 1 km² city's heap (2,315 casters).
+  std::vector<CasterModel> models;
   // Where sun map blocks drawn from these casters are kept across bakes (sun_shadow.h,
   // server/store/derived_cache.h). Null: none. Not owned.
   const DerivedCache* derived = nullptr;
 
-  // The CasterKey of model `id`; empty when it casts no shadow.
-  const std::string& KeyOf(const std::string& id) const;
+  // The CasterKey of model `index` (into the extents); empty when it casts no shadow.
+  const std::string& KeyOf(uint32_t index) const;
 };
 
 // Mirrors the vertex inputs of shaders/shadow.vert.
@@ -128,9 +134,10 @@ struct CasterVertex {
 class CasterBatch {
  public:
   void Clear();
-  // Appends the draws of `ids` in the order given (ids that cast no shadow are skipped);
-  // returns the list's index. Errors are the mesh source's (MeshOf).
-  absl::StatusOr<size_t> Add(const CasterGeometry& geometry, const std::vector<std::string>& ids);
+  // Appends the draws of the models `casters` (indices into geometry.models) in the order
+  // given (models that cast no shadow are skipped); returns the list's index. Errors are the
+  // mesh source's (MeshOf).
+  absl::StatusOr<size_t> Add(const CasterGeometry& geometry, const std::vector<uint32_t>& casters);
   absl::Status Upload(const gpu::Context& ctx);
 
  private:

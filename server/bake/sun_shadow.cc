@@ -117,7 +117,8 @@ SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& 
   const double inf = std::numeric_limits<double>::infinity();
   glm::dvec3 lo(inf), hi(-inf);
   double density = 0;
-  for (const ModelExtent& m : models) {
+  for (size_t i = 0; i < models.size(); ++i) {
+    const ModelExtent& m = models[i];
     glm::vec3 corners[8];
     Corners(m.bounds, corners);
     glm::dvec3 mlo(inf), mhi(-inf);
@@ -130,7 +131,7 @@ SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& 
     hi = glm::max(hi, mhi);
     density = std::max(density, m.density);
     if (m.model->casts_shadows) {
-      plan.casters.push_back(m.model->id);
+      plan.casters.push_back(static_cast<uint32_t>(i));
       plan.footprints.push_back({mlo.x, mlo.y, mhi.x, mhi.y});
     }
   }
@@ -286,15 +287,15 @@ absl::Status DepthStore::Read(int x, int y, int w, int h, float* data) const {
   });
 }
 
-std::vector<std::string> SunShadowPass::BlockCasters(const SunShadowPlan& plan, int x0, int y0,
-                                                     int w, int h) {
+std::vector<uint32_t> SunShadowPass::BlockCasters(const SunShadowPlan& plan, int x0, int y0, int w,
+                                                  int h) {
   // A texel of slack: a caster touching the block's edge may cover its border texels.
   const double left = plan.origin.x + (x0 - 1) * plan.texel;
   const double top = plan.origin.y + (y0 - 1) * plan.texel;
   const double right = plan.origin.x + (x0 + w + 1) * plan.texel;
   const double bottom = plan.origin.y + (y0 + h + 1) * plan.texel;
   const bool known = plan.footprints.size() == plan.casters.size();  // else all of them
-  std::vector<std::string> over;
+  std::vector<uint32_t> over;
   for (size_t i = 0; i < plan.casters.size(); ++i) {
     const glm::dvec4& f = known ? plan.footprints[i] : glm::dvec4(left, top, right, bottom);
     if (f.z >= left && f.x <= right && f.w >= top && f.y <= bottom) over.push_back(plan.casters[i]);
@@ -310,7 +311,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
   const DerivedCache* derived = casters.derived;
   struct Block {
     int x0, y0, w, h;
-    std::vector<std::string> over;
+    std::vector<uint32_t> over;
     std::string key;
   };
   std::vector<Block> todo;
@@ -326,7 +327,7 @@ absl::Status SunShadowPass::RenderBlocks(const gpu::Context& ctx, const ShadowMa
       c.Double(plan.depth_origin), c.Double(plan.depth_range);
       c.Int(k.x0), c.Int(k.y0), c.Int(k.w), c.Int(k.h);
       c.Int(static_cast<int64_t>(k.over.size()));
-      for (const std::string& id : k.over) c.Str(casters.KeyOf(id));
+      for (const uint32_t m : k.over) c.Str(casters.KeyOf(m));
       k.key = c.Finish();
       if (map.block_keys.size() != map.depth.Blocks()) map.block_keys.resize(map.depth.Blocks());
       if (b == kSunRegionBlock) map.block_keys[static_cast<size_t>(index)] = k.key;

@@ -56,7 +56,7 @@ struct SunShadowPlan {
   double wanted_texel = 0;    // what the density rule asked for (> texel: reduced to fit memory)
   int width = 0, height = 0;  // texels; 0 = no map (no caster)
   float source_radius = 0;    // half the angular diameter (rad)
-  std::vector<std::string> casters;  // model ids, scene order
+  std::vector<uint32_t> casters;  // indices into the ModelExtents planned from (ShadowPlan's)
   // Per caster, its bounds' footprint along (right, up): lo.x, lo.y, hi.x, hi.y (metres). A
   // tile of the map draws only the casters whose footprint meets it.
   std::vector<glm::dvec4> footprints;
@@ -168,8 +168,8 @@ class SunShadowPass {
  private:
   gpu::DescriptorSetLayout layout_;
   // The casters whose footprint meets texels [x0, x0 + w) x [y0, y0 + h) of the map.
-  static std::vector<std::string> BlockCasters(const SunShadowPlan& plan, int x0, int y0, int w,
-                                               int h);
+  static std::vector<uint32_t> BlockCasters(const SunShadowPlan& plan, int x0, int y0, int w,
+                                            int h);
   // Renders (or takes from casters.derived) the listed blocks (row-major indices) of `map`.
   absl::Status RenderBlocks(const gpu::Context& ctx, const ShadowMapPass& shadow,
                             const CasterGeometry& casters, SunShadowMap& map,

@@ -32,6 +32,12 @@ struct World {
     models.push_back(m);
     extents.push_back({&models.back(), {lo, hi}, density});
   }
+  // The ids of a plan's casters (indices into `extents`).
+  std::vector<std::string> Ids(const std::vector<uint32_t>& casters) const {
+    std::vector<std::string> ids;
+    for (const uint32_t i : casters) ids.push_back(extents.at(i).model->id);
+    return ids;
+  }
 };
 
 TEST(PlanShadowTest, CastersAndReceiversWithinRange) {
@@ -45,11 +51,11 @@ TEST(PlanShadowTest, CastersAndReceiversWithinRange) {
   l.range = 5;
   const ShadowPlan plan = PlanShadow(l, w.extents);
   EXPECT_EQ(plan.faces, 6);
-  EXPECT_EQ(plan.casters, std::vector<std::string>({"near"}));
+  EXPECT_EQ(w.Ids(plan.casters), std::vector<std::string>({"near"}));
   // Farthest receiver point in range: a corner of "near" at sqrt(1 + 4 + 1) m.
   EXPECT_EQ(plan.resolution, ShadowResolution(1.0, std::sqrt(6.0), 10, kMaxCubeShadowResolution));
   l.range = 0;  // unbounded: every caster
-  EXPECT_EQ(PlanShadow(l, w.extents).casters, std::vector<std::string>({"near", "far"}));
+  EXPECT_EQ(w.Ids(PlanShadow(l, w.extents).casters), std::vector<std::string>({"near", "far"}));
 }
 
 TEST(PlanShadowTest, NoMapWhenNotNeeded) {
@@ -147,7 +153,7 @@ TEST(PlanSunShadowTest, ResolutionFromDensityAndBudget) {
   sun.direction = {0, -1, 0};
   sun.source_size = 0.01f;
   const SunShadowPlan plan = PlanSunShadow(sun, w.extents, int64_t{128} << 30);
-  EXPECT_EQ(plan.casters, std::vector<std::string>({"ground", "house"}));
+  EXPECT_EQ(w.Ids(plan.casters), std::vector<std::string>({"ground", "house"}));
   EXPECT_DOUBLE_EQ(plan.wanted_texel, 1.0 / (40 * kSunShadowOversample));
   EXPECT_FALSE(plan.Reduced());
   EXPECT_EQ(plan.width, 160000 + 2 * kSunMapPad);  // 1000 m at 1/160 m

@@ -60,8 +60,8 @@ struct ShadowPlan {
   float near_distance = 0, far_distance = 0;  // metres from the light
   GpuShadowView view{};
   // The casters within range: indices into the ModelExtents it was planned from (scene order),
-  // which the CasterGeometry drawing it was built from too. Indices, not ids: a bake holds a
-  // plan per light, and ids made the plans of the 1 km² city's 491 lamps ~30,000 strings.
+  // which the CasterGeometry drawing it was built from too. Indices, not ids: an untiled bake
+  // holds a plan per light, and an id was a string per caster per plan.
   std::vector<uint32_t> casters;
 };
 
@@ -111,8 +111,8 @@ struct CasterGeometry {
   const BakeInput* input = nullptr;  // the scene and its meshes (MeshOf); not owned
   gpu::DescriptorPool pool;          // owns the draws' sets
   // By index into the ModelExtents it was built from (scene order). A vector, not a map by
-  // id: it is held through the bake, and the map's nodes and id copies were ~0.3 MiB of the
-  // 1 km² city's heap (2,315 casters).
+  // id: it is held through the bake, and with the map's nodes and id copies BuildCasters' blocks
+  // were 0.42 MiB of the 1 km² city's heap, 0.23 without (2,315 casters; heaptrack).
   std::vector<CasterModel> models;
   // Where sun map blocks drawn from these casters are kept across bakes (sun_shadow.h,
   // server/store/derived_cache.h). Null: none. Not owned.

@@ -4,8 +4,9 @@
 // Each case runs in a fresh child process (this binary re-executed with --child), so the peak
 // RSS it reports (getrusage ru_maxrss, the whole process incl. the in-process Vulkan driver) is
 // that case's alone and no case warms caches for the next. With two or more sides the smallest
-// is baked once more after the others; its "per_texel_us" is the mean of both runs
-// ("per_texel_us_runs", "wall_s_runs"), the summary's ratio uses that mean.
+// is baked first, again before each larger side that does not follow it at once, and after the
+// last; its "per_texel_us" is the median of its runs ("per_texel_us_runs", "wall_s_runs"), and
+// the summary's ratio uses that median.
 //
 //   bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N]
 //               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB]
@@ -539,9 +540,8 @@ int Main(int argc, char** argv) {
                      {"sun_maps", f.sun_on_disk ? "disk (every tiled case)" : "the baker's rule"},
                      {"tiling", TilingChoice(f)},
                      {"quick", f.quick}};
-  json cases = json::array();
   bool ok = true;
-  for (float side : f.sides) {
+  const auto run = [&](float side) {
     std::fprintf(stderr, "bench_tiles: %g m x %g m city, %g texels/m, %d bounces ...\n", side, side,
                  f.density, f.bounces);
     json c = RunChild(f, side);
@@ -557,29 +557,46 @@ int Main(int argc, char** argv) {
                    c["peak_rss_mib"].get<double>(), c["estimated_peak_mib"].get<double>());
     }
     if (c.contains("vulkan_device")) doc["machine"]["vulkan_device"] = c["vulkan_device"];
-    cases.push_back(std::move(c));
+    return c;
+  };
+  // The smallest world bakes for seconds, the largest for minutes, and the machine's speed
+  // drifts by ±15 % within minutes (docs/benchmarks.md): the smallest is baked first, again
+  // before each larger world that does not follow it at once, and after the last, and its
+  // per-texel cost is the median of its runs (all kept), so that its runs span the others'.
+  const size_t n = f.sides.size();
+  size_t lo = 0;
+  for (size_t i = 1; i < n; ++i) {
+    if (f.sides[i] < f.sides[lo]) lo = i;
   }
-  // The machine's speed drifts by up to a third within an hour, and the smallest world bakes
-  // for seconds before the largest bakes for minutes: it is baked once more after them, and its
-  // per-texel cost is the mean of both runs (both kept), so a drift between the first and the
-  // last case moves the ratio less.
-  if (ok && cases.size() >= 2) {
-    size_t lo = 0;
-    for (size_t i = 1; i < cases.size(); ++i) {
-      if (cases[i]["area_m2"].get<double>() < cases[lo]["area_m2"].get<double>()) lo = i;
-    }
-    const float side = cases[lo]["side_m"].get<float>();
-    std::fprintf(stderr, "bench_tiles: %g m x %g m city again ...\n", side, side);
-    const json again = RunChild(f, side);
-    if (!again.contains("error")) {
-      json& c = cases[lo];
-      const double first = c["per_texel_us"].get<double>();
-      const double second = again["per_texel_us"].get<double>();
-      c["per_texel_us_runs"] = {first, second};
-      c["wall_s_runs"] = {c["wall_s"], again["wall_s"]};
-      c["per_texel_us"] = 0.5 * (first + second);
-    }
+  std::vector<json> results(n);
+  std::vector<json> small = {run(f.sides[lo])};
+  bool after_small = true;
+  for (size_t i = 0; i < n; ++i) {
+    if (i == lo) continue;
+    if (!after_small) small.push_back(run(f.sides[lo]));
+    results[i] = run(f.sides[i]);
+    after_small = false;
   }
+  if (n >= 2) small.push_back(run(f.sides[lo]));
+  results[lo] = small[0];
+  if (n >= 2 && !results[lo].contains("error")) {
+    std::vector<double> costs;
+    json per_texel = json::array(), wall = json::array();
+    for (const json& r : small) {
+      if (r.contains("error")) continue;
+      costs.push_back(r["per_texel_us"].get<double>());
+      per_texel.push_back(r["per_texel_us"]);
+      wall.push_back(r["wall_s"]);
+    }
+    std::sort(costs.begin(), costs.end());
+    const size_t m = costs.size() / 2;
+    json& c = results[lo];
+    c["per_texel_us_runs"] = per_texel;
+    c["wall_s_runs"] = wall;
+    c["per_texel_us"] = costs.size() % 2 ? costs[m] : 0.5 * (costs[m - 1] + costs[m]);
+  }
+  json cases = json::array();
+  for (json& c : results) cases.push_back(std::move(c));
   doc["summary"] = Summary(cases);
   doc["cases"] = std::move(cases);
   std::printf("%s\n", doc.dump(2).c_str());

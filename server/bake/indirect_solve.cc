@@ -33,6 +33,14 @@ constexpr float kBakeMaxSolidAngle = 0.1f;
 // test out to hundreds of metres: the 1 km² city's cuts were 1,630 disks per receiver, 970 with
 // this (docs/indirect.md).
 constexpr float kFarAggregateDistance = 32.0f;
+// Beyond kFarAggregateDistance the cut weighs a node's solid angle by its cosine to the
+// receiver's normal, by no less than this (GatherOptions::min_cosine): a node low over the
+// horizon may subtend up to 4× the limit, as wide as the 16² micro-buffer's outer cells. In a
+// city those are most of the far field's nodes: the 1 km² city's cuts fell from 991 disks per
+// receiver to 574, the 245 m city's from 564 to 366, with the error against brute-force Monte
+// Carlo unchanged (docs/tiles.md). Nearer than 32 m the cut is as before, so a scene smaller
+// than that (the Cornell box) bakes as before.
+constexpr float kBakeMinCosine = 0.25f;
 
 // E at every surfel from E at the coarse receivers `coarse` (indices into set.surfels, those
 // found inside closed geometry left out): their own values, the rest K-nearest interpolated as
@@ -166,6 +174,7 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   options.sky_radiance = input.scene.environment.sky_radiance;
   options.max_solid_angle = kBakeMaxSolidAngle;
   options.far_distance = kFarAggregateDistance;
+  options.min_cosine = kBakeMinCosine;
   if (fixed || parts) {  // the cut as the surfels ask for it, not the clusters (gather.h)
     for (const Surfel& sf : surfels) options.pad_area = std::max(options.pad_area, sf.area);
   }

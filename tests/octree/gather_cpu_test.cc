@@ -186,9 +186,13 @@ TEST(GatherCpuTest, FarDistanceCutsLessAndStillMatchesMonteCarloInAStreet) {
   o.max_solid_angle = 0.1f;  // as the bake
   GatherOptions far = o;
   far.far_distance = 32.0f;
+  // As the bake: beyond far_distance, nodes low over the receivers' horizon count by their
+  // cosine-weighted solid angle.
+  GatherOptions grazing = far;
+  grazing.min_cosine = 0.25f;
   absl::StatusOr<std::vector<glm::vec3>> mc = GatherIrradianceMonteCarlo(s, rx, o, 2048, 3);
   ASSERT_TRUE(mc.ok()) << mc.status();
-  for (const GatherOptions& opt : {o, far}) {
+  for (const GatherOptions& opt : {o, far, grazing}) {
     const std::vector<glm::vec3> got = Gather(s, rx, opt);
     double err2 = 0.0, ref2 = 0.0, sum = 0.0, ref = 0.0;
     for (size_t i = 0; i < rx.size(); ++i) {
@@ -196,16 +200,23 @@ TEST(GatherCpuTest, FarDistanceCutsLessAndStillMatchesMonteCarloInAStreet) {
       err2 += glm::dot(d, d), ref2 += glm::dot((*mc)[i], (*mc)[i]);
       sum += got[i].x + got[i].y + got[i].z, ref += (*mc)[i].x + (*mc)[i].y + (*mc)[i].z;
     }
-    std::printf("far_distance %.0f m: relative RMS error vs Monte Carlo %.4f, mean %.4f\n",
-                opt.far_distance, std::sqrt(err2 / ref2), sum / ref);
-    EXPECT_LT(std::sqrt(err2 / ref2), 0.03) << "far_distance " << opt.far_distance;
-    EXPECT_NEAR(sum / ref, 1.0, 0.01) << "far_distance " << opt.far_distance;
+    std::printf(
+        "far_distance %.0f m, min_cosine %.2f: relative RMS error vs Monte Carlo %.4f, mean "
+        "%.4f\n",
+        opt.far_distance, opt.min_cosine, std::sqrt(err2 / ref2), sum / ref);
+    EXPECT_LT(std::sqrt(err2 / ref2), 0.03)
+        << "far_distance " << opt.far_distance << ", min_cosine " << opt.min_cosine;
+    EXPECT_NEAR(sum / ref, 1.0, 0.01)
+        << "far_distance " << opt.far_distance << ", min_cosine " << opt.min_cosine;
   }
-  size_t strict = 0, relaxed = 0;
-  for (const Receiver& r : rx) strict += CutSize(s, r, o), relaxed += CutSize(s, r, far);
-  std::printf("cut: %zu disks per receiver, %zu with far_distance\n", strict / rx.size(),
-              relaxed / rx.size());
-  EXPECT_LT(relaxed * 10, strict * 8);  // at least 20 % fewer
+  size_t strict = 0, relaxed = 0, weighted = 0;
+  for (const Receiver& r : rx) {
+    strict += CutSize(s, r, o), relaxed += CutSize(s, r, far), weighted += CutSize(s, r, grazing);
+  }
+  std::printf("cut: %zu disks per receiver, %zu with far_distance, %zu with min_cosine too\n",
+              strict / rx.size(), relaxed / rx.size(), weighted / rx.size());
+  EXPECT_LT(relaxed * 10, strict * 8);    // at least 20 % fewer
+  EXPECT_LT(weighted * 10, relaxed * 8);  // at least 20 % fewer again
 }
 
 TEST(GatherCpuTest, FarDistanceLeaksNoMoreSkyIntoALargeHall) {
@@ -219,21 +230,29 @@ TEST(GatherCpuTest, FarDistanceLeaksNoMoreSkyIntoALargeHall) {
   o.max_solid_angle = 0.1f;
   GatherOptions far = o;
   far.far_distance = 32.0f;
-  const std::vector<glm::vec3> strict = Gather(hall, rx, o), relaxed = Gather(hall, rx, far);
+  GatherOptions grazing = far;  // as the bake
+  grazing.min_cosine = 0.25f;
+  const std::vector<glm::vec3> strict = Gather(hall, rx, o);
   const float sky = kPi * 1000.0f;
   // Leaks are single cells of the 16 × 16 micro-buffer (1/256 of the sky each) through gaps
   // between disks; count them.
   const float cell = sky / 256.0f;
-  int leaks_strict = 0, leaks = 0, worst = 0;
-  for (size_t i = 0; i < rx.size(); ++i) {
-    leaks_strict += int(std::lround(strict[i].x / cell));
-    const int n = int(std::lround(relaxed[i].x / cell));
-    leaks += n, worst = std::max(worst, n);
+  int leaks_strict = 0;
+  for (const glm::vec3& e : strict) leaks_strict += int(std::lround(e.x / cell));
+  for (const GatherOptions& opt : {far, grazing}) {
+    const std::vector<glm::vec3> relaxed = Gather(hall, rx, opt);
+    int leaks = 0, worst = 0;
+    for (const glm::vec3& e : relaxed) {
+      const int n = int(std::lround(e.x / cell));
+      leaks += n, worst = std::max(worst, n);
+    }
+    std::printf(
+        "sky cells leaked over %zu receivers: %d, %d with far_distance, min_cosine %.2f (at most "
+        "%d in one)\n",
+        rx.size(), leaks_strict, leaks, opt.min_cosine, worst);
+    EXPECT_LE(worst, 1) << "min_cosine " << opt.min_cosine;
+    EXPECT_LE(leaks, leaks_strict + 2) << "min_cosine " << opt.min_cosine;
   }
-  std::printf("sky cells leaked over %zu receivers: %d, %d with far_distance (at most %d in one)\n",
-              rx.size(), leaks_strict, leaks, worst);
-  EXPECT_LE(worst, 1);
-  EXPECT_LE(leaks, leaks_strict + 2);
 }
 
 TEST(GatherCpuTest, BadInputNamesTheItem) {
@@ -253,6 +272,10 @@ TEST(GatherCpuTest, BadInputNamesTheItem) {
   o.far_distance = -1.0f;
   e = GatherIrradianceCpu(*tree, room, {rx[0]}, o);
   EXPECT_NE(e.status().message().find("far_distance"), std::string::npos) << e.status();
+  o = GatherOptions{};
+  o.min_cosine = 0.0f;
+  e = GatherIrradianceCpu(*tree, room, {rx[0]}, o);
+  EXPECT_NE(e.status().message().find("min_cosine"), std::string::npos) << e.status();
   std::vector<Surfel> fewer(room.begin(), room.end() - 1);
   e = GatherIrradianceCpu(*tree, fewer, {rx[0]}, {});
   EXPECT_EQ(e.status().code(), absl::StatusCode::kInvalidArgument);

@@ -30,6 +30,12 @@ struct GatherOptions {
   // A node whose bounding sphere (positions padded by the largest disk radius) subtends less than
   // this solid angle (π R² / d², sr) is used as one SH disk; nearer nodes descend.
   float max_solid_angle = 0.03f;
+  // < 1 (with far_distance > 0): from far_distance on, the cut weighs a node's solid angle by the
+  // largest cosine to the receiver's normal within its bounding sphere, but by no less than
+  // this. The cells have equal cosine-weighted solid angle, so low over the horizon they are
+  // wider (at 16² the outer ring spans 0–29° of elevation, its rays rise 20°), and a node there
+  // adds only cos × its solid angle to E. 1: the plain solid angle.
+  float min_cosine = 1.0f;
   // > 0: from this distance (m, receiver to node centre) on, a node of spread normals within
   // max_solid_angle is one disk whichever way it faces (ClassifyNode: nearer, it must also be
   // seen from outside a closed surface, or subtend 1/8 of the limit). 0: never.

@@ -27,7 +27,8 @@ struct Setup {
   float pad = 0.0f;     // the largest surfel disk radius, m: pads node bounds
   float offset = 0.0f;  // origin offset along the normal, m
   float max_solid_angle = 0.0f;
-  float far_d2 = 0.0f;  // GatherOptions::far_distance², m²; 0 = never
+  float min_cosine = 1.0f;  // GatherOptions::min_cosine
+  float far_d2 = 0.0f;      // GatherOptions::far_distance², m²; 0 = never
   // The tree the gather walks (Octree::nodes, chains already folded): MakeSetup's `tree`, which
   // must outlive the setup.
   const std::vector<OctreeNode>* nodes = nullptr;

@@ -36,6 +36,10 @@ absl::Status ValidateOptions(const GatherOptions& o) {
     return absl::InvalidArgumentError(absl::StrCat(
         "gather option max_solid_angle = ", o.max_solid_angle, ": must be in (0, 2π] sr"));
   }
+  if (!(o.min_cosine > 0.0f && o.min_cosine <= 1.0f)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("gather option min_cosine = ", o.min_cosine, ": must be in (0, 1]"));
+  }
   if (!(o.disk_factor >= 1.0f && o.disk_factor <= 4.0f)) {
     return absl::InvalidArgumentError(
         absl::StrCat("gather option disk_factor = ", o.disk_factor, ": must be in [1, 4]"));
@@ -131,6 +135,7 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   s.patterns = options.jitter ? kJitterPatterns : 1;
   s.disk_factor = options.disk_factor;
   s.max_solid_angle = options.max_solid_angle;
+  s.min_cosine = options.min_cosine;
   s.far_d2 = options.far_distance * options.far_distance;
   float max_area = 0.0f;
   for (const Surfel& sf : surfels) max_area = std::max(max_area, sf.area);
@@ -209,8 +214,22 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s,
   const float r2 = radius * radius;
   const float d2 = glm::dot(c, c);
   if (d2 <= r2) return NodeAction::kDescend;
-  if (kPi * r2 < s.max_solid_angle * kIncoherentShrink * d2) return NodeAction::kAggregate;
-  if (kPi * r2 >= s.max_solid_angle * d2) return NodeAction::kDescend;
+  // The node's solid angle (π R² / d², sr); beyond far_distance times the largest cosine to the
+  // normal within its bounding cone, cos(θ_c − α) for a centre at θ_c and half-angle
+  // α = asin(R / d), but no less than min_cosine (GatherOptions).
+  float omega = kPi * r2;  // × d², which the comparisons carry
+  if (s.min_cosine < 1.0f && s.far_d2 > 0.0f && d2 >= s.far_d2) {
+    const float d = std::sqrt(d2);
+    const float cos_c = glm::dot(c, f.normal) / d;
+    const float sin_a = radius / d;
+    const float cos_a = std::sqrt(std::max(0.0f, 1.0f - sin_a * sin_a));
+    const float cos_max =
+        cos_c >= cos_a ? 1.0f
+                       : cos_c * cos_a + std::sqrt(std::max(0.0f, 1.0f - cos_c * cos_c)) * sin_a;
+    omega *= std::clamp(cos_max, s.min_cosine, 1.0f);
+  }
+  if (omega < s.max_solid_angle * kIncoherentShrink * d2) return NodeAction::kAggregate;
+  if (omega >= s.max_solid_angle * d2) return NodeAction::kDescend;
   // Beyond far_distance a receiver inside a shell needs a room larger than that around it, and
   // the rim's leak is a few cells (docs/indirect.md): mixed normals take the full limit there.
   if (Coherent(node) || (s.far_d2 > 0.0f && d2 >= s.far_d2)) return NodeAction::kAggregate;

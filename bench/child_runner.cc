@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <fstream>
 
 namespace cloudgi::bench {
 
@@ -56,6 +57,26 @@ json WithUsage(json j) {
   j["cpu_user_s"] = usage.ru_utime.tv_sec + usage.ru_utime.tv_usec * 1e-6;
   j["cpu_sys_s"] = usage.ru_stime.tv_sec + usage.ru_stime.tv_usec * 1e-6;
   return j;
+}
+
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec) * 1e-6;
+}
+
+double MachineStealSeconds() {
+  // The first line: "cpu  user nice system idle iowait irq softirq steal ...", in clock ticks.
+  std::ifstream stat("/proc/stat");
+  std::string cpu;
+  long long v[8] = {};
+  if (!(stat >> cpu) || cpu != "cpu") return -1;
+  for (long long& x : v) {
+    if (!(stat >> x)) return -1;
+  }
+  const long ticks = sysconf(_SC_CLK_TCK);
+  return ticks > 0 ? static_cast<double>(v[7]) / static_cast<double>(ticks) : -1;
 }
 
 json MachineJson() {

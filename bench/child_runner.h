@@ -17,6 +17,15 @@ nlohmann::json RunChild(const std::vector<std::string>& args, nlohmann::json err
 // in-process Vulkan driver), cpu_user_s and cpu_sys_s.
 nlohmann::json WithUsage(nlohmann::json j);
 
+// CPU seconds (user + system, every thread: the in-process Vulkan driver's too) this process
+// has used so far.
+double ProcessCpuSeconds();
+
+// CPU seconds the hypervisor has taken from this machine so far, summed over its CPUs (the
+// "steal" column of /proc/stat); -1 where unknown. On a shared virtual machine a case's wall
+// time includes whatever share of it was stolen; its CPU time does not.
+double MachineStealSeconds();
+
 // nproc and the 1-minute load average now (other work on the machine skews wall times).
 nlohmann::json MachineJson();
 

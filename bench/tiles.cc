@@ -39,6 +39,7 @@
 //   tiles_s         every tile: fine surfels, bounces, gathers and its models' bakes (first
 //                   "tile" to the end), with tile_s_max and tile_s_mean per tile
 #include <malloc.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -297,6 +298,8 @@ int RunCase(const Flags& f) {
   const double input_heap = LiveHeapMib();
   std::vector<double> tile_heap;  // at each tile's start
   const Clock::time_point t1 = Clock::now();
+  const double cpu1 = bench::ProcessCpuSeconds();
+  const double steal1 = bench::MachineStealSeconds();
   StageClock stages(t1);
   std::string device;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
@@ -309,6 +312,8 @@ int RunCase(const Flags& f) {
       std::fprintf(stderr, "bench_tiles:   %s: %s\n", p.stage.c_str(), p.message.c_str());
   });
   const Clock::time_point t2 = Clock::now();
+  const double cpu = bench::ProcessCpuSeconds() - cpu1;
+  const double steal2 = bench::MachineStealSeconds();
   j["models"] = input->scene.models.size();
   j["lights"] = input->scene.lights.size();
   j["city_build_s"] = Seconds(t0, t1);
@@ -330,6 +335,13 @@ int RunCase(const Flags& f) {
   j["wall_s"] = wall;
   j["texels_per_s"] = wall > 0 ? static_cast<double>(out->texels) / wall : 0.0;
   j["per_texel_us"] = out->texels > 0 ? wall * 1e6 / static_cast<double>(out->texels) : 0.0;
+  j["bake_cpu_s"] = cpu;
+  j["per_texel_cpu_us"] = out->texels > 0 ? cpu * 1e6 / static_cast<double>(out->texels) : 0.0;
+  // The share of the machine's CPU time the hypervisor took during the bake (null if unknown).
+  const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+  j["steal_share"] = steal1 >= 0 && steal2 >= 0 && wall > 0 && cpus > 0
+                         ? json((steal2 - steal1) / (wall * static_cast<double>(cpus)))
+                         : json(nullptr);
   j["memory_budget_mib"] = static_cast<double>(plan.memory_budget) / kMiB;
   j["estimated_peak_mib"] = static_cast<double>(plan.estimated_peak) / kMiB;
   j["estimate"] = plan.estimate;
@@ -413,6 +425,7 @@ json Summary(const json& cases) {
   json s{{"cases_used", ok}, {"rss_under_budget", ok > 0 && under_budget}};
   if (ok >= 2 && lo != hi) {
     const double lo_cost = (*lo)["per_texel_us"].get<double>();
+    const double lo_cpu = (*lo)["per_texel_cpu_us"].get<double>();
     const double rss_growth =
         (*hi)["peak_rss_mib"].get<double>() - (*lo)["peak_rss_mib"].get<double>();
     const double coarse_growth =
@@ -425,6 +438,8 @@ json Summary(const json& cases) {
                            : json(nullptr);
     s["per_texel_cost_ratio_largest_over_smallest"] =
         lo_cost > 0 ? json((*hi)["per_texel_us"].get<double>() / lo_cost) : json(nullptr);
+    s["per_texel_cpu_ratio_largest_over_smallest"] =
+        lo_cpu > 0 ? json((*hi)["per_texel_cpu_us"].get<double>() / lo_cpu) : json(nullptr);
     s["rss_growth_mib"] = rss_growth;
     s["coarse_cloud_growth_mib"] = coarse_growth;
     // Where the growth is: the input's own live heap, and the live heap between tiles (input
@@ -442,10 +457,14 @@ json Summary(const json& cases) {
     s["rss_growth_within_coarse_cloud"] = rss_growth <= (*hi)["coarse_cloud_mib"].get<double>();
     s["per_texel_cost_within_aim"] =
         lo_cost > 0 && (*hi)["per_texel_us"].get<double>() / lo_cost <= kTargetPerTexelCostRatio;
+    // The same aim in CPU time, which leaves out what the hypervisor took ("steal_share").
+    s["per_texel_cpu_within_aim"] =
+        lo_cpu > 0 && (*hi)["per_texel_cpu_us"].get<double>() / lo_cpu <= kTargetPerTexelCostRatio;
   } else {
     for (const char* key :
-         {"per_texel_cost_ratio_largest_over_smallest", "rss_growth_mib", "coarse_cloud_growth_mib",
-          "input_heap_growth_mib", "tile_start_heap_growth_mib"})
+         {"per_texel_cost_ratio_largest_over_smallest", "per_texel_cpu_ratio_largest_over_smallest",
+          "rss_growth_mib", "coarse_cloud_growth_mib", "input_heap_growth_mib",
+          "tile_start_heap_growth_mib"})
       s[key] = nullptr;
   }
   // rss_growth_max_mib: the largest world's coarse cloud (null without two worlds).
@@ -487,11 +506,12 @@ int Main(int argc, char** argv) {
       std::fprintf(stderr, "bench_tiles: %s\n", c["error"].get<std::string>().c_str());
     } else {
       std::fprintf(stderr,
-                   "bench_tiles:   %lld texels in %d tiles, %.2f s (%.2f us/texel), peak RSS "
-                   "%.0f MiB (estimated %.0f)\n",
+                   "bench_tiles:   %lld texels in %d tiles, %.2f s (%.2f us/texel, CPU %.2f "
+                   "us/texel), peak RSS %.0f MiB (estimated %.0f)\n",
                    static_cast<long long>(c["texels"].get<int64_t>()), c["tiles"].get<int>(),
                    c["wall_s"].get<double>(), c["per_texel_us"].get<double>(),
-                   c["peak_rss_mib"].get<double>(), c["estimated_peak_mib"].get<double>());
+                   c["per_texel_cpu_us"].get<double>(), c["peak_rss_mib"].get<double>(),
+                   c["estimated_peak_mib"].get<double>());
     }
     if (c.contains("vulkan_device")) doc["machine"]["vulkan_device"] = c["vulkan_device"];
     return c;
@@ -517,20 +537,22 @@ int Main(int argc, char** argv) {
   if (n >= 2) small.push_back(run(f.sides[lo]));
   results[lo] = small[0];
   if (n >= 2 && !results[lo].contains("error")) {
-    std::vector<double> costs;
-    json per_texel = json::array(), wall = json::array();
-    for (const json& r : small) {
-      if (r.contains("error")) continue;
-      costs.push_back(r["per_texel_us"].get<double>());
-      per_texel.push_back(r["per_texel_us"]);
-      wall.push_back(r["wall_s"]);
-    }
-    std::sort(costs.begin(), costs.end());
-    const size_t m = costs.size() / 2;
     json& c = results[lo];
-    c["per_texel_us_runs"] = per_texel;
-    c["wall_s_runs"] = wall;
-    c["per_texel_us"] = costs.size() % 2 ? costs[m] : 0.5 * (costs[m - 1] + costs[m]);
+    // Each figure the median of its own runs.
+    for (const char* key : {"per_texel_us", "per_texel_cpu_us", "wall_s"}) {
+      std::vector<double> values;
+      json runs = json::array();
+      for (const json& r : small) {
+        if (r.contains("error")) continue;
+        values.push_back(r[key].get<double>());
+        runs.push_back(r[key]);
+      }
+      c[absl::StrCat(key, "_runs")] = runs;
+      if (std::string(key) == "wall_s") continue;  // the first run's, as its other figures
+      std::sort(values.begin(), values.end());
+      const size_t m = values.size() / 2;
+      c[key] = values.size() % 2 ? values[m] : 0.5 * (values[m - 1] + values[m]);
+    }
   }
   json cases = json::array();
   for (json& c : results) cases.push_back(std::move(c));

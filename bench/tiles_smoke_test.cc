@@ -36,6 +36,15 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   EXPECT_GT(c["wall_s"].get<double>(), 0.0);
   EXPECT_GT(c["texels_per_s"].get<double>(), 0.0);
   EXPECT_GT(c["per_texel_us"].get<double>(), 0.0);
+  // The bake's CPU time (every thread): at least some, and at most all cores for its wall time.
+  EXPECT_GT(c["bake_cpu_s"].get<double>(), 0.0);
+  EXPECT_LE(c["bake_cpu_s"].get<double>(),
+            1.05 * c["wall_s"].get<double>() * doc["machine"]["nproc"].get<double>() + 0.05);
+  EXPECT_GT(c["per_texel_cpu_us"].get<double>(), 0.0);
+  if (!c["steal_share"].is_null()) {
+    EXPECT_GE(c["steal_share"].get<double>(), 0.0);
+    EXPECT_LE(c["steal_share"].get<double>(), 1.0);
+  }
   EXPECT_GT(c["peak_rss_mib"].get<double>(), 1.0);
   EXPECT_GT(c["memory_budget_mib"].get<double>(), 0.0);
   EXPECT_GT(c["estimated_peak_mib"].get<double>(), 0.0);
@@ -51,6 +60,7 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   EXPECT_EQ(s["cases_used"].get<int>(), 1);
   EXPECT_TRUE(s["rss_under_budget"].is_boolean());
   EXPECT_TRUE(s["per_texel_cost_ratio_largest_over_smallest"].is_null());  // one case only
+  EXPECT_TRUE(s["per_texel_cpu_ratio_largest_over_smallest"].is_null());
   EXPECT_EQ(s["aims"]["per_texel_cost_ratio_max"].get<double>(), 1.3);
   EXPECT_EQ(c["meshes"], "memory");
   EXPECT_TRUE(c["mesh_loads"].is_null());

@@ -405,6 +405,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   }
   // Seams (server/bake/seams.h) on the final lightmaps of all models; an incremental bake keeps
   // its reused lightmaps as they are and moves only the re-baked side of a seam.
+  // Its own stage, so that progress (and bench_tiles' stage times) do not put it under the
+  // last model's readback: 10 s of the 1 km² city's 200.
+  if (progress) {
+    progress({"seams", 1.0, absl::StrCat("seams and records of ", count, " models")});
+  }
   std::vector<Lightmap> all(count);
   std::vector<bool> fixed(count, false);
   for (size_t i = 0; i < count; ++i) {

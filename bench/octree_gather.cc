@@ -1,5 +1,6 @@
-// Times GatherIrradiance (GPU, lavapipe here) and its CPU reference on a closed coloured room
-// of surfels (the gather's typical input); prints JSON, including seconds per 10k receivers.
+// Times GatherIrradiance (GPU, lavapipe here), with and without occlusion culling, and its CPU
+// reference on a closed coloured room of surfels (the gather's typical input); prints JSON,
+// including seconds per 10k receivers.
 // Usage: octree_gather [receivers=2000] [surfels_per_wall_side=16] [resolution=16]
 #include <sys/resource.h>
 
@@ -102,25 +103,38 @@ int main(int argc, char** argv) {
   absl::StatusOr<std::vector<glm::vec3>> gpu_e = GatherIrradiance(*ctx, *tree, surfels, rx, o);
   const double gpu_s = Seconds(t0);
   const double gpu_cpu_s = CpuSeconds() - cpu0;
+  // The same gather without occlusion culling (GatherOptions::occlusion_cull): what it saves.
+  GatherOptions all = o;
+  all.occlusion_cull = false;
+  t0 = std::chrono::steady_clock::now();
+  const double all_cpu0 = CpuSeconds();
+  absl::StatusOr<std::vector<glm::vec3>> all_e = GatherIrradiance(*ctx, *tree, surfels, rx, all);
+  const double all_s = Seconds(t0);
+  const double all_cpu_s = CpuSeconds() - all_cpu0;
   t0 = std::chrono::steady_clock::now();
   absl::StatusOr<std::vector<glm::vec3>> cpu_e = GatherIrradianceCpu(*tree, surfels, rx, o);
   const double cpu_s = Seconds(t0);
-  if (!gpu_e.ok() || !cpu_e.ok()) {
-    std::fprintf(stderr, "gather failed: %s / %s\n", std::string(gpu_e.status().message()).c_str(),
-                 std::string(cpu_e.status().message()).c_str());
-    return 1;
+  for (const auto* e : {&gpu_e, &all_e, &cpu_e}) {
+    if (!e->ok()) {
+      std::fprintf(stderr, "gather failed: %s\n", std::string(e->status().message()).c_str());
+      return 1;
+    }
   }
-  double max_diff = 0.0;
+  double max_diff = 0.0, culling_diff = 0.0;
   for (size_t i = 0; i < rx.size(); ++i) {
     const glm::vec3 d = glm::abs((*gpu_e)[i] - (*cpu_e)[i]);
     max_diff = std::max({max_diff, double(d.x), double(d.y), double(d.z)});
+    const glm::vec3 c = glm::abs((*gpu_e)[i] - (*all_e)[i]);
+    culling_diff = std::max({culling_diff, double(c.x), double(c.y), double(c.z)});
   }
   std::printf(
       "{\"device\": \"%s\", \"surfels\": %zu, \"nodes\": %zu, \"receivers\": %d, "
       "\"resolution\": %d, \"gpu_s\": %.3f, \"gpu_s_per_10k\": %.2f, \"gpu_process_cpu_s\": %.3f, "
-      "\"cpu_s\": %.3f, "
+      "\"gpu_no_occlusion_cull_s\": %.3f, \"gpu_no_occlusion_cull_process_cpu_s\": %.3f, "
+      "\"occlusion_cull_max_abs_diff\": %.3g, \"cpu_s\": %.3f, "
       "\"cpu_s_per_10k\": %.2f, \"max_abs_diff\": %.3g}\n",
       ctx->device_name().c_str(), surfels.size(), tree->nodes.size(), count, o.resolution, gpu_s,
-      gpu_s * 1e4 / count, gpu_cpu_s, cpu_s, cpu_s * 1e4 / count, max_diff);
+      gpu_s * 1e4 / count, gpu_cpu_s, all_s, all_cpu_s, culling_diff, cpu_s, cpu_s * 1e4 / count,
+      max_diff);
   return 0;
 }

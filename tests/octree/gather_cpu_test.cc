@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 
 #include "gather_test_util.h"
@@ -160,7 +161,9 @@ std::vector<Surfel> Street() {
   return s;
 }
 
-size_t CutSize(const std::vector<Surfel>& surfels, const Receiver& r, const GatherOptions& o) {
+// The cut's rule alone: occlusion culling off (OcclusionCullingKeepsEveryCellsNearestHit).
+size_t CutSize(const std::vector<Surfel>& surfels, const Receiver& r, GatherOptions o) {
+  o.occlusion_cull = false;
   absl::StatusOr<Octree> tree = BuildOctreeCpu(surfels, BoundsOf(surfels, {r}));
   EXPECT_TRUE(tree.ok()) << tree.status();
   absl::StatusOr<gather::Setup> setup = gather::MakeSetup(*tree, surfels, {r}, o);
@@ -217,6 +220,82 @@ TEST(GatherCpuTest, FarDistanceCutsLessAndStillMatchesMonteCarloInAStreet) {
               strict / rx.size(), relaxed / rx.size(), weighted / rx.size());
   EXPECT_LT(relaxed * 10, strict * 8);    // at least 20 % fewer
   EXPECT_LT(weighted * 10, relaxed * 8);  // at least 20 % fewer again
+}
+
+// Per cell, the nearest hit's radiance (sky where none) of each receiver's cut.
+std::vector<glm::vec3> CellRadiance(const std::vector<Surfel>& surfels,
+                                    const std::vector<Receiver>& rx, const GatherOptions& o,
+                                    size_t* elements) {
+  absl::StatusOr<Octree> tree = BuildOctreeCpu(surfels, BoundsOf(surfels, rx));
+  EXPECT_TRUE(tree.ok()) << tree.status();
+  absl::StatusOr<gather::Setup> setup = gather::MakeSetup(*tree, surfels, rx, o);
+  EXPECT_TRUE(setup.ok()) << setup.status();
+  std::vector<Surfel> storage;
+  const std::vector<Surfel>& sorted = gather::SortedSurfels(*tree, surfels, &storage);
+  std::vector<glm::vec3> out;
+  std::vector<gather::Element> cut;
+  *elements = 0;
+  for (size_t r = 0; r < rx.size(); ++r) {
+    const gather::Frame f = gather::MakeFrame(rx[r], uint32_t(r), *setup);
+    cut.clear();
+    gather::CollectCut(*setup, sorted, f, &cut);
+    *elements += cut.size();
+    for (int c = 0; c < setup->cells; ++c) {
+      const glm::vec4& d = setup->dirs[size_t(f.pattern) * setup->cells + size_t(c)];
+      const glm::vec3 w = f.tangent * d.x + f.bitangent * d.y + f.normal * d.z;
+      float depth = std::numeric_limits<float>::infinity();
+      glm::vec3 radiance = o.sky_radiance;
+      for (const gather::Element& e : cut) gather::TestDisk(w, e, &depth, &radiance);
+      out.push_back(radiance);
+    }
+  }
+  return out;
+}
+
+TEST(GatherCpuTest, OcclusionCullingKeepsEveryCellsNearestHit) {
+  std::vector<Surfel> room = BoxRoom(glm::vec3(0.0f), 2.0f, 12, glm::vec3(0.2f));
+  for (size_t i = 0; i < room.size(); ++i) {
+    room[i].radiosity =
+        glm::vec3(0.5f + room[i].normal.x, 1.0f + 0.5f * room[i].normal.y, float(i % 7));
+  }
+  AddQuad(&room, glm::vec3(1.0f, 1.2f, 1.0f), glm::vec3(0.8f, 0, 0), glm::vec3(0, 0, 0.8f),
+          glm::vec3(0, -1, 0), 8, glm::vec3(4.0f, 0.0f, 0.0f));
+  const std::vector<Surfel> street = Street();
+  std::vector<Receiver> street_rx = SurfelReceivers(street, 97);
+  for (int i = 0; i < 12; ++i) {
+    const float a = 0.5f * float(i);
+    street_rx.push_back(
+        {glm::vec3(4.0f * std::cos(a), 0.0f, 4.0f * std::sin(a)), glm::vec3(0, 1, 0)});
+  }
+  struct Case {
+    const char* name;
+    const std::vector<Surfel>& surfels;
+    std::vector<Receiver> rx;
+  };
+  for (const Case& k :
+       {Case{"room", room, SurfelReceivers(room, 7)}, Case{"street", street, street_rx}}) {
+    for (const bool jitter : {false, true}) {
+      GatherOptions all;
+      all.sky_radiance = glm::vec3(3.0f);
+      all.max_solid_angle = 0.1f;
+      all.far_distance = 32.0f;
+      all.min_cosine = 0.25f;
+      all.jitter = jitter;
+      all.occlusion_cull = false;
+      GatherOptions culled = all;
+      culled.occlusion_cull = true;
+      size_t n_all = 0, n_culled = 0;
+      const std::vector<glm::vec3> a = CellRadiance(k.surfels, k.rx, all, &n_all);
+      const std::vector<glm::vec3> b = CellRadiance(k.surfels, k.rx, culled, &n_culled);
+      size_t differ = 0;
+      for (size_t c = 0; c < a.size(); ++c) differ += a[c] != b[c];
+      std::printf(
+          "%s%s: %zu of %zu cells differ; cut %zu disks per receiver, %zu with occlusion culling\n",
+          k.name, jitter ? " (jitter)" : "", differ, a.size(), n_all / k.rx.size(),
+          n_culled / k.rx.size());
+      EXPECT_EQ(differ, 0u) << k.name;
+    }
+  }
 }
 
 TEST(GatherCpuTest, FarDistanceLeaksNoMoreSkyIntoALargeHall) {

@@ -101,6 +101,37 @@ TEST(GatherGpuTest, EqualsCpuReferenceOnRandomClutter) {
   ExpectEqual(RunBoth(s, RandomReceivers(300, box.lo, box.hi, 9), o));
 }
 
+// Occlusion culling only leaves out disks no cell's ray can hit first: the GPU's E with it equals
+// the GPU's without, on random clutter (disks of every orientation, overlapping) and the room,
+// with the default cut and the bake's.
+TEST(GatherGpuTest, OcclusionCullingChangesNothing) {
+  const Bounds box{glm::vec3(-2.0f), glm::vec3(2.0f)};
+  const std::vector<Surfel> clutter = RandomSurfels(20000, box, 5, 41);
+  const std::vector<Surfel> room = ColouredRoom();
+  GatherOptions plain;
+  plain.sky_radiance = glm::vec3(1.0f, 2.0f, 3.0f);
+  GatherOptions bake = plain;
+  bake.max_solid_angle = 0.1f;
+  bake.far_distance = 1.0f;  // the clutter's scale: beyond it, the bake's far-field rules
+  bake.min_cosine = 0.25f;
+  bake.jitter = true;
+  for (const GatherOptions& o : {plain, bake}) {
+    for (const std::vector<Surfel>* s : {&clutter, &room}) {
+      const std::vector<Receiver> rx =
+          s == &clutter ? RandomReceivers(300, box.lo, box.hi, 13) : SurfelReceivers(*s, 5);
+      absl::StatusOr<Octree> tree = BuildOctreeCpu(*s, BoundsOf(*s, rx));
+      ASSERT_TRUE(tree.ok()) << tree.status();
+      GatherOptions all = o;
+      all.occlusion_cull = false;
+      absl::StatusOr<std::vector<glm::vec3>> culled = GatherIrradiance(Ctx(), *tree, *s, rx, o);
+      absl::StatusOr<std::vector<glm::vec3>> full = GatherIrradiance(Ctx(), *tree, *s, rx, all);
+      ASSERT_TRUE(culled.ok()) << culled.status();
+      ASSERT_TRUE(full.ok()) << full.status();
+      ExpectEqual(Both{*culled, *full});
+    }
+  }
+}
+
 TEST(GatherGpuTest, LongCutsSpanManyRounds) {
   // A tiny solid-angle limit: nearly every surfel becomes its own disk (~1,000 per receiver in
   // the room: many shared-memory chunks of 256; ~10,000 in the clutter: more than one round's

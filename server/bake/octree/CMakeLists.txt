@@ -16,6 +16,7 @@ cloudgi_add_shaders(cloudgi_octree_shaders
 
 add_library(cloudgi_octree STATIC
   gather_cpu.cc
+  gather_cut.cc
   gather_gpu.cc
   gather_setup.cc
   gpu_kernels.cc

@@ -53,6 +53,12 @@ struct GatherOptions {
   // bake; without, 3.6 %). The price: a far disk larger than this pad may be culled where it
   // rises above a receiver's tangent plane by less than its radius minus the pad.
   float pad_area = 0.0f;
+  // true: the cut is walked nearest first and skips every node and disk that no cell's ray can
+  // reach in front of the disks already taken (CollectCut). Exact: each cell's nearest hit, and
+  // so E and back_fraction, are those of the full cut (up to float rounding at disk rims and
+  // equal depths); only the disks hidden behind others (a city's far field behind its near
+  // walls) or falling between the cells' rays are left out of the raster.
+  bool occlusion_cull = true;
   // false: rays through cell centres. true: one of 16 fixed stratified-jitter patterns per
   // receiver (receiver index mod 16), trading grid aliasing for noise.
   bool jitter = false;

@@ -14,6 +14,7 @@ namespace cloudgi::gather {
 
 inline constexpr int kJitterPatterns = 16;
 inline constexpr uint32_t kJitterSeed = 0x6a09e667u;
+inline constexpr int kOcclusionBins = 16;  // ~1 cell per bin at 16² cells
 
 struct Setup {
   int resolution = 0;
@@ -29,6 +30,17 @@ struct Setup {
   float max_solid_angle = 0.0f;
   float min_cosine = 1.0f;  // GatherOptions::min_cosine
   float far_d2 = 0.0f;      // GatherOptions::far_distance², m²; 0 = never
+  // GatherOptions::occlusion_cull: per pattern, the cells binned by their ray's (x, y) in the
+  // tangent frame on a kOcclusionBins² grid over [-1, 1]² (CSR: bin b of pattern p holds
+  // bin_cells[bin_start[p * (kOcclusionBins² + 1) + b] ..
+  // bin_start[p * (kOcclusionBins² + 1) + b + 1])), so a cone's cells are found without
+  // testing all of them.
+  bool occlusion = false;
+  std::vector<uint32_t> bin_start;
+  std::vector<uint16_t> bin_cells;
+  // Per node, m: every disk its subtree can give (its own aggregate included) lies within this
+  // distance of its box's centre (SubtreeReach).
+  std::vector<float> reach;
   // The tree the gather walks (Octree::nodes, chains already folded): MakeSetup's `tree`, which
   // must outlive the setup.
   const std::vector<OctreeNode>* nodes = nullptr;
@@ -78,10 +90,21 @@ bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s,
 // A surfel as a disk; false when its centre is not above the receiver's tangent plane.
 bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element* e);
 
-// The receiver's cut as elements, appended to `out` depth first with children in key order (the
-// order both gathers rasterise in; ties keep the earlier element). `sorted` = SortedSurfels.
+// The receiver's cut as elements, appended to `out` in the order both gathers rasterise in (ties
+// keep the earlier element): depth first with children in key order, or with s.occlusion
+// nearest first, less the elements no cell's ray can hit in front of those already taken.
+// `sorted` = SortedSurfels.
 void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f,
                 std::vector<Element>* out);
+
+// Fills s->bin_start and s->bin_cells from s->dirs (Setup::occlusion).
+void BinCells(Setup* s);
+// Setup::reach for every node of `tree` (built from `surfels`), disks of `disk_factor`.
+std::vector<float> SubtreeReach(const Octree& tree, const std::vector<Surfel>& surfels,
+                                float disk_factor);
+
+// A node whose normals lie within ~25° of their mean: its aggregate is a disk in its plane.
+bool Coherent(const OctreeNode& node);
 
 // Ray (origin 0, unit `w`) against the disk: updates `depth`/`radiance` when nearer.
 void TestDisk(const glm::vec3& w, const Element& e, float* depth, glm::vec3* radiance);

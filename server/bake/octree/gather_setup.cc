@@ -19,10 +19,6 @@ constexpr float kIncoherentShrink = 0.125f;
 // closed surface (1 for a closed convex one; 0 for an open shell seen from its open side).
 constexpr float kClosedBackFraction = 0.8f;
 
-bool Coherent(const OctreeNode& node) {
-  return glm::dot(node.mean_normal, node.mean_normal) >= kCoherentNormal * kCoherentNormal;
-}
-
 bool Finite(const glm::vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
@@ -82,6 +78,10 @@ std::vector<int> MortonCellOrder(int res) {
 }
 
 }  // namespace
+
+bool Coherent(const OctreeNode& node) {
+  return glm::dot(node.mean_normal, node.mean_normal) >= kCoherentNormal * kCoherentNormal;
+}
 
 glm::vec3 ConcentricHemisphere(float u, float v) {
   const float a = 2.0f * u - 1.0f;
@@ -161,6 +161,11 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
       }
     }
     for (int c : order) s.dirs.push_back(row_major[size_t(c)]);
+  }
+  s.occlusion = options.occlusion_cull;
+  if (s.occlusion) {
+    BinCells(&s);
+    s.reach = SubtreeReach(tree, surfels, s.disk_factor);
   }
   return s;
 }
@@ -321,34 +326,6 @@ void TestDisk(const glm::vec3& w, const Element& e, float* depth, glm::vec3* rad
   if (glm::dot(q, q) > e.r2) return;
   *depth = t;
   *radiance = e.radiance;
-}
-
-namespace {
-
-void Cut(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
-         std::vector<Element>* out) {
-  const OctreeNode& node = (*s.nodes)[index];
-  const NodeAction action = ClassifyNode(node, f, s, sorted);
-  if (action == NodeAction::kCull) return;
-  Element e;
-  if (action == NodeAction::kAggregate) {
-    if (AggregateElement(node, f, s, sorted, &e)) out->push_back(e);
-    return;
-  }
-  if (node.is_leaf()) {
-    for (uint32_t i = node.first; i < node.first + node.count; ++i) {
-      if (SurfelElement(sorted[i], f, s, &e)) out->push_back(e);
-    }
-    return;
-  }
-  for (uint32_t c = node.first; c < node.first + node.count; ++c) Cut(s, sorted, c, f, out);
-}
-
-}  // namespace
-
-void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f,
-                std::vector<Element>* out) {
-  if (!s.nodes->empty()) Cut(s, sorted, 0, f, out);
 }
 
 const std::vector<Surfel>& SortedSurfels(const Octree& tree, const std::vector<Surfel>& surfels,

@@ -1,11 +1,12 @@
-// The gather's cut per receiver (gather_internal.h, CollectCut): the octree walked depth first in
-// key order, or nearest first with occlusion culling (GatherOptions::occlusion_cull).
+// The gather's cut per receiver (gather_internal.h, CollectCut): the octree walked depth first,
+// children in key order, or with occlusion culling (GatherOptions::occlusion_cull) children
+// nearest first.
 //
 // Occlusion culling keeps, per cell, the depth of the nearest hit among the disks taken so far
 // (the same ray–disk test the raster does, on the same world-space rays), and leaves out a disk
 // or a whole subtree when every cell's ray that can reach its bounding ball already hits
 // something nearer than the ball's nearest point. The raster keeps each cell's nearest hit, so a
-// disk left out could never have been it: E is unchanged. Walking nearest first makes the near
+// disk left out could never have been it: E is unchanged. Walking nearest first lets the near
 // walls' disks hide the far field behind them; a city's receiver sees a few streets, and the
 // rest of the world had been rasterised behind them (docs/indirect.md, "Cut").
 #include <algorithm>

@@ -91,8 +91,9 @@ bool AggregateElement(const OctreeNode& node, const Frame& f, const Setup& s,
 bool SurfelElement(const Surfel& surfel, const Frame& f, const Setup& s, Element* e);
 
 // The receiver's cut as elements, appended to `out` in the order both gathers rasterise in (ties
-// keep the earlier element): depth first with children in key order, or with s.occlusion
-// nearest first, less the elements no cell's ray can hit in front of those already taken.
+// keep the earlier element): depth first with children in key order, less, with s.occlusion,
+// the elements no cell's ray can hit in front of the others (found walking children nearest
+// first).
 // `sorted` = SortedSurfels.
 void CollectCut(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f,
                 std::vector<Element>* out);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <utility>
 
 #include "gather_test_util.h"
 #include "server/bake/octree/gather_internal.h"
@@ -274,13 +275,15 @@ TEST(GatherCpuTest, OcclusionCullingKeepsEveryCellsNearestHit) {
   };
   for (const Case& k :
        {Case{"room", room, SurfelReceivers(room, 7)}, Case{"street", street, street_rx}}) {
-    for (const bool jitter : {false, true}) {
+    for (const auto& [jitter, resolution] :
+         {std::pair{false, 16}, std::pair{true, 16}, std::pair{false, 8}, std::pair{true, 32}}) {
       GatherOptions all;
       all.sky_radiance = glm::vec3(3.0f);
       all.max_solid_angle = 0.1f;
       all.far_distance = 32.0f;
       all.min_cosine = 0.25f;
       all.jitter = jitter;
+      all.resolution = resolution;
       all.occlusion_cull = false;
       GatherOptions culled = all;
       culled.occlusion_cull = true;
@@ -290,10 +293,11 @@ TEST(GatherCpuTest, OcclusionCullingKeepsEveryCellsNearestHit) {
       size_t differ = 0;
       for (size_t c = 0; c < a.size(); ++c) differ += a[c] != b[c];
       std::printf(
-          "%s%s: %zu of %zu cells differ; cut %zu disks per receiver, %zu with occlusion culling\n",
-          k.name, jitter ? " (jitter)" : "", differ, a.size(), n_all / k.rx.size(),
+          "%s at %d²%s: %zu of %zu cells differ; cut %zu disks per receiver, %zu with occlusion "
+          "culling\n",
+          k.name, resolution, jitter ? " (jitter)" : "", differ, a.size(), n_all / k.rx.size(),
           n_culled / k.rx.size());
-      EXPECT_EQ(differ, 0u) << k.name;
+      EXPECT_EQ(differ, 0u) << k.name << " at " << resolution;
     }
   }
 }

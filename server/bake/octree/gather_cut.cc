@@ -147,10 +147,10 @@ class NearestFirst {
     return {glm::dot(v, f_.tangent), glm::dot(v, f_.bitangent), glm::dot(v, f_.normal)};
   }
 
-  // Calls visit(b, c) for every cell c (in bin b) whose ray lies within the cone of unit axis `a`
-  // (tangent frame) and half-angle of cosine `cos_a` (and maybe a few just outside), skipping
-  // the bins skip(b) says need no look; false as soon as a visit returns false. done(b) follows
-  // each bin looked at.
+  // Calls visit(c) for every cell c whose ray lies within the cone of unit axis `a` (tangent
+  // frame) and half-angle of cosine `cos_a` (and maybe a few just outside), but for those of the
+  // bins b that skip(b) says need no look; false as soon as a visit returns false. done(b)
+  // follows each bin looked at.
   template <typename Skip, typename Visit, typename Done>
   bool ForEachCellInCone(const glm::vec3& a, float cos_a, Skip skip, Visit visit, Done done) {
     // Over the cap of rays within α of a, w·e for a unit e spans cos(θ ± α), θ the angle from a

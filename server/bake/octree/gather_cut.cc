@@ -35,25 +35,38 @@ constexpr int kMaxCells = 32 * 32;
 
 int BinOf(float x) { return std::clamp(int((x + 1.0f) * (0.5f * kBins)), 0, kBins - 1); }
 
-void DepthFirst(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
-                std::vector<Element>* out) {
+// One node of a walk: a node that is not culled gives its aggregate, or a leaf its surfels, to
+// take(element, node, surfel index), or descends: descend(index, node) walks its children.
+template <typename Take, typename Descend>
+void WalkNode(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f, uint32_t index,
+              Take take, Descend descend) {
   const OctreeNode& node = (*s.nodes)[index];
   const NodeAction action = ClassifyNode(node, f, s, sorted);
   if (action == NodeAction::kCull) return;
   Element e;
   if (action == NodeAction::kAggregate) {
-    if (AggregateElement(node, f, s, sorted, &e)) out->push_back(e);
+    if (AggregateElement(node, f, s, sorted, &e)) take(e, node, 0);
     return;
   }
   if (node.is_leaf()) {
     for (uint32_t i = node.first; i < node.first + node.count; ++i) {
-      if (SurfelElement(sorted[i], f, s, &e)) out->push_back(e);
+      if (SurfelElement(sorted[i], f, s, &e)) take(e, node, i);
     }
     return;
   }
-  for (uint32_t c = node.first; c < node.first + node.count; ++c) {
-    DepthFirst(s, sorted, c, f, out);
-  }
+  descend(index, node);
+}
+
+void DepthFirst(const Setup& s, const std::vector<Surfel>& sorted, uint32_t index, const Frame& f,
+                std::vector<Element>* out) {
+  WalkNode(
+      s, sorted, f, index,
+      [out](const Element& e, const OctreeNode&, uint32_t) { out->push_back(e); },
+      [&](uint32_t, const OctreeNode& node) {
+        for (uint32_t c = node.first; c < node.first + node.count; ++c) {
+          DepthFirst(s, sorted, c, f, out);
+        }
+      });
 }
 
 // The nearest-first walk of one receiver.
@@ -94,20 +107,16 @@ class NearestFirst {
   // Depth first with each node's children nearest first (by their boxes' centres): the
   // receiver's surroundings are taken before what they may hide.
   void Visit(uint32_t index) {
-    const OctreeNode& node = (*s_.nodes)[index];
-    const NodeAction action = ClassifyNode(node, f_, s_, sorted_);
-    if (action == NodeAction::kCull) return;
-    Element e;
-    if (action == NodeAction::kAggregate) {
-      if (AggregateElement(node, f_, s_, sorted_, &e)) Take(e, DepthFirstKey(node, 0));
-      return;
-    }
-    if (node.is_leaf()) {
-      for (uint32_t i = node.first; i < node.first + node.count; ++i) {
-        if (SurfelElement(sorted_[i], f_, s_, &e)) Take(e, DepthFirstKey(node, i));
-      }
-      return;
-    }
+    WalkNode(
+        s_, sorted_, f_, index,
+        [this](const Element& e, const OctreeNode& node, uint32_t surfel) {
+          Take(e, DepthFirstKey(node, surfel));
+        },
+        [this](uint32_t inner, const OctreeNode& node) { Descend(inner, node); });
+  }
+
+  // The whole subtree is left out when the ball of every disk it can give is hidden.
+  void Descend(uint32_t index, const OctreeNode& node) {
     const Ball b = SubtreeBall(index);
     if (index != 0 && Hidden(b.centre, b.radius)) return;
     std::array<std::pair<float, uint32_t>, 8> children;  // an inner node has 2..8 (octree.h)

@@ -2,28 +2,18 @@
 // reference on a closed coloured room of surfels (the gather's typical input); prints JSON,
 // including seconds per 10k receivers.
 // Usage: octree_gather [receivers=2000] [surfels_per_wall_side=16] [resolution=16]
-#include <sys/resource.h>
-
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
 
+#include "bench/child_runner.h"
 #include "server/bake/octree/gather.h"
 #include "server/gpu/context.h"
 
 namespace {
 
 using namespace cloudgi;
-
-// User + system CPU seconds of the whole process (all of lavapipe's threads): steadier than wall
-// time on a shared machine.
-double CpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
-         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
 
 double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
@@ -99,18 +89,18 @@ int main(int argc, char** argv) {
     return 1;
   }
   auto t0 = std::chrono::steady_clock::now();
-  const double cpu0 = CpuSeconds();
+  const double cpu0 = bench::ProcessCpuSeconds();
   absl::StatusOr<std::vector<glm::vec3>> gpu_e = GatherIrradiance(*ctx, *tree, surfels, rx, o);
   const double gpu_s = Seconds(t0);
-  const double gpu_cpu_s = CpuSeconds() - cpu0;
+  const double gpu_cpu_s = bench::ProcessCpuSeconds() - cpu0;
   // The same gather without occlusion culling (GatherOptions::occlusion_cull): what it saves.
   GatherOptions all = o;
   all.occlusion_cull = false;
   t0 = std::chrono::steady_clock::now();
-  const double all_cpu0 = CpuSeconds();
+  const double all_cpu0 = bench::ProcessCpuSeconds();
   absl::StatusOr<std::vector<glm::vec3>> all_e = GatherIrradiance(*ctx, *tree, surfels, rx, all);
   const double all_s = Seconds(t0);
-  const double all_cpu_s = CpuSeconds() - all_cpu0;
+  const double all_cpu_s = bench::ProcessCpuSeconds() - all_cpu0;
   t0 = std::chrono::steady_clock::now();
   absl::StatusOr<std::vector<glm::vec3>> cpu_e = GatherIrradianceCpu(*tree, surfels, rx, o);
   const double cpu_s = Seconds(t0);

@@ -35,5 +35,6 @@ if(CLOUDGI_BUILD_BENCH)
   add_executable(octree_build ${PROJECT_SOURCE_DIR}/bench/octree_build.cc)
   target_link_libraries(octree_build PRIVATE cloudgi_octree cloudgi_gpu cloudgi_warnings)
   add_executable(octree_gather ${PROJECT_SOURCE_DIR}/bench/octree_gather.cc)
-  target_link_libraries(octree_gather PRIVATE cloudgi_octree cloudgi_gpu cloudgi_warnings)
+  target_link_libraries(octree_gather PRIVATE cloudgi_octree cloudgi_gpu cloudgi_bench_runner
+                        cloudgi_warnings)
 endif()

@@ -162,13 +162,12 @@ class NearestFirst {
   // follows each bin looked at.
   template <typename Skip, typename Visit, typename Done>
   bool ForEachCellInCone(const glm::vec3& a, float cos_a, Skip skip, Visit visit, Done done) {
-    // Over the cap of rays within α of a, w·e for a unit e spans cos(θ ± α), θ the angle from a
-    // to e, clamped to ±1 where the cap reaches e or −e: the cap's bounding box in (x, y).
+    // Over the cap of rays within α of a, w·e for a unit axis e is at most the cap's largest
+    // cosine to e and at least minus its largest to −e: the cap's bounding box in (x, y).
     const float sin_a = std::sqrt(std::max(0.0f, 1.0f - cos_a * cos_a));
     const auto span = [&](float ae, int* lo, int* hi) {
-      const float across = std::sqrt(std::max(0.0f, 1.0f - ae * ae)) * sin_a;
-      *lo = BinOf(-ae >= cos_a ? -1.0f : ae * cos_a - across - 1e-3f);
-      *hi = BinOf(ae >= cos_a ? 1.0f : ae * cos_a + across + 1e-3f);
+      *lo = BinOf(-MaxCosineToCap(-ae, cos_a, sin_a) - 1e-3f);
+      *hi = BinOf(MaxCosineToCap(ae, cos_a, sin_a) + 1e-3f);
     };
     int i0, i1, j0, j1;
     span(a.x, &i0, &i1);

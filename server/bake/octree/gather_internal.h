@@ -3,6 +3,8 @@
 #ifndef CLOUDGI_SERVER_BAKE_OCTREE_GATHER_INTERNAL_H_
 #define CLOUDGI_SERVER_BAKE_OCTREE_GATHER_INTERNAL_H_
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <vector>
@@ -103,6 +105,14 @@ void BinCells(Setup* s);
 // Setup::reach for every node of `tree` (built from `surfels`), disks of `disk_factor`.
 std::vector<float> SubtreeReach(const Octree& tree, const std::vector<Surfel>& surfels,
                                 float disk_factor);
+
+// The largest cosine between a unit direction and the directions of a cap (a cone of half-angle
+// α about a unit axis): cos(θ − α) for θ the angle between the two, 1 once θ <= α. Cosines in,
+// `cos_a`/`sin_a` those of α.
+inline float MaxCosineToCap(float cos_theta, float cos_a, float sin_a) {
+  if (cos_theta >= cos_a) return 1.0f;
+  return cos_theta * cos_a + std::sqrt(std::max(0.0f, 1.0f - cos_theta * cos_theta)) * sin_a;
+}
 
 // A node whose normals lie within ~25° of their mean: its aggregate is a disk in its plane.
 bool Coherent(const OctreeNode& node);

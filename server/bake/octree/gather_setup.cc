@@ -228,10 +228,7 @@ NodeAction ClassifyNode(const OctreeNode& node, const Frame& f, const Setup& s,
     const float cos_c = glm::dot(c, f.normal) / d;
     const float sin_a = radius / d;
     const float cos_a = std::sqrt(std::max(0.0f, 1.0f - sin_a * sin_a));
-    const float cos_max =
-        cos_c >= cos_a ? 1.0f
-                       : cos_c * cos_a + std::sqrt(std::max(0.0f, 1.0f - cos_c * cos_c)) * sin_a;
-    omega *= std::clamp(cos_max, s.min_cosine, 1.0f);
+    omega *= std::clamp(MaxCosineToCap(cos_c, cos_a, sin_a), s.min_cosine, 1.0f);
   }
   if (omega < s.max_solid_angle * kIncoherentShrink * d2) return NodeAction::kAggregate;
   if (omega >= s.max_solid_angle * d2) return NodeAction::kDescend;

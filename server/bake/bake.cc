@@ -234,7 +234,10 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     ASSIGN_OR_RETURN(spill, LightmapSpill::Create(count));
   }
   std::map<size_t, RecordedModel> recorded;  // surfels of the models baked, by scene index
-  BakeRecord now;                            // the record entries of the models baked so far
+  // By scene index: the tile that baked the model (the order of out.tiles), so that the seams
+  // take the models in the order their tiles were baked (StitchSeamsInOrder).
+  std::vector<int64_t> rank(count, 0);
+  BakeRecord now;  // the record entries of the models baked so far
   size_t baked = 0;
   size_t to_bake = 0;
   for (const Tile& tile : tiles) to_bake += tile.owned.size();
@@ -313,6 +316,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
             out.warnings.push_back(std::move(w));
           }
         }
+        rank[index] = static_cast<int64_t>(out.tiles.size());
         // Progress counts models in the order they are baked (tile by tile).
         const Reporter report{progress, baked++, std::max<size_t>(to_bake, 1), model.id};
         ASSIGN_OR_RETURN(
@@ -410,30 +414,46 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   if (progress) {
     progress({"seams", 1.0, absl::StrCat("seams and records of ", count, " models")});
   }
-  std::vector<Lightmap> all(count);
+  // Reused models (an incremental bake's) are read only as seam neighbours: the base's.
   std::vector<bool> fixed(count, false);
   for (size_t i = 0; i < count; ++i) {
-    if (spill && spill->Has(i)) {
-      ASSIGN_OR_RETURN(all[i], spill->Get(i));
-      continue;
-    }
-    const auto it = lightmaps.find(i);
-    fixed[i] = it == lightmaps.end();
-    if (!fixed[i]) all[i] = std::move(it->second);
+    fixed[i] = !(spill && spill->Has(i)) && lightmaps.find(i) == lightmaps.end();
   }
+  const auto load = [&](size_t i) -> absl::StatusOr<Lightmap> {
+    if (fixed[i]) return base->lightmap(models[i]->id);
+    if (spill && spill->Has(i)) return spill->Get(i);
+    return std::move(lightmaps.extract(i).mapped());
+  };
+  // A baked model's lightmap once it is final: to the sink, else into the output's slot.
+  std::vector<Lightmap> slots(input.lightmap_sink ? 0 : count);
+  std::vector<bool> emitted(count, false);
+  std::vector<double> mean_irradiance(count, 0.0);
+  size_t rebaked = 0;
+  const auto emit = [&](size_t i, Lightmap lm) -> absl::Status {
+    if (fixed[i]) return absl::OkStatus();  // a reused neighbour: its bytes stay the base's
+    emitted[i] = true;
+    ++rebaked;
+    mean_irradiance[i] = MeanIrradiance(lm);  // after stitching
+    out.texels += static_cast<int64_t>(lm.width) * lm.height;
+    if (input.lightmap_sink) return input.lightmap_sink(std::move(lm));
+    slots[i] = std::move(lm);
+    return absl::OkStatus();
+  };
   if (input.settings.stitch_seams) {
-    std::vector<SeamEdge> seams;
-    ASSIGN_OR_RETURN(std::vector<SeamEdge> found, FindSeams(input));
-    for (SeamEdge& e : found) {
-      if (!fixed[e.a.model] || !fixed[e.b.model]) seams.push_back(e);
-    }
-    for (const SeamEdge& e : seams) {
-      for (const size_t m : {e.a.model, e.b.model}) {
-        if (!fixed[m] || all[m].width > 0) continue;
-        ASSIGN_OR_RETURN(all[m], base->lightmap(models[m]->id));
-      }
-    }
-    StitchSeams(seams, all, reuse ? &fixed : nullptr);
+    ASSIGN_OR_RETURN(std::vector<SeamEdge> seams, FindSeams(input));
+    std::erase_if(seams, [&](const SeamEdge& e) { return fixed[e.a.model] && fixed[e.b.model]; });
+    std::vector<glm::ivec2> sides(count);
+    for (size_t i = 0; i < count; ++i) sides[i] = glm::ivec2(sizes[i]);
+    SeamsHeld held;
+    RETURN_IF_ERROR(
+        StitchSeamsInOrder(seams, sides, rank, reuse ? &fixed : nullptr, {load, emit}, &held));
+    out.plan.seam_held_lightmaps = static_cast<int64_t>(held.lightmaps);
+    out.plan.seam_held_bytes = held.bytes;
+  }
+  for (size_t i = 0; i < count; ++i) {  // the models no seam touches, from the spill one by one
+    if (fixed[i] || emitted[i]) continue;
+    ASSIGN_OR_RETURN(Lightmap lm, load(i));
+    RETURN_IF_ERROR(emit(i, std::move(lm)));
   }
   for (size_t i = 0; i < count; ++i) {
     const std::string& id = models[i]->id;
@@ -450,16 +470,15 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       ASSIGN_OR_RETURN(now.models[id], spill->GetRecord(i));
     }
     RecordedModel& entry = now.models.at(id);
-    entry.mean_irradiance = MeanIrradiance(all[i]);  // after stitching
+    entry.mean_irradiance = mean_irradiance[i];
     out.record.models.emplace(id, std::move(entry));
-    out.texels += static_cast<int64_t>(all[i].width) * all[i].height;
-    out.lightmaps.push_back(std::move(all[i]));
+    if (!input.lightmap_sink) out.lightmaps.push_back(std::move(slots[i]));
   }
   if (reuse) out.base_revision = base->revision;
   if (progress) {
     progress(
         {"done", 1.0,
-         absl::StrCat(out.lightmaps.size(), " lightmaps",
+         absl::StrCat(rebaked, " lightmaps",
                       out.reused.empty() ? "" : absl::StrCat(", ", out.reused.size(), " reused"))});
   }
   return out;

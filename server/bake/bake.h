@@ -35,6 +35,11 @@ struct BakeInput {
   // Shadow maps rendered by earlier bakes (server/store/derived_cache.h), by the digest of what
   // they depend on: taken instead of rendering, and stored when rendered. Null: none. Not owned.
   const DerivedCache* derived = nullptr;
+  // Set: takes each baked model's finished lightmap (after the seams) as soon as it is final,
+  // once, in no fixed order, and BakeOutput::lightmaps stays empty, so that a world's lightmaps
+  // are never held together (a tiled bake reads them one by one from its spill file, holding
+  // only the seam neighbours being stitched). An error it returns ends the bake with it.
+  std::function<absl::Status(Lightmap lightmap)> lightmap_sink;
 };
 
 // The mesh of `model`: from input.meshes, else from input.mesh_source. Errors name the model and
@@ -61,6 +66,10 @@ struct BakePlanSummary {
   // again) and the most bytes they held at once (shadow_cache.h).
   int64_t shadow_renders = 0;
   int64_t shadow_peak_bytes = 0;
+  // The most lightmaps the seams held at once, and their bytes (StitchSeamsInOrder; 0 without
+  // seams): what the end of the bake holds of them with a lightmap_sink.
+  int64_t seam_held_lightmaps = 0;
+  int64_t seam_held_bytes = 0;
 };
 
 // One tile of the bake, as an independent job (server/bake/tile_digest.h).
@@ -80,7 +89,7 @@ struct ReusedLightmap {
 
 struct BakeOutput {
   // One per model baked, in scene.models order: every model, except the reused ones of an
-  // incremental bake.
+  // incremental bake. Empty when the input has a lightmap_sink.
   std::vector<Lightmap> lightmaps;
   std::vector<ReusedLightmap> reused;  // scene order
   std::string base_revision;           // incremental: the revision it started from

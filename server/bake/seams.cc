@@ -11,6 +11,8 @@
 #include <unordered_map>
 #include <utility>
 
+#include "absl/strings/str_cat.h"
+#include "common/check.h"
 #include "common/status_macros.h"
 
 namespace cloudgi {
@@ -240,24 +242,33 @@ std::array<Tap, 4> BilinearTaps(int w, int h, glm::vec2 uv) {
            {cy(y0 + 1) * w + cx(x0 + 1), ax * ay}}};
 }
 
-bool Usable(const SeamEdge& s, const std::vector<Lightmap>& lms) {
-  for (const SeamSide* side : {&s.a, &s.b}) {
-    if (side->model >= lms.size()) return false;
-    const Lightmap& lm = lms[side->model];
-    if (lm.width <= 0 || lm.height <= 0 ||
-        lm.texels.size() != static_cast<size_t>(lm.width) * lm.height * 3) {
-      return false;
+// Each lightmap's (width, height) in texels, (0, 0) where it holds no texels or not as many as
+// its size says: the seams see only the sizes until they solve.
+std::vector<glm::ivec2> LightmapSides(const std::vector<Lightmap>& lms) {
+  std::vector<glm::ivec2> sides(lms.size(), glm::ivec2(0));
+  for (size_t i = 0; i < lms.size(); ++i) {
+    const Lightmap& lm = lms[i];
+    if (lm.width > 0 && lm.height > 0 &&
+        lm.texels.size() == static_cast<size_t>(lm.width) * lm.height * 3) {
+      sides[i] = {lm.width, lm.height};
     }
+  }
+  return sides;
+}
+
+bool Usable(const SeamEdge& s, const std::vector<glm::ivec2>& sides) {
+  for (const SeamSide* side : {&s.a, &s.b}) {
+    if (side->model >= sides.size()) return false;
+    if (sides[side->model].x <= 0 || sides[side->model].y <= 0) return false;
   }
   return true;
 }
 
 // Sub-texel steps along a seam: 4 per texel of the longer side, at least 4.
-int StepsFor(const SeamEdge& s, const std::vector<Lightmap>& lms) {
+int StepsFor(const SeamEdge& s, const std::vector<glm::ivec2>& sides) {
   double texels = 0;
   for (const SeamSide* side : {&s.a, &s.b}) {
-    const Lightmap& lm = lms[side->model];
-    const glm::dvec2 d = glm::dvec2(side->uv1 - side->uv0) * glm::dvec2(lm.width, lm.height);
+    const glm::dvec2 d = glm::dvec2(side->uv1 - side->uv0) * glm::dvec2(sides[side->model]);
     texels = std::max(texels, glm::length(d));
   }
   return std::max(4, static_cast<int>(std::ceil(4.0 * texels)));
@@ -345,9 +356,10 @@ SeamMismatch MeasureSeams(const std::vector<SeamEdge>& seams,
                           const std::vector<Lightmap>& lightmaps) {
   SeamMismatch m;
   double diff = 0, value = 0;
+  const std::vector<glm::ivec2> sides = LightmapSides(lightmaps);
   for (const SeamEdge& s : seams) {
-    if (!Usable(s, lightmaps)) continue;
-    const int steps = StepsFor(s, lightmaps);
+    if (!Usable(s, sides)) continue;
+    const int steps = StepsFor(s, sides);
     for (int k = 0; k < steps; ++k) {
       const glm::vec3 a = SampleBilinear(lightmaps[s.a.model], PointOn(s.a, k, steps));
       const glm::vec3 b = SampleBilinear(lightmaps[s.b.model], PointOn(s.b, k, steps));
@@ -375,7 +387,7 @@ struct SeamSystem {
 };
 
 SeamSystem BuildSystem(const std::vector<const SeamEdge*>& seams,
-                       const std::vector<Lightmap>& lms) {
+                       const std::vector<glm::ivec2>& sides) {
   SeamSystem sys;
   std::unordered_map<uint64_t, int> var_of;  // lookups only: unknowns are numbered in seam order
   const auto var = [&](size_t model, int texel) {
@@ -386,12 +398,12 @@ SeamSystem BuildSystem(const std::vector<const SeamEdge*>& seams,
   };
   for (const SeamEdge* seam : seams) {
     const SeamEdge& s = *seam;
-    const int steps = StepsFor(s, lms);
+    const int steps = StepsFor(s, sides);
     for (int k = 0; k < steps; ++k) {
       sys.row_start.push_back(sys.entries.size());
       for (const auto& [side, sign] : {std::pair{&s.a, 1.0f}, std::pair{&s.b, -1.0f}}) {
-        const Lightmap& lm = lms[side->model];
-        for (const Tap& t : BilinearTaps(lm.width, lm.height, PointOn(*side, k, steps))) {
+        const glm::ivec2 wh = sides[side->model];
+        for (const Tap& t : BilinearTaps(wh.x, wh.y, PointOn(*side, k, steps))) {
           if (t.weight > 0) sys.entries.emplace_back(var(side->model, t.index), sign * t.weight);
         }
       }
@@ -459,33 +471,57 @@ std::vector<double> SolveChange(const SeamSystem& sys, double mu, const std::vec
   return d;
 }
 
-// The usable seams grouped by the models they join (models linked through seams share a
-// group), each group in seam order. Groups share no texel, so each is stitched on its own: the
-// seams of a world are thousands of small independent groups (a building's faces, a street's
-// kerb), and one system of them all would iterate every seam for as long as the slowest group
-// needs, and hold every seam's rows at once (the 1 km² city's stitch took 11 s and ~60 MiB).
-std::vector<std::vector<const SeamEdge*>> SeamGroups(const std::vector<SeamEdge>& seams,
-                                                     const std::vector<Lightmap>& lms) {
-  std::vector<size_t> parent(lms.size());
-  for (size_t i = 0; i < parent.size(); ++i) parent[i] = i;
-  const auto find = [&parent](size_t v) {
+// The usable seams (in seam order) joined into the components of their system before it is
+// built: two seams are in one component when their bilinear taps share a texel of one model,
+// directly or through others. Each component is in seam order, the components in the order of
+// their first seam. Only one model's taps are held at a time, so this costs memory by the seam,
+// not by the texel: a world's seams are thousands of small components (a building's faces, a
+// street's kerb), and one system of a linked group of models (a city's whole street network)
+// held every row of it at once (the 1 km² city's: 25 MiB).
+std::vector<std::vector<const SeamEdge*>> SeamComponents(const std::vector<const SeamEdge*>& usable,
+                                                         const std::vector<glm::ivec2>& sides) {
+  std::vector<uint32_t> parent(usable.size());
+  for (uint32_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  const auto find = [&parent](uint32_t v) {
     while (parent[v] != v) v = parent[v] = parent[parent[v]];
     return v;
   };
-  for (const SeamEdge& s : seams) {
-    if (!Usable(s, lms)) continue;
-    const size_t a = find(s.a.model), b = find(s.b.model);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  std::vector<std::vector<uint32_t>> by_model(sides.size());  // the seams with a side on it
+  for (uint32_t i = 0; i < usable.size(); ++i) {
+    by_model[usable[i]->a.model].push_back(i);
+    if (usable[i]->b.model != usable[i]->a.model) by_model[usable[i]->b.model].push_back(i);
   }
-  std::vector<std::vector<const SeamEdge*>> groups;
-  std::vector<int> group(lms.size(), -1);  // by root model
-  for (const SeamEdge& s : seams) {
-    if (!Usable(s, lms)) continue;
-    int& g = group[find(s.a.model)];
-    if (g < 0) g = static_cast<int>(groups.size()), groups.emplace_back();
-    groups[static_cast<size_t>(g)].push_back(&s);
+  std::vector<std::pair<int, uint32_t>> taps;  // (texel index, seam) on one model
+  for (size_t m = 0; m < sides.size(); ++m) {
+    if (by_model[m].size() < 2) continue;
+    taps.clear();
+    for (const uint32_t i : by_model[m]) {
+      const SeamEdge& s = *usable[i];
+      const int steps = StepsFor(s, sides);
+      for (const SeamSide* side : {&s.a, &s.b}) {
+        if (side->model != m) continue;
+        for (int k = 0; k < steps; ++k) {
+          for (const Tap& t : BilinearTaps(sides[m].x, sides[m].y, PointOn(*side, k, steps))) {
+            if (t.weight > 0) taps.emplace_back(t.index, i);
+          }
+        }
+      }
+    }
+    std::sort(taps.begin(), taps.end());
+    for (size_t e = 1; e < taps.size(); ++e) {
+      if (taps[e].first != taps[e - 1].first) continue;
+      const uint32_t a = find(taps[e - 1].second), b = find(taps[e].second);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
   }
-  return groups;
+  std::vector<std::vector<const SeamEdge*>> components;
+  std::vector<int> component(usable.size(), -1);  // by root seam
+  for (uint32_t i = 0; i < usable.size(); ++i) {
+    int& c = component[find(i)];
+    if (c < 0) c = static_cast<int>(components.size()), components.emplace_back();
+    components[static_cast<size_t>(c)].push_back(usable[i]);
+  }
+  return components;
 }
 
 // The system's connected components (unknowns joined by a shared row), each renumbered in the
@@ -535,50 +571,116 @@ std::vector<SeamSystem> Components(SeamSystem sys) {
 
 }  // namespace
 
-void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
-                 const std::vector<bool>* fixed) {
+absl::Status StitchSeamsInOrder(const std::vector<SeamEdge>& seams,
+                                const std::vector<glm::ivec2>& sides,
+                                const std::vector<int64_t>& rank, const std::vector<bool>* fixed,
+                                const SeamLightmapIo& io, SeamsHeld* most_held) {
   const auto is_fixed = [&](size_t model) {
     return fixed && model < fixed->size() && (*fixed)[model];
   };
-  // One group at a time, on this thread: the largest (a city's street network) takes most of
-  // the time, so threads gained nothing, and their own malloc arenas grew the resident memory
-  // by that group's system while the main heap had the space free.
-  const std::vector<std::vector<const SeamEdge*>> groups = SeamGroups(seams, lightmaps);
-  const auto stitch = [&](const std::vector<const SeamEdge*>& group) {
+  std::vector<const SeamEdge*> usable;
+  for (const SeamEdge& s : seams) {
+    if (Usable(s, sides)) usable.push_back(&s);
+  }
+  // A component of an incremental bake's reused models only stays as it is: nothing may move.
+  struct Work {
+    std::vector<const SeamEdge*> seams;
+    std::vector<size_t> models;  // sorted, distinct
+    int64_t key = 0;             // the highest rank among them
+  };
+  std::vector<Work> work;
+  for (std::vector<const SeamEdge*>& c : SeamComponents(usable, sides)) {
+    Work w{std::move(c), {}, 0};
     bool any_free = false;
-    for (const SeamEdge* s : group) any_free |= !is_fixed(s->a.model) || !is_fixed(s->b.model);
-    if (!any_free) return;  // an incremental bake's reused models only: nothing may move
-    for (const SeamSystem& c : Components(BuildSystem(group, lightmaps))) {
-      const size_t m = c.vars.size();
-      std::vector<bool> held(m, false);
-      for (size_t i = 0; i < m; ++i) held[i] = is_fixed(c.vars[i].first);
+    for (const SeamEdge* s : w.seams) {
+      for (const size_t m : {s->a.model, s->b.model}) {
+        w.models.push_back(m);
+        any_free |= !is_fixed(m);
+      }
+    }
+    if (!any_free) continue;
+    std::sort(w.models.begin(), w.models.end());
+    w.models.erase(std::unique(w.models.begin(), w.models.end()), w.models.end());
+    for (const size_t m : w.models) w.key = std::max(w.key, m < rank.size() ? rank[m] : 0);
+    work.push_back(std::move(w));
+  }
+  std::stable_sort(work.begin(), work.end(),
+                   [](const Work& a, const Work& b) { return a.key < b.key; });
+  std::vector<int> pending(sides.size(), 0);  // components still to solve, by model
+  for (const Work& w : work) {
+    for (const size_t m : w.models) ++pending[m];
+  }
+  std::map<size_t, Lightmap> open;  // the models loaded and not yet released
+  int64_t open_bytes = 0;
+  if (most_held) *most_held = {};
+  for (const Work& w : work) {
+    for (const size_t m : w.models) {
+      if (open.count(m)) continue;
+      ASSIGN_OR_RETURN(Lightmap lm, io.load(m));
+      if (lm.width != sides[m].x || lm.height != sides[m].y ||
+          lm.texels.size() != static_cast<size_t>(lm.width) * lm.height * 3) {
+        return absl::InternalError(
+            absl::StrCat("seams: model ", m, "'s lightmap '", lm.model_id, "' is ", lm.width, "x",
+                         lm.height, ", its seams were found for ", sides[m].x, "x", sides[m].y));
+      }
+      open_bytes += static_cast<int64_t>(lm.texels.size() * sizeof(uint16_t));
+      open.emplace(m, std::move(lm));
+      if (most_held) {
+        most_held->lightmaps = std::max(most_held->lightmaps, open.size());
+        most_held->bytes = std::max(most_held->bytes, open_bytes);
+      }
+    }
+    for (const SeamSystem& c : Components(BuildSystem(w.seams, sides))) {
+      const size_t n = c.vars.size();
+      std::vector<bool> held(n, false);
+      for (size_t i = 0; i < n; ++i) held[i] = is_fixed(c.vars[i].first);
       // mu relative to the mean diagonal of the component's C^T C: small enough that the seams
       // close to well under 1%, large enough to keep the system well conditioned and texels
       // near their baked values.
       double mean_diag = 0;
-      for (const auto& [v, w] : c.entries) mean_diag += double(w) * w;
-      const double mu = 1e-4 * mean_diag / static_cast<double>(m);
-      std::vector<glm::vec3> result(m);
+      for (const auto& [v, wt] : c.entries) mean_diag += double(wt) * wt;
+      const double mu = 1e-4 * mean_diag / static_cast<double>(n);
+      std::vector<glm::vec3> result(n);
       for (int k = 0; k < 3; ++k) {
-        std::vector<double> x0(m);
-        for (size_t i = 0; i < m; ++i) {
-          const Lightmap& lm = lightmaps[c.vars[i].first];
+        std::vector<double> x0(n);
+        for (size_t i = 0; i < n; ++i) {
+          const Lightmap& lm = open.at(c.vars[i].first);
           const int t = c.vars[i].second;
           x0[i] = lm.At(t % lm.width, t / lm.width)[k];
         }
         const std::vector<double> d = SolveChange(c, mu, x0, held);
-        for (size_t i = 0; i < m; ++i)
+        for (size_t i = 0; i < n; ++i)
           result[i][k] = static_cast<float>(std::max(0.0, x0[i] + d[i]));
       }
-      for (size_t i = 0; i < m; ++i) {
+      for (size_t i = 0; i < n; ++i) {
         if (held[i]) continue;  // exact bits, not a half-float round trip
-        Lightmap& lm = lightmaps[c.vars[i].first];
+        Lightmap& lm = open.at(c.vars[i].first);
         const int t = c.vars[i].second;
         lm.Set(t % lm.width, t / lm.width, result[i]);
       }
     }
-  };
-  for (const std::vector<const SeamEdge*>& group : groups) stitch(group);
+    for (const size_t m : w.models) {
+      if (--pending[m] > 0) continue;
+      auto node = open.extract(m);
+      open_bytes -= static_cast<int64_t>(node.mapped().texels.size() * sizeof(uint16_t));
+      RETURN_IF_ERROR(io.release(m, std::move(node.mapped())));
+    }
+  }
+  return absl::OkStatus();
+}
+
+void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
+                 const std::vector<bool>* fixed) {
+  std::vector<int64_t> rank(lightmaps.size());
+  for (size_t i = 0; i < rank.size(); ++i) rank[i] = static_cast<int64_t>(i);
+  const absl::Status done = StitchSeamsInOrder(
+      seams, LightmapSides(lightmaps), rank, fixed,
+      {[&](size_t m) -> absl::StatusOr<Lightmap> { return std::move(lightmaps[m]); },
+       [&](size_t m, Lightmap lm) {
+         lightmaps[m] = std::move(lm);
+         return absl::OkStatus();
+       }});
+  CHECK(done.ok());  // the lightmaps are all here, sized as they say
 }
 
 }  // namespace cloudgi

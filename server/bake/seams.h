@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -72,6 +73,31 @@ SeamMismatch MeasureSeams(const std::vector<SeamEdge>& seams,
 // bake's reused lightmaps keep their bytes).
 void StitchSeams(const std::vector<SeamEdge>& seams, std::vector<Lightmap>& lightmaps,
                  const std::vector<bool>* fixed = nullptr);
+
+// Where StitchSeamsInOrder reads and leaves the lightmaps it changes, by SeamSide::model.
+struct SeamLightmapIo {
+  std::function<absl::StatusOr<Lightmap>(size_t model)> load;
+  std::function<absl::Status(size_t model, Lightmap lightmap)> release;
+};
+
+// StitchSeams (the same bits) holding only the lightmaps of the seams being solved, so that a
+// world's lightmaps need not be in memory together. `sides[model]` is its lightmap's (width,
+// height) in texels ((0, 0): not baked, its seams skipped). The seams are solved one connected
+// component at a time (seams whose bilinear taps share texels), in order of the highest `rank`
+// among a component's models (a tiled bake: the order of their tiles), so a model waits only
+// for its neighbours' tiles. `io.load(model)` is called once, before the first component that
+// needs the model's texels, and `io.release(model, lightmap)` once, after its last; models
+// with no usable seam (and components of `fixed` models only) are never loaded. Errors: the
+// callbacks' own, or INTERNAL when a loaded lightmap is not of its `sides`.
+// `most_held` (may be null) gets the most lightmaps (and their texel bytes) held at once.
+struct SeamsHeld {
+  size_t lightmaps = 0;
+  int64_t bytes = 0;
+};
+absl::Status StitchSeamsInOrder(const std::vector<SeamEdge>& seams,
+                                const std::vector<glm::ivec2>& sides,
+                                const std::vector<int64_t>& rank, const std::vector<bool>* fixed,
+                                const SeamLightmapIo& io, SeamsHeld* most_held = nullptr);
 
 }  // namespace cloudgi
 

@@ -314,6 +314,34 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
       report(0.0, "load", absl::StrCat("no derived-data cache: ", opened.status().message()));
     }
   }
+  // Every model in scene (id) order: the baked ones, and the base's entries of the reused ones.
+  // Each baked lightmap goes into the CAS as the bake finishes it (BakeInput::lightmap_sink), so
+  // the worker never holds a world's lightmaps together; a serving worker keeps them for the
+  // next job only while they fit its memo (kBlobMemoBytes).
+  std::map<std::string, v1::WorkerLightmap> lightmaps;
+  BlobMemo next;  // this job's, for the next
+  bool memo_lightmaps = memo != nullptr;
+  int64_t memo_lightmap_bytes = 0;
+  int32_t rebaked = 0;
+  input.lightmap_sink = [&](Lightmap lm) -> absl::Status {
+    ASSIGN_OR_RETURN(Digest d, cas->Put(EncodeLightmap(lm)));
+    v1::WorkerLightmap& out = lightmaps[lm.model_id];
+    out.set_model_id(lm.model_id);
+    *out.mutable_digest() = ToProto(d);
+    out.set_width(lm.width);
+    out.set_height(lm.height);
+    ++rebaked;
+    if (memo_lightmaps) {
+      memo_lightmap_bytes += static_cast<int64_t>(lm.texels.size() * sizeof(uint16_t));
+      if (memo_lightmap_bytes > kBlobMemoBytes) {  // the memo would be dropped whole anyway
+        memo_lightmaps = false;
+        next.lightmaps.clear();
+      } else {
+        next.lightmaps[d.hash] = std::move(lm);
+      }
+    }
+    return absl::OkStatus();
+  };
   ASSIGN_OR_RETURN(BakeOutput output, Bake(
                                           input,
                                           [&](const BakeProgress& p) {
@@ -321,23 +349,12 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
                                                    p.tiles_total);
                                           },
                                           device));
-  report(1.0, "store", "writing lightmaps");
+  input.lightmap_sink = nullptr;
+  report(1.0, "store", "lightmaps written");
   if (derived) {
     report(1.0, "store",
            absl::StrCat("derived-data cache: ", derived->hits(), " shadow map blocks taken, ",
                         derived->misses(), " rendered"));
-  }
-  // Every model in scene (id) order: the baked ones, and the base's entries of the reused ones.
-  std::map<std::string, v1::WorkerLightmap> lightmaps;
-  BlobMemo next;  // this job's, for the next
-  for (Lightmap& lm : output.lightmaps) {
-    ASSIGN_OR_RETURN(Digest d, cas->Put(EncodeLightmap(lm)));
-    v1::WorkerLightmap& out = lightmaps[lm.model_id];
-    out.set_model_id(lm.model_id);
-    *out.mutable_digest() = ToProto(d);
-    out.set_width(lm.width);
-    out.set_height(lm.height);
-    if (memo) next.lightmaps[d.hash] = std::move(lm);  // after its last use here
   }
   for (const ReusedLightmap& r : output.reused) {
     for (const v1::WorkerLightmap& lm : job.base().result().lightmaps()) {
@@ -358,7 +375,7 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
   result.set_device(output.device);
   result.set_worker_job(served);
   result.set_warm_device(device != nullptr);
-  result.set_models_rebaked(static_cast<int32_t>(output.lightmaps.size()));
+  result.set_models_rebaked(rebaked);
   result.set_models_reused(static_cast<int32_t>(output.reused.size()));
   for (const BakeWarning& w : output.warnings) {
     v1::WorkerWarning* out = result.add_warnings();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "absl/strings/str_format.h"
 #include "server/bake/bake.h"
 #include "server/bake/seams.h"
 #include "tests/bake/seam_scenes.h"
@@ -225,6 +226,104 @@ TEST(SeamStitchTest, ManyIslandsWithCornersAgreeQuickly) {
               before.mean_abs_diff, after.mean_abs_diff, after.mean_value);
   EXPECT_GT(before.mean_abs_diff, 5 * after.mean_abs_diff);
   EXPECT_LT(after.mean_abs_diff, 0.01 * after.mean_value);
+}
+
+// A street of 12 quads, each its own model, touching end to end, and one model 100 m away with
+// no seam. StitchSeamsInOrder gives StitchSeams' bits in any rank order, loads each model with a
+// seam once and releases it once (the lone model never), and holds no more than the two models
+// of the seam it solves: each seam here is its own component.
+TEST(SeamStitchTest, InOrderHoldsOnlyTheModelsItSolvesAndGivesTheSameBits) {
+  constexpr int kStreet = 12;
+  std::vector<Patch> quads;
+  std::vector<MeshData> meshes;
+  for (int i = 0; i <= kStreet; ++i) {
+    const float x = i < kStreet ? 5.0f * static_cast<float>(i) : 500.0f;
+    quads.push_back({{x, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}});
+    meshes.push_back(MeshOf({quads.back()}));
+  }
+  // Ids in scene (map) order = street order, so that SeamSide::model is the quad's index.
+  BakeInput in;
+  for (int i = 0; i <= kStreet; ++i) AddModel(in, absl::StrFormat("m%02d", i), meshes[i]);
+  in.settings.resolution = kRes;
+  const std::vector<SeamEdge> seams = SeamsOf(in);
+  ASSERT_EQ(seams.size(), static_cast<size_t>(kStreet - 1));
+  std::vector<Lightmap> painted;
+  for (int i = 0; i <= kStreet; ++i) {
+    painted.push_back(Paint({quads[i]}, absl::StrFormat("m%02d", i)));
+  }
+  std::vector<Lightmap> reference = painted;
+  StitchSeams(seams, reference);
+  const std::vector<glm::ivec2> sides(painted.size(), glm::ivec2(kRes));
+  for (const bool reversed : {false, true}) {
+    std::vector<int64_t> rank(painted.size());
+    for (size_t i = 0; i < rank.size(); ++i) {
+      rank[i] = reversed ? static_cast<int64_t>(rank.size() - i) : static_cast<int64_t>(i);
+    }
+    std::vector<Lightmap> out(painted.size());
+    std::vector<int> loads(painted.size(), 0), releases(painted.size(), 0);
+    int open = 0, most_open = 0;
+    const SeamLightmapIo io{[&](size_t m) -> absl::StatusOr<Lightmap> {
+                              ++loads[m];
+                              most_open = std::max(most_open, ++open);
+                              return painted[m];
+                            },
+                            [&](size_t m, Lightmap lm) {
+                              ++releases[m];
+                              --open;
+                              out[m] = std::move(lm);
+                              return absl::OkStatus();
+                            }};
+    SeamsHeld held;
+    ASSERT_TRUE(StitchSeamsInOrder(seams, sides, rank, nullptr, io, &held).ok());
+    EXPECT_EQ(most_open, 2) << "reversed " << reversed;
+    EXPECT_EQ(held.lightmaps, 2u);
+    EXPECT_EQ(held.bytes, 2 * kRes * kRes * 3 * 2);  // RGB half floats
+    for (int i = 0; i < kStreet; ++i) {
+      EXPECT_EQ(loads[i], 1) << "model " << i;
+      EXPECT_EQ(releases[i], 1) << "model " << i;
+      EXPECT_NE(out[i].texels, painted[i].texels) << "model " << i;  // it stitched
+      EXPECT_EQ(out[i].texels, reference[i].texels) << "model " << i << ", reversed " << reversed;
+    }
+    EXPECT_EQ(loads[kStreet], 0);  // no seam: never read
+  }
+
+  // Reused models (`fixed`): a seam between two of them is not solved, so model 0 is never
+  // read; model 1 is read for its seam with model 2 and keeps its bits.
+  std::vector<bool> fixed(painted.size(), false);
+  fixed[0] = fixed[1] = true;
+  std::vector<int> loads(painted.size(), 0);
+  std::vector<Lightmap> out(painted.size());
+  const SeamLightmapIo io{[&](size_t m) -> absl::StatusOr<Lightmap> {
+                            ++loads[m];
+                            return painted[m];
+                          },
+                          [&](size_t m, Lightmap lm) {
+                            out[m] = std::move(lm);
+                            return absl::OkStatus();
+                          }};
+  std::vector<int64_t> rank(painted.size(), 0);
+  ASSERT_TRUE(StitchSeamsInOrder(seams, sides, rank, &fixed, io).ok());
+  EXPECT_EQ(loads[0], 0);
+  EXPECT_EQ(loads[1], 1);
+  EXPECT_EQ(out[1].texels, painted[1].texels);
+  EXPECT_NE(out[2].texels, painted[2].texels);
+
+  // A load's error ends the stitch with it; a lightmap not of its size is INTERNAL, named.
+  const SeamLightmapIo failing{[&](size_t m) -> absl::StatusOr<Lightmap> {
+                                 if (m == 3) return absl::NotFoundError("model 3 is gone");
+                                 return painted[m];
+                               },
+                               io.release};
+  EXPECT_EQ(StitchSeamsInOrder(seams, sides, rank, nullptr, failing).code(),
+            absl::StatusCode::kNotFound);
+  const SeamLightmapIo small{[&](size_t m) -> absl::StatusOr<Lightmap> {
+                               if (m == 5) return Paint({quads[5]}, "m05", kRes / 2);
+                               return painted[m];
+                             },
+                             io.release};
+  const absl::Status wrong = StitchSeamsInOrder(seams, sides, rank, nullptr, small);
+  EXPECT_EQ(wrong.code(), absl::StatusCode::kInternal);
+  EXPECT_NE(wrong.message().find("'m05' is 16x16"), std::string::npos) << wrong.message();
 }
 
 }  // namespace

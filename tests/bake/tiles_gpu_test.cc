@@ -6,10 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <string>
 #include <vector>
 
 #include "server/bake/bake.h"
 #include "server/bake/lights.h"
+#include "server/bake/seams.h"
 #include "tests/bake/level.h"
 
 namespace cloudgi {
@@ -202,6 +205,40 @@ TEST(TiledBakeTest, FarFieldClustersKeepTheTiledBakeWithinTolerance) {
     mean[ratio > 0] = d.mean;
   }
   EXPECT_LE(mean[1], mean[0] + 0.005);  // the clusters add little to the margin's own error
+}
+
+// With a lightmap sink (as a worker bakes) a tiled bake hands over every lightmap once, the bits
+// it returns without one, seams stitched, and returns none itself; the sink's error ends it.
+TEST(TiledBakeTest, ALightmapSinkTakesEveryLightmapOnceWithTheSameBits) {
+  BakeInput in = Level();
+  in.settings.tile_size = 12.0f;
+  in.settings.tile_margin = 6.0f;
+  absl::StatusOr<std::vector<SeamEdge>> seams = FindSeams(in);
+  ASSERT_TRUE(seams.ok()) << seams.status();
+  ASSERT_FALSE(seams->empty());  // so the sink sees lightmaps as the stitch leaves them
+  const std::vector<Lightmap> reference = BakeLevel(in);
+  ASSERT_FALSE(reference.empty());
+  std::map<std::string, Lightmap> got;
+  in.lightmap_sink = [&](Lightmap lm) {
+    const std::string id = lm.model_id;
+    EXPECT_TRUE(got.emplace(id, std::move(lm)).second) << id << " handed over twice";
+    return absl::OkStatus();
+  };
+  absl::StatusOr<BakeOutput> out = Bake(in, nullptr);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_TRUE(out->lightmaps.empty());
+  ASSERT_EQ(got.size(), reference.size());
+  int64_t texels = 0;
+  for (const Lightmap& r : reference) {
+    texels += int64_t{r.width} * r.height;
+    ASSERT_TRUE(got.count(r.model_id)) << r.model_id;
+    EXPECT_TRUE(got[r.model_id].texels == r.texels) << r.model_id;
+  }
+  EXPECT_EQ(out->texels, texels);
+  EXPECT_EQ(out->record.models.size(), reference.size());
+  in.lightmap_sink = [](Lightmap) { return absl::DataLossError("the store is full"); };
+  const absl::StatusOr<BakeOutput> failed = Bake(in, nullptr);
+  EXPECT_EQ(failed.status().code(), absl::StatusCode::kDataLoss) << failed.status();
 }
 
 }  // namespace

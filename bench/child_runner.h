@@ -17,6 +17,14 @@ nlohmann::json RunChild(const std::vector<std::string>& args, nlohmann::json err
 // in-process Vulkan driver), cpu_user_s and cpu_sys_s.
 nlohmann::json WithUsage(nlohmann::json j);
 
+// This process's peak resident memory (VmHWM, MiB) since it started or since the last
+// ResetPeakRss; -1 where unknown.
+double PeakRssMib();
+// Starts the peak over from the memory resident now (/proc/self/clear_refs), so that a later
+// PeakRssMib is one stage's own. ru_maxrss may then under-report the whole run's peak: a caller
+// keeps the PeakRssMib it read before and reports the larger.
+void ResetPeakRss();
+
 // CPU seconds (user + system, every thread: the in-process Vulkan driver's too) this process
 // has used so far.
 double ProcessCpuSeconds();

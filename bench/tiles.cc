@@ -28,6 +28,12 @@
 // --quick: one 60 m city at 1 texel/m, 16 m tiles, 1 bounce, no super-sampling (flags given
 // explicitly still win): a smoke run of a few seconds.
 //
+// The child bakes as a worker does: each lightmap goes to BakeInput::lightmap_sink as the bake
+// finishes it (the case keeps "lightmaps_fingerprint", an order-independent sum over every
+// (model, digest) pair), so a world's lightmaps are never held together. The peak RSS is split
+// at the "seams" event: "peak_rss_before_seams_mib" (the tiles') and "peak_rss_seams_mib" (the
+// end's), from VmHWM, reset there through /proc/self/clear_refs.
+//
 // Stage times come from the bake's progress events, timed with steady_clock in the callback.
 // In "stage_s" (as in bench_direct_lights and bench_indirect) a key is the wall time from that
 // stage's events to the next event of any stage; in a tiled bake the "octree", "gather" and
@@ -58,6 +64,8 @@
 #include "bench/child_runner.h"
 #include "bench/stage_clock.h"
 #include "bench/temp_dir.h"
+#include "common/digest.h"
+#include "common/lightmap.h"
 #include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
@@ -302,8 +310,27 @@ int RunCase(const Flags& f) {
   const double steal1 = bench::MachineStealSeconds();
   StageClock stages(t1);
   std::string device;
+  // The lightmaps go where a worker's go, one by one as the bake finishes them (it would write
+  // each into the CAS), so the case measures the memory a worker's bake takes; what is kept of
+  // them is an order-independent fingerprint of every (model, digest) pair.
+  int64_t lightmaps = 0;
+  uint64_t fingerprint = 0;
+  input->lightmap_sink = [&](Lightmap lm) {
+    const std::string pair = DigestOf(lm.model_id + "\n" + LightmapDigest(lm).hash).hash;
+    uint64_t v = 0;
+    if (!absl::SimpleHexAtoi(pair.substr(0, 16), &v)) return absl::InternalError("bad digest");
+    fingerprint += v;
+    ++lightmaps;
+    return absl::OkStatus();
+  };
+  // The peak before the seams (the tiles') and the seams' own: a world's lightmaps meet there.
+  double peak_before_seams = -1;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
     stages.Add(p.stage, Clock::now());
+    if (p.stage == "seams") {
+      peak_before_seams = bench::PeakRssMib();
+      bench::ResetPeakRss();
+    }
     if (p.stage == "tile") tile_heap.push_back(LiveHeapMib());
     const std::string prefix = "Vulkan device: ";
     if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
@@ -314,11 +341,15 @@ int RunCase(const Flags& f) {
   const Clock::time_point t2 = Clock::now();
   const double cpu = bench::ProcessCpuSeconds() - cpu1;
   const double steal2 = bench::MachineStealSeconds();
+  const double peak_seams = peak_before_seams >= 0 ? bench::PeakRssMib() : -1;
   j["models"] = input->scene.models.size();
   j["lights"] = input->scene.lights.size();
   j["city_build_s"] = Seconds(t0, t1);
   j["vulkan_device"] = device;
   j = bench::WithUsage(std::move(j));
+  j["peak_rss_mib"] = std::max({j["peak_rss_mib"].get<double>(), peak_before_seams, peak_seams});
+  j["peak_rss_before_seams_mib"] = peak_before_seams >= 0 ? json(peak_before_seams) : json(nullptr);
+  j["peak_rss_seams_mib"] = peak_seams >= 0 ? json(peak_seams) : json(nullptr);
   if (!out.ok()) {
     j["error"] = out.status().ToString();
     std::printf("%s\n", j.dump().c_str());
@@ -327,6 +358,8 @@ int RunCase(const Flags& f) {
   const double wall = Seconds(t1, t2);
   const BakePlanSummary& plan = out->plan;
   j["texels"] = out->texels;
+  j["lightmaps"] = lightmaps;
+  j["lightmaps_fingerprint"] = absl::StrCat(absl::Hex(fingerprint, absl::kZeroPad16));
   j["tiled"] = plan.tiled;
   j["tiles"] = plan.tiles;
   j["tile_size"] = plan.tile_size;
@@ -351,6 +384,8 @@ int RunCase(const Flags& f) {
   j["coarse_bytes_per_m2"] = static_cast<double>(plan.coarse_cloud_bytes) / area;
   j["shadow_maps_rendered"] = plan.shadow_renders;
   j["shadow_maps_peak_mib"] = static_cast<double>(plan.shadow_peak_bytes) / kMiB;
+  j["seam_held_lightmaps"] = plan.seam_held_lightmaps;
+  j["seam_held_mib"] = static_cast<double>(plan.seam_held_bytes) / kMiB;
   j["meshes"] = store ? "store" : "memory";  // store: the job's meshes left in the store
   if (store) {
     int64_t blobs = 0;

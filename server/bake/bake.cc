@@ -455,6 +455,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     ASSIGN_OR_RETURN(Lightmap lm, load(i));
     RETURN_IF_ERROR(emit(i, std::move(lm)));
   }
+  // The record, entry by entry in scene order: to the sink (a tiled bake's entries come from
+  // the spill one at a time), else into the output.
+  const auto record = [&](const std::string& id, RecordedModel entry) -> absl::Status {
+    if (input.record_sink) return input.record_sink(id, std::move(entry));
+    out.record.models.emplace(id, std::move(entry));
+    return absl::OkStatus();
+  };
   for (size_t i = 0; i < count; ++i) {
     const std::string& id = models[i]->id;
     if (fixed[i]) {  // reused: the earlier record entry, its bound accumulated
@@ -463,15 +470,17 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       entry.reuse_bound = drift[i].bound;
       entry.drift = std::move(drift[i].surfels);
       out.reused.push_back({id, entry.baked_in, entry.reuse_bound});
-      out.record.models.emplace(id, std::move(entry));
+      RETURN_IF_ERROR(record(id, std::move(entry)));
       continue;
     }
+    RecordedModel entry;
     if (spill && spill->HasRecord(i)) {
-      ASSIGN_OR_RETURN(now.models[id], spill->GetRecord(i));
+      ASSIGN_OR_RETURN(entry, spill->GetRecord(i));
+    } else {
+      entry = std::move(now.models.extract(id).mapped());
     }
-    RecordedModel& entry = now.models.at(id);
     entry.mean_irradiance = mean_irradiance[i];
-    out.record.models.emplace(id, std::move(entry));
+    RETURN_IF_ERROR(record(id, std::move(entry)));
     if (!input.lightmap_sink) out.lightmaps.push_back(std::move(slots[i]));
   }
   if (reuse) out.base_revision = base->revision;

@@ -40,6 +40,11 @@ struct BakeInput {
   // are never held together (a tiled bake reads them one by one from its spill file, holding
   // only the seam neighbours being stitched). An error it returns ends the bake with it.
   std::function<absl::Status(Lightmap lightmap)> lightmap_sink;
+  // Set: takes every model's record entry (what an incremental bake of a later revision starts
+  // from), once, in scene (id) order, after the lightmaps, and BakeOutput::record stays empty:
+  // EncodeBakeRecordHeader(models) and each EncodeBakeRecordEntry in that order are
+  // EncodeBakeRecord's bytes. An error it returns ends the bake with it.
+  std::function<absl::Status(const std::string& model_id, RecordedModel entry)> record_sink;
 };
 
 // The mesh of `model`: from input.meshes, else from input.mesh_source. Errors name the model and
@@ -94,7 +99,8 @@ struct BakeOutput {
   std::vector<ReusedLightmap> reused;  // scene order
   std::string base_revision;           // incremental: the revision it started from
   std::string device;                  // the Vulkan device it ran on
-  BakeRecord record;                   // what the next incremental bake needs (every model)
+  BakeRecord
+      record;  // what the next incremental bake needs (every model); empty with a record_sink
   std::vector<BakeWarning> warnings;
   int64_t texels = 0;
   BakePlanSummary plan;

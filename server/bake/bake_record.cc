@@ -26,30 +26,39 @@ void PutDouble(ByteWriter& w, double v) { w.PutBytes(&v, sizeof(v)); }
 
 }  // namespace
 
-std::string EncodeBakeRecord(const BakeRecord& record) {
+std::string EncodeBakeRecordHeader(uint32_t models) {
   ByteWriter w;
   w.PutBytes(kRecordMagic, 8);
-  w.PutU32(static_cast<uint32_t>(record.models.size()));
-  for (const auto& [id, m] : record.models) {
-    PutString(w, id);
-    w.PutFloats(&m.bounds.lo.x, 3);
-    w.PutFloats(&m.bounds.hi.x, 3);
-    PutDouble(w, m.mean_irradiance);
-    PutDouble(w, m.reuse_bound);
-    PutString(w, m.baked_in);
-    w.PutU32(static_cast<uint32_t>(m.surfels.size()));
-    w.PutU32(static_cast<uint32_t>(m.radiosity.size()));
-    w.PutBytes(m.surfels.data(), m.surfels.size() * sizeof(Surfel));
-    w.PutBytes(m.hidden.data(), m.hidden.size());
-    for (const std::vector<glm::vec3>& b : m.radiosity) {
-      if (!b.empty()) w.PutFloats(&b[0].x, 3 * b.size());
-    }
-    if (!m.surfels.empty()) {
-      w.PutFloats(&m.indirect[0].x, 3 * m.surfels.size());
-      w.PutFloats(m.drift.data(), m.surfels.size());
-    }
+  w.PutU32(models);
+  return std::move(w).Take();
+}
+
+std::string EncodeBakeRecordEntry(const std::string& id, const RecordedModel& m) {
+  ByteWriter w;
+  PutString(w, id);
+  w.PutFloats(&m.bounds.lo.x, 3);
+  w.PutFloats(&m.bounds.hi.x, 3);
+  PutDouble(w, m.mean_irradiance);
+  PutDouble(w, m.reuse_bound);
+  PutString(w, m.baked_in);
+  w.PutU32(static_cast<uint32_t>(m.surfels.size()));
+  w.PutU32(static_cast<uint32_t>(m.radiosity.size()));
+  w.PutBytes(m.surfels.data(), m.surfels.size() * sizeof(Surfel));
+  w.PutBytes(m.hidden.data(), m.hidden.size());
+  for (const std::vector<glm::vec3>& b : m.radiosity) {
+    if (!b.empty()) w.PutFloats(&b[0].x, 3 * b.size());
+  }
+  if (!m.surfels.empty()) {
+    w.PutFloats(&m.indirect[0].x, 3 * m.surfels.size());
+    w.PutFloats(m.drift.data(), m.surfels.size());
   }
   return std::move(w).Take();
+}
+
+std::string EncodeBakeRecord(const BakeRecord& record) {
+  std::string bytes = EncodeBakeRecordHeader(static_cast<uint32_t>(record.models.size()));
+  for (const auto& [id, m] : record.models) bytes += EncodeBakeRecordEntry(id, m);
+  return bytes;
 }
 
 absl::StatusOr<BakeRecord> DecodeBakeRecord(absl::string_view bytes) {

@@ -39,6 +39,10 @@ struct BakeRecord {
 
 // A versioned little-endian binary blob (the CAS holds it beside the bake's result).
 std::string EncodeBakeRecord(const BakeRecord& record);
+// The same bytes in pieces, for a record written as it is made: the header of a record of
+// `models` entries, then each entry's bytes in id order (the record's map order).
+std::string EncodeBakeRecordHeader(uint32_t models);
+std::string EncodeBakeRecordEntry(const std::string& id, const RecordedModel& m);
 absl::StatusOr<BakeRecord> DecodeBakeRecord(absl::string_view bytes);
 
 // The entities that differ between the base revision and this one (the worker diffs them).

@@ -120,8 +120,13 @@ absl::StatusOr<std::string> ReadFile(const std::string& path, int64_t max_size) 
 
 // --- BlobWriter ---
 
-BlobWriter::BlobWriter(const Cas* cas, Digest expected, std::string temp_path, int fd)
-    : cas_(cas), expected_(std::move(expected)), temp_path_(std::move(temp_path)), fd_(fd) {}
+BlobWriter::BlobWriter(const Cas* cas, Digest expected, std::string temp_path, int fd,
+                       bool by_content)
+    : cas_(cas),
+      expected_(std::move(expected)),
+      by_content_(by_content),
+      temp_path_(std::move(temp_path)),
+      fd_(fd) {}
 
 BlobWriter::~BlobWriter() {
   if (fd_ >= 0) ::close(fd_);
@@ -135,6 +140,10 @@ absl::Status BlobWriter::Append(int64_t offset, absl::string_view data) {
         absl::StrCat("blob ", expected_.hash, ": chunk offset ", offset, ", expected ", written_));
   }
   if (written_ + static_cast<int64_t>(data.size()) > expected_.size) {
+    if (by_content_) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "blob of unknown digest: more than the limit of ", expected_.size, " bytes"));
+    }
     return absl::DataLossError(absl::StrCat("blob ", expected_.hash, ": more than the declared ",
                                             expected_.size, " bytes"));
   }
@@ -148,6 +157,7 @@ absl::Status BlobWriter::Commit() {
   if (done_) return absl::FailedPreconditionError("blob writer already finished");
   done_ = true;  // from here on, failure or success, the writer is spent
   const std::string hash = sha_.FinishHex();
+  if (by_content_) expected_ = {hash, written_};
   absl::Status st;
   if (written_ != expected_.size) {
     st = absl::DataLossError(absl::StrCat("blob ", expected_.hash, ": got ", written_,
@@ -218,7 +228,14 @@ absl::StatusOr<std::unique_ptr<BlobWriter>> Cas::NewWriter(const Digest& expecte
         absl::StrCat("blob ", expected.hash, ": size ", expected.size, " outside 0..", max_size));
   }
   ASSIGN_OR_RETURN(auto temp, MakeTemp(root_ + "/tmp"));
-  return std::unique_ptr<BlobWriter>(new BlobWriter(this, expected, temp.first, temp.second));
+  return std::unique_ptr<BlobWriter>(
+      new BlobWriter(this, expected, temp.first, temp.second, /*by_content=*/false));
+}
+
+absl::StatusOr<std::unique_ptr<BlobWriter>> Cas::NewContentWriter(int64_t max_size) const {
+  ASSIGN_OR_RETURN(auto temp, MakeTemp(root_ + "/tmp"));
+  return std::unique_ptr<BlobWriter>(
+      new BlobWriter(this, Digest{"", max_size}, temp.first, temp.second, /*by_content=*/true));
 }
 
 absl::StatusOr<Digest> Cas::Put(absl::string_view bytes) const {

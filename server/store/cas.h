@@ -31,13 +31,17 @@ class BlobWriter {
   // DATA_LOSS when the size or SHA-256 differs from the expected digest.
   absl::Status Commit();
   int64_t written() const { return written_; }
+  // The blob's digest: the expected one, or for a writer of Cas::NewContentWriter the bytes'
+  // own once Commit() has succeeded.
+  const Digest& digest() const { return expected_; }
 
  private:
   friend class Cas;
-  BlobWriter(const Cas* cas, Digest expected, std::string temp_path, int fd);
+  BlobWriter(const Cas* cas, Digest expected, std::string temp_path, int fd, bool by_content);
 
   const Cas* cas_;
-  Digest expected_;
+  Digest expected_;  // by_content_: hash unknown until Commit, size = the most bytes allowed
+  bool by_content_;
   std::string temp_path_;
   int fd_;
   int64_t written_ = 0;
@@ -73,6 +77,10 @@ class Cas {
   // Starts a streamed write. INVALID_ARGUMENT for a malformed digest or one above `max_size`.
   absl::StatusOr<std::unique_ptr<BlobWriter>> NewWriter(const Digest& expected,
                                                         int64_t max_size) const;
+  // Starts a streamed write of a blob whose digest is known only at its end (one made as it is
+  // written): Commit() stores it under the SHA-256 of what was appended. Appending more than
+  // `max_size` bytes is RESOURCE_EXHAUSTED.
+  absl::StatusOr<std::unique_ptr<BlobWriter>> NewContentWriter(int64_t max_size) const;
   // Stores `bytes` (a no-op when present) and returns their digest.
   absl::StatusOr<Digest> Put(absl::string_view bytes) const;
   // NOT_FOUND when absent.

@@ -342,6 +342,32 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
     }
     return absl::OkStatus();
   };
+  // The record goes into the CAS entry by entry too (BakeInput::record_sink): its bytes are
+  // EncodeBakeRecord's, its digest known once the last entry is written. A serving worker keeps
+  // the entries for the next job while its memo holds them.
+  ASSIGN_OR_RETURN(std::unique_ptr<BlobWriter> record_writer,
+                   cas->NewContentWriter(int64_t{1} << 40));  // 1 TiB: the disk is the limit
+  bool memo_record = memo != nullptr;
+  int64_t memo_record_bytes = 0;
+  if (memo_record) next.record.emplace();
+  input.record_sink = [&](const std::string& id, RecordedModel entry) -> absl::Status {
+    if (record_writer->written() == 0) {
+      RETURN_IF_ERROR(record_writer->Append(
+          0, EncodeBakeRecordHeader(static_cast<uint32_t>(input.scene.models.size()))));
+    }
+    const std::string bytes = EncodeBakeRecordEntry(id, entry);
+    RETURN_IF_ERROR(record_writer->Append(record_writer->written(), bytes));
+    if (memo_record) {
+      memo_record_bytes += static_cast<int64_t>(bytes.size());
+      if (memo_record_bytes > kBlobMemoBytes) {  // the memo would be dropped whole anyway
+        memo_record = false;
+        next.record.reset();
+      } else {
+        next.record->models.emplace(id, std::move(entry));
+      }
+    }
+    return absl::OkStatus();
+  };
   ASSIGN_OR_RETURN(BakeOutput output, Bake(
                                           input,
                                           [&](const BakeProgress& p) {
@@ -350,6 +376,12 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
                                           },
                                           device));
   input.lightmap_sink = nullptr;
+  input.record_sink = nullptr;
+  if (record_writer->written() == 0) {  // a scene of no models: the header alone
+    RETURN_IF_ERROR(record_writer->Append(0, EncodeBakeRecordHeader(0)));
+  }
+  RETURN_IF_ERROR(record_writer->Commit());
+  const Digest record = record_writer->digest();
   report(1.0, "store", "lightmaps written");
   if (derived) {
     report(1.0, "store",
@@ -369,7 +401,6 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
   }
   v1::WorkerResult result;
   for (auto& [id, lm] : lightmaps) *result.add_lightmaps() = std::move(lm);
-  ASSIGN_OR_RETURN(const Digest record, cas->Put(EncodeBakeRecord(output.record)));
   *result.mutable_record() = ToProto(record);
   result.set_base_revision(output.base_revision);
   result.set_device(output.device);
@@ -390,7 +421,6 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
     next.meshes = std::move(input.meshes);
     next.textures = std::move(input.textures);
     next.record_hash = record.hash;
-    next.record = std::move(output.record);
     *memo = next.Bytes() <= kBlobMemoBytes ? std::move(next) : BlobMemo();
   }
   return absl::OkStatus();

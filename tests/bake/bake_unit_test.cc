@@ -437,6 +437,10 @@ TEST(BakeRecordTest, RoundTripsAndRefusesDamage) {
   r.models["a"].baked_in = "rev";
   r.models["empty"] = RecordedModel{};
   const std::string bytes = EncodeBakeRecord(r);
+  // In pieces (a worker writes it entry by entry as the bake hands them over): the same bytes.
+  EXPECT_EQ(EncodeBakeRecordHeader(2) + EncodeBakeRecordEntry("a", r.models["a"]) +
+                EncodeBakeRecordEntry("empty", r.models["empty"]),
+            bytes);
   absl::StatusOr<BakeRecord> back = DecodeBakeRecord(bytes);
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(EncodeBakeRecord(*back), bytes);

@@ -207,16 +207,20 @@ TEST(TiledBakeTest, FarFieldClustersKeepTheTiledBakeWithinTolerance) {
   EXPECT_LE(mean[1], mean[0] + 0.005);  // the clusters add little to the margin's own error
 }
 
-// With a lightmap sink (as a worker bakes) a tiled bake hands over every lightmap once, the bits
-// it returns without one, seams stitched, and returns none itself; the sink's error ends it.
-TEST(TiledBakeTest, ALightmapSinkTakesEveryLightmapOnceWithTheSameBits) {
+// With a lightmap sink and a record sink (as a worker bakes) a tiled bake hands over every
+// lightmap once, the bits it returns without them, seams stitched, then the record entry by
+// entry, the bytes of the record it returns without them, and returns neither itself; a sink's
+// error ends the bake.
+TEST(TiledBakeTest, SinksTakeEveryLightmapAndTheRecordWithTheSameBits) {
   BakeInput in = Level();
   in.settings.tile_size = 12.0f;
   in.settings.tile_margin = 6.0f;
   absl::StatusOr<std::vector<SeamEdge>> seams = FindSeams(in);
   ASSERT_TRUE(seams.ok()) << seams.status();
   ASSERT_FALSE(seams->empty());  // so the sink sees lightmaps as the stitch leaves them
-  const std::vector<Lightmap> reference = BakeLevel(in);
+  absl::StatusOr<BakeOutput> whole = Bake(in, nullptr);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  const std::vector<Lightmap>& reference = whole->lightmaps;
   ASSERT_FALSE(reference.empty());
   std::map<std::string, Lightmap> got;
   in.lightmap_sink = [&](Lightmap lm) {
@@ -224,9 +228,21 @@ TEST(TiledBakeTest, ALightmapSinkTakesEveryLightmapOnceWithTheSameBits) {
     EXPECT_TRUE(got.emplace(id, std::move(lm)).second) << id << " handed over twice";
     return absl::OkStatus();
   };
+  // The record's entries follow, in id order: together they are the record's bytes.
+  std::string record = EncodeBakeRecordHeader(static_cast<uint32_t>(in.scene.models.size()));
+  std::string last_id;
+  in.record_sink = [&](const std::string& id, RecordedModel entry) {
+    EXPECT_EQ(got.size(), reference.size()) << "a record entry before the last lightmap";
+    EXPECT_LT(last_id, id);
+    last_id = id;
+    record += EncodeBakeRecordEntry(id, entry);
+    return absl::OkStatus();
+  };
   absl::StatusOr<BakeOutput> out = Bake(in, nullptr);
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_TRUE(out->lightmaps.empty());
+  EXPECT_TRUE(out->record.models.empty());
+  EXPECT_TRUE(record == EncodeBakeRecord(whole->record));
   ASSERT_EQ(got.size(), reference.size());
   int64_t texels = 0;
   for (const Lightmap& r : reference) {
@@ -235,7 +251,12 @@ TEST(TiledBakeTest, ALightmapSinkTakesEveryLightmapOnceWithTheSameBits) {
     EXPECT_TRUE(got[r.model_id].texels == r.texels) << r.model_id;
   }
   EXPECT_EQ(out->texels, texels);
-  EXPECT_EQ(out->record.models.size(), reference.size());
+  EXPECT_EQ(whole->record.models.size(), reference.size());
+  in.lightmap_sink = nullptr;
+  in.record_sink = [](const std::string&, RecordedModel) {
+    return absl::ResourceExhaustedError("the disk is full");
+  };
+  EXPECT_EQ(Bake(in, nullptr).status().code(), absl::StatusCode::kResourceExhausted);
   in.lightmap_sink = [](Lightmap) { return absl::DataLossError("the store is full"); };
   const absl::StatusOr<BakeOutput> failed = Bake(in, nullptr);
   EXPECT_EQ(failed.status().code(), absl::StatusCode::kDataLoss) << failed.status();

@@ -71,6 +71,28 @@ TEST_F(StoreTest, MismatchIsDataLossAndLeavesNothing) {
   EXPECT_FALSE(store->cas().Has(d));
 }
 
+// A blob written as it is made (the bake record): stored under its bytes' own digest at
+// Commit, nothing visible before, and refused past its limit without leaving a temp file.
+TEST_F(StoreTest, ContentWriterStoresUnderTheBytesOwnDigest) {
+  auto store = Open();
+  const std::string bytes = "a record, entry by entry";
+  auto w = store->cas().NewContentWriter(1 << 20);
+  ASSERT_TRUE(w.ok()) << w.status();
+  ASSERT_TRUE((*w)->Append(0, bytes.substr(0, 9)).ok());
+  ASSERT_TRUE((*w)->Append(9, bytes.substr(9)).ok());
+  EXPECT_EQ((*w)->Append(3, "x").code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(store->cas().Has(DigestOf(bytes))) << "visible before commit";
+  ASSERT_TRUE((*w)->Commit().ok());
+  EXPECT_EQ((*w)->digest(), DigestOf(bytes));
+  EXPECT_EQ(*store->cas().ReadBlob(DigestOf(bytes), 100), bytes);
+  EXPECT_EQ((*w)->Commit().code(), absl::StatusCode::kFailedPrecondition);
+  auto over = store->cas().NewContentWriter(4);
+  ASSERT_TRUE((*over)->Append(0, "four").ok());
+  EXPECT_EQ((*over)->Append(4, "!").code(), absl::StatusCode::kResourceExhausted);
+  over->reset();
+  EXPECT_EQ(TempFiles(), 0);
+}
+
 TEST_F(StoreTest, AbandonedWriterLeavesNoTempFile) {
   auto store = Open();
   {

@@ -30,7 +30,8 @@
 //
 // The child bakes as a worker does: each lightmap goes to BakeInput::lightmap_sink as the bake
 // finishes it (the case keeps "lightmaps_fingerprint", an order-independent sum over every
-// (model, digest) pair), so a world's lightmaps are never held together. The peak RSS is split
+// (model, digest) pair), and the record entry by entry to BakeInput::record_sink ("record_mib":
+// its encoded size), so neither is held whole. The peak RSS is split
 // at the "seams" event: "peak_rss_before_seams_mib" (the tiles') and "peak_rss_seams_mib" (the
 // end's), from VmHWM, reset there through /proc/self/clear_refs.
 //
@@ -69,6 +70,7 @@
 #include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
+#include "server/bake/bake_record.h"
 #include "server/service/convert.h"
 #include "server/store/cas.h"
 #include "server/worker/worker.h"
@@ -323,6 +325,12 @@ int RunCase(const Flags& f) {
     ++lightmaps;
     return absl::OkStatus();
   };
+  // The record too, entry by entry, as a worker writes it into the CAS: only its size is kept.
+  int64_t record_bytes = 0;
+  input->record_sink = [&](const std::string& id, RecordedModel entry) {
+    record_bytes += static_cast<int64_t>(EncodeBakeRecordEntry(id, entry).size());
+    return absl::OkStatus();
+  };
   // The peak before the seams (the tiles') and the seams' own: a world's lightmaps meet there.
   double peak_before_seams = -1;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
@@ -360,6 +368,7 @@ int RunCase(const Flags& f) {
   j["texels"] = out->texels;
   j["lightmaps"] = lightmaps;
   j["lightmaps_fingerprint"] = absl::StrCat(absl::Hex(fingerprint, absl::kZeroPad16));
+  j["record_mib"] = static_cast<double>(record_bytes) / kMiB;
   j["tiled"] = plan.tiled;
   j["tiles"] = plan.tiles;
   j["tile_size"] = plan.tile_size;

@@ -408,7 +408,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
                                              kShadowTexelBudget, " texels")});
   }
   // Seams (server/bake/seams.h) on the final lightmaps of all models; an incremental bake keeps
-  // its reused lightmaps as they are and moves only the re-baked side of a seam.
+  // its reused lightmaps as they are and moves only the re-baked side of a seam. One component
+  // of seams at a time in tile order, each lightmap read just before its first and handed on
+  // just after its last (StitchSeamsInOrder): a world's lightmaps are not held together.
   // Its own stage, so that progress (and bench_tiles' stage times) do not put it under the
   // last model's readback: 10 s of the 1 km² city's 200.
   if (progress) {

@@ -23,6 +23,7 @@ add_library(cloudgi_bake STATIC
   lights.cc
   memory_plan.cc
   mesh_source.cc
+  seam_stitch.cc
   seams.cc
   tile_digest.cc
   tiles.cc

@@ -178,7 +178,7 @@ TEST(SeamStitchTest, PaintedModelsAgreeAfterStitching) {
 
 TEST(SeamStitchTest, SeparateGroupsCloseAsTheyWouldAlone) {
   // Two pairs of touching models 100 m apart: StitchSeams solves each group of seams on its own
-  // (seams.cc, Components), so each pair's texels are the bits the pair gets baked alone.
+  // (seam_stitch.cc, Components), so each pair's texels are the bits the pair gets baked alone.
   const auto pair = [](float x) {
     return std::pair{Patch{{x - 5, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}},
                      Patch{{x, 0, -5}, {5, 0, 0}, {0, 0, 10}, {0.05f, 0.05f}, {0.95f, 0.95f}}};

@@ -65,6 +65,7 @@
 #include "bench/child_runner.h"
 #include "bench/stage_clock.h"
 #include "bench/temp_dir.h"
+#include "bench/worker_job.h"
 #include "common/digest.h"
 #include "common/lightmap.h"
 #include "common/status_macros.h"
@@ -248,38 +249,6 @@ absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
   return in;
 }
 
-// --meshes store: the parent writes the case's meshes into a content store in a temporary folder
-// and its scene and settings into a worker job file there (what the daemon hands a worker); the
-// child loads the job as cloudgi-worker does (LoadBakeInput) with every mesh left in the store,
-// so it never holds the city's meshes, nor the holes they would leave in its heap.
-absl::StatusOr<bench::TempDir> WriteJob(const Flags& f, float side) {
-  ASSIGN_OR_RETURN(BakeInput input, MakeCase(f, side));
-  ASSIGN_OR_RETURN(bench::TempDir dir, bench::TempDir::Make("bench_tiles"));
-  ASSIGN_OR_RETURN(const std::unique_ptr<Cas> cas, Cas::Open(dir.Sub("store")));
-  for (const auto& [hash, mesh] : input.meshes) {
-    ASSIGN_OR_RETURN(const Digest d, cas->Put(EncodeMesh(mesh)));
-    if (d.hash != hash) return absl::InternalError("a city mesh's digest is not its key");
-  }
-  if (!input.textures.empty()) return absl::InternalError("the city has textures");
-  v1::WorkerJob job;
-  for (v1::Entity& e : SceneToEntities(input.scene)) *job.add_entities() = std::move(e);
-  *job.mutable_settings() = ToProto(input.settings);
-  RETURN_IF_ERROR(WriteFileAtomic(dir.Sub("job"), job.SerializeAsString()));
-  return dir;
-}
-
-// The child's side: the job's input, its meshes read through `*source` from the store.
-absl::StatusOr<BakeInput> LoadJob(const Flags& f, std::unique_ptr<Cas>* cas,
-                                  std::unique_ptr<MeshSource>* source) {
-  ASSIGN_OR_RETURN(*cas, Cas::Open(f.store_dir));
-  ASSIGN_OR_RETURN(const std::string bytes, ReadFile(f.job_file, int64_t{1} << 30));
-  v1::WorkerJob job;
-  if (!job.ParseFromString(bytes)) return absl::InvalidArgumentError("corrupt job file");
-  ASSIGN_OR_RETURN(BakeInput input, LoadBakeInput(**cas, job, nullptr, source, 0));
-  if (*source == nullptr) return absl::InternalError("the job's meshes were loaded, not streamed");
-  return input;
-}
-
 // Bytes in live heap blocks (glibc's mallinfo2: arena and mmapped blocks in use, every thread's
 // arena), the caller's and the Vulkan driver's included. Unlike the peak RSS it does not depend
 // on which freed pages glibc still holds, so it moves by the bytes a change keeps or frees.
@@ -297,7 +266,8 @@ int RunCase(const Flags& f) {
   std::unique_ptr<Cas> cas;
   std::unique_ptr<MeshSource> store;  // --meshes store: the job's meshes
   absl::StatusOr<BakeInput> input =
-      f.job_file.empty() ? MakeCase(f, side) : LoadJob(f, &cas, &store);
+      f.job_file.empty() ? MakeCase(f, side)
+                         : bench::LoadWorkerJob(f.job_file, f.store_dir, &cas, &store);
   if (!input.ok()) {
     j["error"] = input.status().ToString();
     std::printf("%s\n", j.dump().c_str());
@@ -439,7 +409,10 @@ json RunChild(const Flags& f, float side) {
       {"--sun-maps", f.sun_on_disk ? "disk" : "baker"}};
   for (const auto& [flag, value] : flags) args.insert(args.end(), {flag, value});
   if (!f.meshes_in_store) return bench::RunChild(args, base);
-  absl::StatusOr<bench::TempDir> dir = WriteJob(f, side);
+  absl::StatusOr<bench::TempDir> dir = [&]() -> absl::StatusOr<bench::TempDir> {
+    ASSIGN_OR_RETURN(const BakeInput input, MakeCase(f, side));  // freed before the child bakes
+    return bench::WriteWorkerJob(input);
+  }();
   if (!dir.ok()) {
     json c = base;
     c["error"] = dir.status().ToString();

@@ -8,7 +8,7 @@ target_link_libraries(cloudgi_bench_scene PUBLIC cloudgi_bake cloudgi_common
 add_library(cloudgi_bench_runner STATIC child_runner.cc)
 target_include_directories(cloudgi_bench_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bench_runner PUBLIC nlohmann_json::nlohmann_json
-                      PRIVATE cloudgi_warnings)
+                      PRIVATE cloudgi_warnings absl::str_format)
 
 add_executable(bench_direct_lights direct_lights.cc)
 target_compile_definitions(bench_direct_lights PRIVATE

@@ -4,8 +4,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <fstream>
+#include <map>
+#include <sstream>
+
+#include "absl/strings/str_format.h"
 
 namespace cloudgi::bench {
 
@@ -59,13 +64,49 @@ json WithUsage(json j) {
   return j;
 }
 
-double PeakRssMib() {
+namespace {
+
+// A "Vm…:" line of /proc/self/status, MiB; -1 where missing.
+double StatusMib(const std::string& field) {
   std::ifstream status("/proc/self/status");
   std::string line;
   while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;  // kB
+    if (line.rfind(field, 0) == 0) return std::atof(line.c_str() + field.size()) / 1024.0;  // kB
   }
   return -1;
+}
+
+}  // namespace
+
+double PeakRssMib() { return StatusMib("VmHWM:"); }
+
+double RssMib() { return StatusMib("VmRSS:"); }
+
+std::string ResidentByKind() {
+  std::ifstream smaps("/proc/self/smaps");
+  std::string line;
+  std::map<std::string, double> kib;  // by kind
+  std::string kind = "other";
+  while (std::getline(smaps, line)) {
+    if (line.empty()) continue;
+    if (std::isxdigit(static_cast<unsigned char>(line[0])) && line.find('-') < line.find(' ')) {
+      // "lo-hi perms offset dev inode [name]": the name is the sixth field, if any.
+      std::istringstream fields(line);
+      std::string range, perms, offset, dev, inode, name;
+      fields >> range >> perms >> offset >> dev >> inode >> name;
+      kind = name.empty()                    ? "anonymous"
+             : name == "[heap]"              ? "heap"
+             : name.rfind("/memfd:", 0) == 0 ? "memfd"
+             : name[0] == '/'                ? "files"
+                                             : "other";
+    } else if (line.rfind("Rss:", 0) == 0) {
+      kib[kind] += std::atof(line.c_str() + 4);
+    }
+  }
+  std::string out;
+  for (const auto& [k, v] : kib)
+    absl::StrAppendFormat(&out, "%s%s %.1f", out.empty() ? "" : ", ", k, v / 1024.0);
+  return out + " MiB";
 }
 
 void ResetPeakRss() {

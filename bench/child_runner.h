@@ -20,6 +20,11 @@ nlohmann::json WithUsage(nlohmann::json j);
 // This process's peak resident memory (VmHWM, MiB) since it started or since the last
 // ResetPeakRss; -1 where unknown.
 double PeakRssMib();
+// This process's resident memory now (VmRSS, MiB); -1 where unknown.
+double RssMib();
+// This process's resident memory by kind of mapping (/proc/self/smaps): "anonymous 60.1, files
+// 54.0, heap 25.0, … MiB" (files: mapped files, the driver's libraries among them).
+std::string ResidentByKind();
 // Starts the peak over from the memory resident now (/proc/self/clear_refs), so that a later
 // PeakRssMib is one stage's own. ru_maxrss may then under-report the whole run's peak: a caller
 // keeps the PeakRssMib it read before and reports the larger.

@@ -10,7 +10,7 @@
 //
 //   bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N]
 //               [--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB]
-//               [--meshes memory|store] [--sun-maps disk|baker] [--quick]
+//               [--meshes memory|store] [--sun-maps disk|baker] [--rss-trace] [--quick]
 // Defaults: 0.5 texels/m, min_size 4, 1 bounce, 2x2 super-sampling, 128 m tiles with a 32 m
 // margin, a 4096 MiB budget: 2.1 M lightmap texels at 1 km^2, ~5 min on 2 lavapipe cores
 // (docs/benchmarks.md says why). --tile-size 0 lets
@@ -25,6 +25,10 @@
 // file, so that the worlds compare like for like; baker: the baker's own rule, which keeps a
 // tiled bake's sun maps under 64 MiB in memory (the 245 m city's 16 MiB: its peak RSS is then
 // ~16 MiB higher and the summary's RSS growth that much lower; docs/benchmarks.md).
+// --rss-trace: at every progress event of the bake, a line on stderr with the resident memory
+// then and the peak since the event before (VmHWM, reset there through /proc/self/clear_refs),
+// so each stage's own peak shows: "bench_tiles: rss <stage> [tile N]: <now> MiB, peak <p> MiB
+// in <previous stage>". The JSON's peaks are the largest of those.
 // --quick: one 60 m city at 1 texel/m, 16 m tiles, 1 bounce, no super-sampling (flags given
 // explicitly still win): a smoke run of a few seconds.
 //
@@ -103,6 +107,7 @@ struct Flags {
   bool meshes_in_store = false;      // --meshes memory|store
   bool sun_on_disk = true;           // --sun-maps disk|baker
   bool quick = false;
+  bool rss_trace = false;
   bool child = false;               // internal: run exactly one case (sides[0]) and print its JSON
   std::string job_file, store_dir;  // internal: the child's job and store (--meshes store)
 };
@@ -129,7 +134,7 @@ std::string TilingChoice(const Flags& f) {
 constexpr char kUsage[] =
     "usage: bench_tiles [--sides 245,500,1000] [--density D] [--min-size N] [--bounces N] "
     "[--supersample N] [--tile-size M] [--margin M] [--memory-budget MiB] "
-    "[--meshes memory|store] [--sun-maps disk|baker] [--quick]";
+    "[--meshes memory|store] [--sun-maps disk|baker] [--rss-trace] [--quick]";
 
 bool ParseSides(const std::string& text, std::vector<float>* out, std::string* error) {
   out->clear();
@@ -160,6 +165,8 @@ bool ParseFlags(int argc, char** argv, Flags* f, std::string* error) {
     };
     if (arg == "--quick") {
       f->quick = true;
+    } else if (arg == "--rss-trace") {
+      f->rss_trace = true;
     } else if (arg == "--child") {
       f->child = true;
     } else if (!has_value) {
@@ -302,13 +309,37 @@ int RunCase(const Flags& f) {
     return absl::OkStatus();
   };
   // The peak before the seams (the tiles') and the seams' own: a world's lightmaps meet there.
-  double peak_before_seams = -1;
+  // The peak is read and reset at "seams" (with --rss-trace at every event, each stage's peak
+  // printed), and each of these is the largest read on its side of it.
+  double peak_before_seams = -1, peak_seams = -1;
+  bool seams = false;
+  std::string last_stage = "start";
+  int tile = 0;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
     stages.Add(p.stage, Clock::now());
-    if (p.stage == "seams") {
-      peak_before_seams = bench::PeakRssMib();
+    if (p.stage == "tile") ++tile;
+    if (f.rss_trace || p.stage == "seams") {
+      const double peak = bench::PeakRssMib();  // since the previous reset
+      double& into = seams ? peak_seams : peak_before_seams;
+      into = std::max(into, peak);
       bench::ResetPeakRss();
+      if (f.rss_trace) {
+        std::fprintf(stderr, "bench_tiles: rss %s%s: %.1f MiB, peak %.1f MiB in %s\n",
+                     p.stage.c_str(), tile > 0 ? absl::StrCat(" tile ", tile).c_str() : "",
+                     bench::RssMib(), peak, last_stage.c_str());
+        if (p.stage == "tile" || p.stage == "octree" || p.stage == "gather") {
+          // What is resident at a tile's start and around its tree, and the heap's state.
+          const struct mallinfo2 m = mallinfo2();
+          std::fprintf(stderr,
+                       "bench_tiles: rss at %s (tile %d): %s; heap live %.2f, free %.2f, "
+                       "mapped blocks %.2f MiB\n",
+                       p.stage.c_str(), tile, bench::ResidentByKind().c_str(), m.uordblks / kMiB,
+                       m.fordblks / kMiB, m.hblkhd / kMiB);
+        }
+      }
     }
+    seams = seams || p.stage == "seams";
+    last_stage = p.stage;
     if (p.stage == "tile") tile_heap.push_back(LiveHeapMib());
     const std::string prefix = "Vulkan device: ";
     if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
@@ -319,7 +350,7 @@ int RunCase(const Flags& f) {
   const Clock::time_point t2 = Clock::now();
   const double cpu = bench::ProcessCpuSeconds() - cpu1;
   const double steal2 = bench::MachineStealSeconds();
-  const double peak_seams = peak_before_seams >= 0 ? bench::PeakRssMib() : -1;
+  if (seams) peak_seams = std::max(peak_seams, bench::PeakRssMib());
   j["models"] = input->scene.models.size();
   j["lights"] = input->scene.lights.size();
   j["city_build_s"] = Seconds(t0, t1);
@@ -408,6 +439,7 @@ json RunChild(const Flags& f, float side) {
       {"--memory-budget", std::to_string(f.memory_budget_mib)},
       {"--sun-maps", f.sun_on_disk ? "disk" : "baker"}};
   for (const auto& [flag, value] : flags) args.insert(args.end(), {flag, value});
+  if (f.rss_trace) args.push_back("--rss-trace");
   if (!f.meshes_in_store) return bench::RunChild(args, base);
   absl::StatusOr<bench::TempDir> dir = [&]() -> absl::StatusOr<bench::TempDir> {
     ASSIGN_OR_RETURN(const BakeInput input, MakeCase(f, side));  // freed before the child bakes

@@ -14,6 +14,7 @@ add_library(cloudgi_bake STATIC
   sun_shadow.cc
   direct_light_pass.cc
   far_field.cc
+  parked_cloud.cc
   gbuffer_pass.cc
   gutter_pass.cc
   incremental.cc

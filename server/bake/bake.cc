@@ -26,6 +26,7 @@
 #include "server/bake/lightmap_spill.h"
 #include "server/bake/lights.h"
 #include "server/bake/memory_plan.h"
+#include "server/bake/parked_cloud.h"
 #include "server/bake/seams.h"
 #include "server/bake/shadow_maps.h"
 #include "server/bake/sun_shadow.h"
@@ -216,14 +217,24 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   };
   ReturnFreeHeap(plan.tiled);  // the sun maps' rendering
   const bool indirect = NeedsIndirect(input);
-  std::optional<CoarseCloud> coarse;
-  if (plan.tiled && !reuse) {
-    ASSIGN_OR_RETURN(
-        coarse, IndirectLight::ComputeCoarse(ctx, passes.gbuffer, passes.direct, passes.textures,
-                                             input, tiles, shadows, sizes, progress, sun_masks));
-    out.plan.coarse_surfels = static_cast<int64_t>(coarse->surfels.size());
-    out.plan.coarse_cloud_bytes = coarse->Bytes();
+  // The world beyond the tiles' margins: the coarse cloud (or an incremental bake's earlier
+  // surfels), parked in a file through the tiles, and its digest, which names every tile's far
+  // field (tile_digest.h).
+  std::optional<ParkedCloud> coarse;
+  std::string coarse_digest;
+  const auto park = [&](CoarseCloud cloud) -> absl::Status {
+    coarse_digest = FarFieldDigest(input, cloud.RawBytes());
+    ASSIGN_OR_RETURN(coarse, ParkedCloud::Park(std::move(cloud)));
     ReturnFreeHeap(plan.tiled);
+    return absl::OkStatus();
+  };
+  if (plan.tiled && !reuse) {
+    ASSIGN_OR_RETURN(CoarseCloud cloud, IndirectLight::ComputeCoarse(
+                                            ctx, passes.gbuffer, passes.direct, passes.textures,
+                                            input, tiles, shadows, sizes, progress, sun_masks));
+    out.plan.coarse_surfels = static_cast<int64_t>(cloud.surfels.size());
+    out.plan.coarse_cloud_bytes = cloud.Bytes();
+    RETURN_IF_ERROR(park(std::move(cloud)));
   }
   // By scene index: the lightmaps baked and not (yet) in the spill. A tiled bake's hold one
   // model's at a time; a slot per model was 72 B × the scene's models through every tile.
@@ -241,13 +252,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   size_t baked = 0;
   size_t to_bake = 0;
   for (const Tile& tile : tiles) to_bake += tile.owned.size();
-  // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with
-  // `far` (or the coarse cloud) standing for the world beyond each tile's margin.
+  // Bakes `round` (tiles whose owned models are baked; nearby ones give fine surfels) with the
+  // parked `coarse` cloud standing for the world beyond each tile's margin.
   const double bounce = base ? InterreflectionFactor(base->record) : 1.0;
   const double floor = base ? IrradianceFloor(base->record) : 0.0;
-  const auto bake_tiles = [&](const std::vector<Tile>& round,
-                              const CoarseCloud* far) -> absl::Status {
-    const std::string far_digest = FarFieldDigest(input, far ? far->RawBytes() : "");
+  const auto bake_tiles = [&](const std::vector<Tile>& round) -> absl::Status {
+    const ParkedCloud* far = coarse ? &*coarse : nullptr;
+    const std::string far_digest = far ? coarse_digest : FarFieldDigest(input, "");
     // After each tile, the models whose fine surfels no later tile needs leave the cache, and
     // those the next tile does not need wait in its file (SurfelCache).
     std::vector<std::vector<size_t>> release(round.size()), to_file(round.size());
@@ -355,9 +366,9 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   if (reuse) {
     // Round 1 sees the world through the earlier surfels of the models no edit touched.
     std::vector<bool> fresh(count, false);
-    CoarseCloud far =
-        FarFieldFromRecord(input.scene, base->record, now, fresh, base->changes.models);
-    RETURN_IF_ERROR(bake_tiles(tiles, &far));
+    RETURN_IF_ERROR(
+        park(FarFieldFromRecord(input.scene, base->record, now, fresh, base->changes.models)));
+    RETURN_IF_ERROR(bake_tiles(tiles));
     // Round 2: the models whose indirect-change bound exceeds the threshold.
     drift = IndirectChangeBound(input.scene, bounds, *base, *reuse, now,
                                 input.settings.reuse_threshold);
@@ -380,12 +391,12 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
             passes.sun.RenderRegions(ctx, passes.shadow, casters, sun, bounds_of(round2)));
       }
       for (size_t i = 0; i < count; ++i) fresh[i] = reuse->rebake[i];
-      far = FarFieldFromRecord(input.scene, base->record, now, fresh, {});
-      RETURN_IF_ERROR(bake_tiles(more, &far));
+      RETURN_IF_ERROR(park(FarFieldFromRecord(input.scene, base->record, now, fresh, {})));
+      RETURN_IF_ERROR(bake_tiles(more));
       for (size_t i = 0; i < count; ++i) reuse->rebake[i] = reuse->rebake[i] || round2[i];
     }
   } else {
-    RETURN_IF_ERROR(bake_tiles(tiles, coarse ? &*coarse : nullptr));
+    RETURN_IF_ERROR(bake_tiles(tiles));
   }
   // A warm device's next bake takes the maps whose light and casters it shares (shadow_maps.h).
   out.plan.shadow_renders = shadows.renders();

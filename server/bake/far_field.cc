@@ -23,15 +23,14 @@ int64_t NormalBucket(const glm::vec3& n) {
 
 }  // namespace
 
-FarField MergeFarField(const CoarseCloud& coarse, const std::vector<bool>& near,
+FarField MergeFarField(const CoarseView& coarse, const std::vector<bool>& near,
                        const Bounds& receivers, float ratio) {
-  std::vector<const std::vector<glm::vec3>*> radiosity;
-  for (const std::vector<glm::vec3>& b : coarse.radiosity) radiosity.push_back(&b);
-  return MergeFarField(coarse.surfels, coarse.models, radiosity, nullptr, near, receivers, ratio);
+  return MergeFarField(coarse.surfels, coarse.models, coarse.radiosity, nullptr, near, receivers,
+                       ratio);
 }
 
-FarField MergeFarField(const std::vector<Surfel>& surfels, const std::vector<int32_t>& models,
-                       const std::vector<const std::vector<glm::vec3>*>& radiosity,
+FarField MergeFarField(absl::Span<const Surfel> surfels, absl::Span<const int32_t> models,
+                       const std::vector<absl::Span<const glm::vec3>>& radiosity,
                        const std::vector<bool>* skip, const std::vector<bool>& near,
                        const Bounds& receivers, float ratio) {
   FarField out;
@@ -52,7 +51,7 @@ FarField MergeFarField(const std::vector<Surfel>& surfels, const std::vector<int
   std::vector<std::pair<Key, uint32_t>> cells;
   auto keep = [&](size_t i) {
     out.surfels.push_back(surfels[i]);
-    for (size_t k = 0; k < bounces; ++k) out.radiosity[k].push_back((*radiosity[k])[i]);
+    for (size_t k = 0; k < bounces; ++k) out.radiosity[k].push_back(radiosity[k][i]);
   };
   for (size_t i = 0; i < surfels.size(); ++i) {
     if (!is_far(i)) continue;
@@ -84,7 +83,7 @@ FarField MergeFarField(const std::vector<Surfel>& surfels, const std::vector<int
       normal += a * glm::dvec3(s.normal);
       albedo += a * glm::dvec3(s.albedo);
       emission += a * glm::dvec3(s.emission);
-      for (size_t k = 0; k < bounces; ++k) power[k] += a * glm::dvec3((*radiosity[k])[i]);
+      for (size_t k = 0; k < bounces; ++k) power[k] += a * glm::dvec3(radiosity[k][i]);
     }
     // One bucket's normals share the sign of their largest component, so |Σ A n| ≥ Σ A / √3.
     const double projected = glm::length(normal);

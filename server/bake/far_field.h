@@ -11,6 +11,7 @@
 
 #include <vector>
 
+#include "absl/types/span.h"
 #include "server/bake/indirect.h"
 #include "server/bake/lights.h"
 
@@ -34,13 +35,13 @@ struct FarField {
 // per bounce: area = |Σ A n| (projected on the mean normal), B = Σ A B / area. Surfels nearer
 // than two spacings' worth of cell stay as they are. Deterministic (cell order).
 // `radiosity[k][i]` is surfel i's radiosity in bounce k + 1 (lm/m²); `skip` may be null.
-FarField MergeFarField(const std::vector<Surfel>& surfels, const std::vector<int32_t>& models,
-                       const std::vector<const std::vector<glm::vec3>*>& radiosity,
+FarField MergeFarField(absl::Span<const Surfel> surfels, absl::Span<const int32_t> models,
+                       const std::vector<absl::Span<const glm::vec3>>& radiosity,
                        const std::vector<bool>* skip, const std::vector<bool>& near,
                        const Bounds& receivers, float ratio = kFarClusterRatio);
 
 // A tile's far field: the coarse cloud's surfels of the models it does not hold.
-FarField MergeFarField(const CoarseCloud& coarse, const std::vector<bool>& near,
+FarField MergeFarField(const CoarseView& coarse, const std::vector<bool>& near,
                        const Bounds& receivers, float ratio = kFarClusterRatio);
 
 }  // namespace cloudgi

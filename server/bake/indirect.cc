@@ -16,6 +16,7 @@
 #include "server/bake/far_field.h"
 #include "server/bake/free_heap.h"
 #include "server/bake/indirect_solve.h"
+#include "server/bake/parked_cloud.h"
 #include "server/bake/surfel_set.h"
 
 namespace cloudgi {
@@ -230,7 +231,8 @@ absl::StatusOr<IndirectLight> IndirectLight::Compute(
   if (tile && !set.surfels.empty()) {
     std::vector<bool> near(input.scene.models.size(), false);
     for (const size_t m : tile->nearby) near[m] = true;
-    far = MergeFarField(*tile->coarse, near, SurfelBounds(set.surfels),
+    ASSIGN_OR_RETURN(const ParkedCloud::Mapped coarse, tile->coarse->Map());
+    far = MergeFarField(coarse.view, near, SurfelBounds(set.surfels),
                         input.settings.far_cluster_ratio);
     far.radiosity.resize(std::max(far.radiosity.size(), kept.radiosity.size()));
     for (size_t i = 0; i < kept.surfels.size(); ++i) {
@@ -338,6 +340,12 @@ absl::StatusOr<CoarseCloud> IndirectLight::ComputeCoarse(
     for (size_t k = 0; k < seen.size(); ++k) cloud.radiosity[k].push_back(seen[k][i]);
   }
   return cloud;
+}
+
+CoarseView CoarseCloud::View() const {
+  CoarseView v{surfels, models, {}};
+  for (const std::vector<glm::vec3>& b : radiosity) v.radiosity.emplace_back(b);
+  return v;
 }
 
 std::string CoarseCloud::RawBytes() const {

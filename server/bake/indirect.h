@@ -17,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "absl/types/span.h"
 #include "server/bake/bake.h"
 #include "server/bake/bake_record.h"
 #include "server/bake/change_bound.h"
@@ -86,13 +87,25 @@ inline constexpr float kCoarseCloudScale = 0.5f;
 inline constexpr int64_t kCoarsePartSurfels = 4096;
 // Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
 // solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).
+class ParkedCloud;  // parked_cloud.h
+
+// A coarse cloud as the far field reads it: spans over memory it does not own (a CoarseCloud's
+// vectors, or a ParkedCloud's mapping).
+struct CoarseView {
+  absl::Span<const Surfel> surfels;
+  absl::Span<const int32_t> models;
+  std::vector<absl::Span<const glm::vec3>> radiosity;  // [bounce - 1][surfel], lm/m²
+};
+
 struct CoarseCloud {
   std::vector<Surfel> surfels;
   std::vector<int32_t> models;                    // scene-order model index per surfel
   std::vector<std::vector<glm::vec3>> radiosity;  // [bounce - 1][surfel], lm/m²
 
-  // The surfels, model indices and radiosity as raw bytes (for digests: bit for bit).
+  // The surfels, model indices and radiosity as raw bytes (for digests: bit for bit), in that
+  // order: ParkedCloud's file holds the same bytes.
   std::string RawBytes() const;
+  CoarseView View() const;
   int64_t Bytes() const {
     return static_cast<int64_t>(
         surfels.size() * (sizeof(Surfel) + sizeof(int32_t) + radiosity.size() * sizeof(glm::vec3)));
@@ -105,7 +118,7 @@ struct CoarseCloud {
 // later tile needs, but not the next) wait in its file (SurfelCache::Settle).
 struct TileScope {
   std::vector<size_t> nearby;
-  const CoarseCloud* coarse = nullptr;
+  const ParkedCloud* coarse = nullptr;  // mapped while the tile merges its far field
   SurfelCache* cache = nullptr;
   std::vector<size_t> release;
   std::vector<size_t> spill;

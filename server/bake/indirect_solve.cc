@@ -110,7 +110,7 @@ absl::Status GatherInParts(const gpu::Context& ctx, const SurfelSet& set,
   }
   std::vector<glm::vec3> b(surfels.size());
   for (size_t i = 0; i < surfels.size(); ++i) b[i] = surfels[i].radiosity;
-  const std::vector<const std::vector<glm::vec3>*> per_bounce = {&b};
+  const std::vector<absl::Span<const glm::vec3>> per_bounce = {b};
   e->assign(receivers.size(), glm::vec3(0.0f));
   back->assign(receivers.size(), 0.0f);
   std::vector<Surfel> sources;

@@ -1,6 +1,7 @@
 #include "server/bake/temp_file.h"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -56,6 +57,34 @@ absl::Status TempFile::Read(int64_t offset, void* data, size_t bytes) const {
         absl::StrCat(what_, ": reading the temporary file failed: ", std::strerror(errno)));
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<FileView> TempFile::Map(size_t bytes) const {
+  FileView view;
+  if (bytes == 0) return view;
+  void* at = mmap(nullptr, bytes, PROT_READ, MAP_SHARED, fd_, 0);
+  if (at == MAP_FAILED) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        what_, ": mapping ", bytes, " bytes of the temporary file failed: ", std::strerror(errno)));
+  }
+  view.data_ = at;
+  view.size_ = bytes;
+  return view;
+}
+
+FileView::FileView(FileView&& other) noexcept { *this = std::move(other); }
+
+FileView& FileView::operator=(FileView&& other) noexcept {
+  if (this != &other) {
+    if (data_) munmap(data_, size_);
+    data_ = std::exchange(other.data_, nullptr);
+    size_ = std::exchange(other.size_, 0);
+  }
+  return *this;
+}
+
+FileView::~FileView() {
+  if (data_) munmap(data_, size_);
 }
 
 }  // namespace cloudgi

@@ -14,6 +14,26 @@
 
 namespace cloudgi {
 
+// A read-only mapping of a file's first bytes, unmapped when it goes. Its pages are the page
+// cache's: they count in the process's resident memory only while mapped and touched.
+class FileView {
+ public:
+  FileView() = default;
+  FileView(FileView&& other) noexcept;
+  FileView& operator=(FileView&& other) noexcept;
+  FileView(const FileView&) = delete;
+  FileView& operator=(const FileView&) = delete;
+  ~FileView();
+
+  const char* data() const { return static_cast<const char*>(data_); }
+  size_t size() const { return size_; }
+
+ private:
+  friend class TempFile;
+  void* data_ = nullptr;
+  size_t size_ = 0;
+};
+
 class TempFile {
  public:
   // Under $TMPDIR (else /tmp); `what` names the user in errors ("sun shadow cache").
@@ -29,6 +49,8 @@ class TempFile {
   // `bytes` at byte `offset`; a failed write is RESOURCE_EXHAUSTED (most likely a full disk).
   absl::Status Write(int64_t offset, const void* data, size_t bytes) const;
   absl::Status Read(int64_t offset, void* data, size_t bytes) const;
+  // The file's first `bytes` (all written before), mapped read-only; 0 bytes map nothing.
+  absl::StatusOr<FileView> Map(size_t bytes) const;
 
  private:
   int fd_ = -1;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "server/bake/bake.h"
@@ -11,6 +12,7 @@
 #include "server/bake/far_field.h"
 #include "server/bake/incremental.h"
 #include "server/bake/lights.h"
+#include "server/bake/parked_cloud.h"
 #include "server/bake/tile_digest.h"
 #include "server/bake/tiles.h"
 #include "server/bake/uv_analysis.h"
@@ -278,12 +280,12 @@ TEST(FarFieldTest, SkippedSurfelsAreLeftOut) {
   const std::vector<glm::vec3> b = {glm::vec3(1), glm::vec3(2), glm::vec3(4)};
   const std::vector<bool> skip = {false, false, true}, near = {false, false};
   const Bounds receivers{{0, 0, 0}, {1, 1, 1}};
-  const FarField all = MergeFarField(surfels, models, {&b}, nullptr, near, receivers, 0.0f);
+  const FarField all = MergeFarField(surfels, models, {b}, nullptr, near, receivers, 0.0f);
   ASSERT_EQ(all.surfels.size(), 3u);  // ratio 0: every surfel as it is
-  const FarField some = MergeFarField(surfels, models, {&b}, &skip, near, receivers, 0.0f);
+  const FarField some = MergeFarField(surfels, models, {b}, &skip, near, receivers, 0.0f);
   ASSERT_EQ(some.surfels.size(), 2u);
   EXPECT_EQ(some.radiosity[0], (std::vector<glm::vec3>{glm::vec3(1), glm::vec3(2)}));
-  const FarField none = MergeFarField(surfels, models, {&b}, &skip, {true, true}, receivers);
+  const FarField none = MergeFarField(surfels, models, {b}, &skip, {true, true}, receivers);
   EXPECT_TRUE(none.surfels.empty());
 }
 
@@ -313,7 +315,7 @@ TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
   }
   const std::vector<bool> near = {true, false, false};
   const Bounds receivers{{0, 0, 0}, {2, 1, 10}};
-  const FarField far = MergeFarField(coarse, near, receivers, 0.1f);
+  const FarField far = MergeFarField(coarse.View(), near, receivers, 0.1f);
   ASSERT_EQ(far.radiosity.size(), 2u);
   ASSERT_EQ(far.radiosity[0].size(), far.surfels.size());
 
@@ -357,11 +359,61 @@ TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
   }
   EXPECT_LT(far.surfels.size(), coarse.surfels.size() / 4);
   // Deterministic.
-  const FarField again = MergeFarField(coarse, near, receivers, 0.1f);
+  const FarField again = MergeFarField(coarse.View(), near, receivers, 0.1f);
   ASSERT_EQ(again.surfels.size(), far.surfels.size());
   for (size_t i = 0; i < far.surfels.size(); ++i) {
     EXPECT_EQ(again.surfels[i].position, far.surfels[i].position);
   }
+}
+
+// A tiled bake parks its coarse cloud in a file through the tiles (parked_cloud.h): mapped back,
+// it is the cloud's RawBytes, and the far field merged from it is the in-memory one bit for bit.
+TEST(FarFieldTest, AParkedCloudMapsBackBitForBit) {
+  CoarseCloud coarse;
+  coarse.radiosity.resize(2);
+  for (int i = 0; i < 5000; ++i) {
+    Surfel s;
+    s.position = glm::vec3(0.37f * static_cast<float>(i % 611), 0.0f, 0.91f * (i / 611));
+    s.normal = i % 3 ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+    s.area = 1.0f + 0.001f * static_cast<float>(i % 7);
+    s.albedo = glm::vec3(0.1f * static_cast<float>(i % 9));
+    coarse.surfels.push_back(s);
+    coarse.models.push_back(i % 5);
+    coarse.radiosity[0].push_back(glm::vec3(static_cast<float>(i) / 3.0f));
+    coarse.radiosity[1].push_back(glm::vec3(static_cast<float>(i % 13) / 7.0f));
+  }
+  const std::string bytes = coarse.RawBytes();
+  const std::vector<bool> near = {true, false, false, false, false};
+  const Bounds receivers{{0, 0, 0}, {10, 1, 10}};
+  const FarField want = MergeFarField(coarse.View(), near, receivers, 0.1f);
+
+  absl::StatusOr<ParkedCloud> parked = ParkedCloud::Park(coarse);
+  ASSERT_TRUE(parked.ok()) << parked.status();
+  EXPECT_EQ(parked->surfels(), 5000u);
+  EXPECT_EQ(parked->bounces(), 2u);
+  absl::StatusOr<ParkedCloud::Mapped> mapped = parked->Map();
+  ASSERT_TRUE(mapped.ok()) << mapped.status();
+  ASSERT_EQ(mapped->file.size(), bytes.size());
+  EXPECT_EQ(std::string(mapped->file.data(), mapped->file.size()), bytes);
+  const FarField got = MergeFarField(mapped->view, near, receivers, 0.1f);
+  ASSERT_EQ(got.surfels.size(), want.surfels.size());
+  ASSERT_EQ(got.radiosity.size(), 2u);
+  EXPECT_EQ(0, std::memcmp(got.surfels.data(), want.surfels.data(),
+                           want.surfels.size() * sizeof(Surfel)));
+  for (size_t k = 0; k < 2; ++k) EXPECT_EQ(got.radiosity[k], want.radiosity[k]) << k;
+
+  // An empty cloud (a world of one tile's models) parks and maps to nothing.
+  absl::StatusOr<ParkedCloud> empty = ParkedCloud::Park(CoarseCloud{});
+  ASSERT_TRUE(empty.ok()) << empty.status();
+  absl::StatusOr<ParkedCloud::Mapped> none = empty->Map();
+  ASSERT_TRUE(none.ok()) << none.status();
+  EXPECT_TRUE(none->view.surfels.empty());
+  EXPECT_TRUE(MergeFarField(none->view, {}, receivers).surfels.empty());
+
+  // A cloud whose bounces do not match its surfels is a programmer's error, reported.
+  CoarseCloud bad = coarse;
+  bad.radiosity[1].pop_back();
+  EXPECT_EQ(ParkedCloud::Park(std::move(bad)).status().code(), absl::StatusCode::kInternal);
 }
 
 // Tiles are named by their inputs: an edit changes the digests of the tiles it can reach and

@@ -152,14 +152,16 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
                        "octree build", [&] { return octree::OctreeKernels::Create(ctx); }));
   const octree::OctreeKernels& k = *kernels;
 
-  std::vector<GpuSurfel> packed(n);
-  for (uint32_t i = 0; i < n; ++i) {
-    const Surfel& s = surfels[i];
-    packed[i] = {glm::vec4(s.position, s.area), glm::vec4(s.normal, 0.0f),
-                 glm::vec4(s.radiosity, 0.0f)};
-  }
   ASSIGN_OR_RETURN(gpu::Buffer surfel_buf, StorageBuffer(ctx, uint64_t{n} * sizeof(GpuSurfel)));
-  surfel_buf.Upload(packed.data(), packed.size() * sizeof(GpuSurfel));
+  {  // the packed copy only while it uploads: the build's peak comes later (48 B a surfel)
+    std::vector<GpuSurfel> packed(n);
+    for (uint32_t i = 0; i < n; ++i) {
+      const Surfel& s = surfels[i];
+      packed[i] = {glm::vec4(s.position, s.area), glm::vec4(s.normal, 0.0f),
+                   glm::vec4(s.radiosity, 0.0f)};
+    }
+    surfel_buf.Upload(packed.data(), packed.size() * sizeof(GpuSurfel));
+  }
   ASSIGN_OR_RETURN(gpu::Buffer keys, StorageBuffer(ctx, uint64_t{n} * 4));
   ASSIGN_OR_RETURN(gpu::Buffer order, StorageBuffer(ctx, uint64_t{n} * 4));
   ASSIGN_OR_RETURN(gpu::Buffer meta, StorageBuffer(ctx, 16));

@@ -110,6 +110,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     ~RestoreMappedMemory() { ctx.set_mapped_memory_min_bytes(before); }
   } restore_mapped{ctx, ctx.mapped_memory_min_bytes()};
   ctx.set_mapped_memory_min_bytes(MappedMemoryMinBytes(input.settings, plan.tiled));
+  GiveLargeBlocksOwnPages(plan.tiled);
   if (progress) {
     progress({"setup", 0.0, absl::StrCat("Vulkan device: ", ctx.device_name())});
     progress({"plan", 0.0,

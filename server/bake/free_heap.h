@@ -4,6 +4,8 @@
 
 #include <malloc.h>
 
+#include <cstddef>
+
 namespace cloudgi {
 
 // Gives the heap's free pages back to the kernel (glibc keeps them resident). Between the
@@ -14,6 +16,24 @@ namespace cloudgi {
 // incremental bake of bench_minpatch took 0.74 s with it, 0.56 s without). glibc-specific.
 inline void ReturnFreeHeap(bool tiled) {
   if (tiled) malloc_trim(0);
+}
+
+// From this size up, a block that the heap's free space cannot hold gets pages of its own,
+// unmapped when it is freed, rather than growing the heap. glibc's default threshold starts at
+// 128 KiB and rises to the largest block freed (up to 32 MiB), so in a long bake the G-buffers'
+// read-backs and the rasters of every model grew the heap, between the long-lived blocks made
+// meanwhile, and the freed space stayed resident where the next, larger block did not fit: an
+// interior tile of the 1 km² city ended making its surfels with 12.5 MiB more resident heap than at
+// its start, 1.9 of it live; a tile of the 0.06 km² city (which makes few new models' surfels after
+// its first) 5.2, 1.6 of it live. bench_tiles' peaks, the default against 256 KiB back to back:
+// 161.5 → 154.7 MiB at 1 km², 149.7 → 144.8 at 0.06 km², in 66.5 and 69.7 s (1 MiB: 159.0 and
+// 147.5; 128 and 64 KiB: 1–2 MiB lower still, the direct light 17–38 % slower).
+inline constexpr size_t kOwnPagesBlockBytes = size_t{256} << 10;
+
+// Fixes that threshold for a tiled bake. It is the process's setting from then on, which is
+// what a bake's worker process (design §5) wants; glibc-specific.
+inline void GiveLargeBlocksOwnPages(bool tiled) {
+  if (tiled) mallopt(M_MMAP_THRESHOLD, static_cast<int>(kOwnPagesBlockBytes));
 }
 
 }  // namespace cloudgi

@@ -4,12 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "server/bake/bake.h"
 #include "server/bake/chunks.h"
 #include "server/bake/far_field.h"
+#include "server/bake/free_heap.h"
 #include "server/bake/incremental.h"
 #include "server/bake/lights.h"
 #include "server/bake/parked_cloud.h"
@@ -364,6 +366,37 @@ TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
   for (size_t i = 0; i < far.surfels.size(); ++i) {
     EXPECT_EQ(again.surfels[i].position, far.surfels[i].position);
   }
+}
+
+// A tiled bake gives a block of 256 KiB or more that the heap's free space cannot hold pages of
+// its own rather than growing the heap for it, whatever glibc's dynamic threshold had risen to
+// (free_heap.h): freed, it leaves no resident hole.
+TEST(FreeHeapTest, LargeBlocksGetPagesOfTheirOwnInATiledBake) {
+  // Through a volatile pointer, so that the compiler keeps each unused malloc and free.
+  void* (*volatile allocate)(size_t) = std::malloc;
+  // A freed 8 MiB block raises glibc's default threshold to 8 MiB (no tiled bake has run in this
+  // test binary, which would have fixed it).
+  void* big = allocate(size_t{8} << 20);
+  ASSERT_NE(big, nullptr);
+  std::free(big);
+  const auto mapped_blocks = [] { return mallinfo2().hblks; };
+  const size_t before = mapped_blocks();
+  GiveLargeBlocksOwnPages(false);  // an untiled bake leaves the process's setting alone
+  malloc_trim(0);                  // no free space in the heap that could hold the block
+  // 2 MiB: over the threshold and larger than any free space this test process's heap holds.
+  const size_t bytes = size_t{2} << 20;
+  void* a = allocate(bytes);
+  EXPECT_EQ(mapped_blocks(), before) << "the heap grows under the raised default threshold";
+  std::free(a);
+  malloc_trim(0);
+  GiveLargeBlocksOwnPages(true);
+  void* b = allocate(bytes);
+  EXPECT_EQ(mapped_blocks(), before + 1) << "pages of its own";
+  void* c = allocate(kOwnPagesBlockBytes / 2);
+  EXPECT_EQ(mapped_blocks(), before + 1) << "a smaller block stays in the heap";
+  std::free(c);
+  std::free(b);
+  EXPECT_EQ(mapped_blocks(), before) << "unmapped when freed";
 }
 
 // A tiled bake parks its coarse cloud in a file through the tiles (parked_cloud.h): mapped back,

@@ -23,12 +23,14 @@ inline void ReturnFreeHeap(bool tiled) {
 // 128 KiB and rises to the largest block freed (up to 32 MiB), so in a long bake the G-buffers'
 // read-backs and the rasters of every model grew the heap, between the long-lived blocks made
 // meanwhile, and the freed space stayed resident where the next, larger block did not fit: an
-// interior tile of the 1 km² city ended making its surfels with 12.5 MiB more resident heap than at
-// its start, 1.9 of it live; a tile of the 0.06 km² city (which makes few new models' surfels after
-// its first) 5.2, 1.6 of it live. bench_tiles' peaks, the default against 256 KiB back to back:
-// 161.5 → 154.7 MiB at 1 km², 149.7 → 144.8 at 0.06 km², in 66.5 and 69.7 s (1 MiB: 159.0 and
-// 147.5; 128 and 64 KiB: 1–2 MiB lower still, the direct light 17–38 % slower).
-inline constexpr size_t kOwnPagesBlockBytes = size_t{256} << 10;
+// interior tile of the 1 km² city ended making its surfels with 12.5 MiB more resident heap
+// than at its start, 1.9 of it live; a tile of the 0.06 km² city (which makes few new models'
+// surfels after its first) 5.2, 1.6 of it live. bench_tiles' 1 km² case, two runs of each
+// interleaved: the default 162.7 / 164.0 MiB in 62.5 / 62.0 s (11.7 / 11.3 s of it in the
+// kernel); 512 KiB 158.6 / 158.5 MiB in 60.9 / 60.1 s (13.6 / 12.7); 256 KiB 157.2 / 157.5 MiB
+// but 66.9 / 67.5 s (16.0 / 16.1: every block faulted in afresh). The 0.06 km² case: 150.4 /
+// 150.2, 144.5 / 147.0 and 144.4 / 144.8 MiB.
+inline constexpr size_t kOwnPagesBlockBytes = size_t{512} << 10;
 
 // Fixes that threshold for a tiled bake. It is the process's setting from then on, which is
 // what a bake's worker process (design §5) wants; glibc-specific.

@@ -368,7 +368,7 @@ TEST(FarFieldTest, ClustersGrowWithDistanceKeepPowerAndNeverMixAxes) {
   }
 }
 
-// A tiled bake gives a block of 256 KiB or more that the heap's free space cannot hold pages of
+// A tiled bake gives a block of 512 KiB or more that the heap's free space cannot hold pages of
 // its own rather than growing the heap for it, whatever glibc's dynamic threshold had risen to
 // (free_heap.h): freed, it leaves no resident hole.
 TEST(FreeHeapTest, LargeBlocksGetPagesOfTheirOwnInATiledBake) {

@@ -5,10 +5,10 @@ target_link_libraries(cloudgi_bench_scene PUBLIC cloudgi_bake cloudgi_common
                       PRIVATE cloudgi_procedural cloudgi_warnings absl::strings absl::str_format)
 
 # Child processes, peak RSS and machine facts, shared by every benchmark binary.
-add_library(cloudgi_bench_runner STATIC child_runner.cc)
+add_library(cloudgi_bench_runner STATIC child_runner.cc rss_stages.cc)
 target_include_directories(cloudgi_bench_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(cloudgi_bench_runner PUBLIC nlohmann_json::nlohmann_json
-                      PRIVATE cloudgi_warnings absl::str_format)
+                      PRIVATE cloudgi_warnings absl::strings absl::str_format)
 
 add_executable(bench_direct_lights direct_lights.cc)
 target_compile_definitions(bench_direct_lights PRIVATE

@@ -67,6 +67,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "bench/child_runner.h"
+#include "bench/rss_stages.h"
 #include "bench/stage_clock.h"
 #include "bench/temp_dir.h"
 #include "bench/worker_job.h"
@@ -309,37 +310,14 @@ int RunCase(const Flags& f) {
     return absl::OkStatus();
   };
   // The peak before the seams (the tiles') and the seams' own: a world's lightmaps meet there.
-  // The peak is read and reset at "seams" (with --rss-trace at every event, each stage's peak
-  // printed), and each of these is the largest read on its side of it.
-  double peak_before_seams = -1, peak_seams = -1;
-  bool seams = false;
-  std::string last_stage = "start";
+  // With --rss-trace, each stage's own peak too, and at a tile's start, octree and gather what
+  // is resident.
+  bench::RssStages rss("bench_tiles", "seams", f.rss_trace, {"tile", "octree", "gather"});
   int tile = 0;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
     stages.Add(p.stage, Clock::now());
     if (p.stage == "tile") ++tile;
-    if (f.rss_trace || p.stage == "seams") {
-      const double peak = bench::PeakRssMib();  // since the previous reset
-      double& into = seams ? peak_seams : peak_before_seams;
-      into = std::max(into, peak);
-      bench::ResetPeakRss();
-      if (f.rss_trace) {
-        std::fprintf(stderr, "bench_tiles: rss %s%s: %.1f MiB, peak %.1f MiB in %s\n",
-                     p.stage.c_str(), tile > 0 ? absl::StrCat(" tile ", tile).c_str() : "",
-                     bench::RssMib(), peak, last_stage.c_str());
-        if (p.stage == "tile" || p.stage == "octree" || p.stage == "gather") {
-          // What is resident at a tile's start and around its tree, and the heap's state.
-          const struct mallinfo2 m = mallinfo2();
-          std::fprintf(stderr,
-                       "bench_tiles: rss at %s (tile %d): %s; heap live %.2f, free %.2f, "
-                       "mapped blocks %.2f MiB\n",
-                       p.stage.c_str(), tile, bench::ResidentByKind().c_str(), m.uordblks / kMiB,
-                       m.fordblks / kMiB, m.hblkhd / kMiB);
-        }
-      }
-    }
-    seams = seams || p.stage == "seams";
-    last_stage = p.stage;
+    rss.Event(p.stage, tile);
     if (p.stage == "tile") tile_heap.push_back(LiveHeapMib());
     const std::string prefix = "Vulkan device: ";
     if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
@@ -350,7 +328,8 @@ int RunCase(const Flags& f) {
   const Clock::time_point t2 = Clock::now();
   const double cpu = bench::ProcessCpuSeconds() - cpu1;
   const double steal2 = bench::MachineStealSeconds();
-  if (seams) peak_seams = std::max(peak_seams, bench::PeakRssMib());
+  rss.Finish();
+  const double peak_before_seams = rss.before(), peak_seams = rss.after();
   j["models"] = input->scene.models.size();
   j["lights"] = input->scene.lights.size();
   j["city_build_s"] = Seconds(t0, t1);

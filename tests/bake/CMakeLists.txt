@@ -1,6 +1,7 @@
 # Tests: see tests/CMakeLists.txt for cloudgi_test().
 cloudgi_test(bake_unit_test LABELS unit SOURCES bake_unit_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
+cloudgi_test(far_field_test LABELS unit SOURCES far_field_test.cc LIBS cloudgi_bake)
 cloudgi_test(bake_gpu_test LABELS gpu SOURCES bake_gpu_test.cc
              LIBS cloudgi_bake cloudgi_gpu)
 cloudgi_test(supersample_gpu_test LABELS gpu SOURCES supersample_gpu_test.cc

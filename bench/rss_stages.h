@@ -1,0 +1,40 @@
+// The peak resident memory of a bake on either side of one progress event (bench_tiles: the
+// "seams", so that the tiles' peak and the end's show apart), and with a trace each stage's own
+// peak (bench_tiles --rss-trace).
+#ifndef CLOUDGI_BENCH_RSS_STAGES_H_
+#define CLOUDGI_BENCH_RSS_STAGES_H_
+
+#include <set>
+#include <string>
+
+namespace cloudgi::bench {
+
+class RssStages {
+ public:
+  // `split`: the stage whose first event divides before from after. With `trace`, every event
+  // prints on stderr the RSS then and the peak since the event before (the peak is reset at each
+  // event), and an event of a stage in `detail` also what is resident by kind of mapping and the
+  // heap's live and free bytes. `name` begins each line.
+  RssStages(std::string name, std::string split, bool trace, std::set<std::string> detail);
+
+  // At a progress event of `stage`; `tile` counts the tiles begun (0: before the first).
+  void Event(const std::string& stage, int tile);
+  // After the last event: the peak since the last reset joins its side.
+  void Finish();
+
+  // The largest peak (MiB) before the split and from it on; -1 where none was read.
+  double before() const { return before_; }
+  double after() const { return after_; }
+
+ private:
+  std::string name_, split_;
+  bool trace_;
+  std::set<std::string> detail_;
+  std::string last_ = "start";
+  bool split_seen_ = false;
+  double before_ = -1, after_ = -1;
+};
+
+}  // namespace cloudgi::bench
+
+#endif  // CLOUDGI_BENCH_RSS_STAGES_H_

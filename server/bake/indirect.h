@@ -85,8 +85,6 @@ inline constexpr float kCoarseCloudScale = 0.5f;
 // part per tile cost its solve 9 s more than the whole world at once (64 trees, 64 small
 // gathers); a part per row costs what the machine's drift hides.
 inline constexpr int64_t kCoarsePartSurfels = 4096;
-// Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
-// solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).
 class ParkedCloud;  // parked_cloud.h
 
 // A coarse cloud as the far field reads it: spans over memory it does not own (a CoarseCloud's
@@ -97,6 +95,8 @@ struct CoarseView {
   std::vector<absl::Span<const glm::vec3>> radiosity;  // [bounce - 1][surfel], lm/m²
 };
 
+// Tiles see the world beyond their margin through it, bounce k with the radiosity the coarse
+// solve's bounce k saw (B_{k−1}: a tile's first bounce must not see light bounced already).
 struct CoarseCloud {
   std::vector<Surfel> surfels;
   std::vector<int32_t> models;                    // scene-order model index per surfel

@@ -21,6 +21,9 @@ absl::StatusOr<ParkedCloud> ParkedCloud::Park(CoarseCloud cloud) {
   ParkedCloud parked;
   parked.surfels_ = cloud.surfels.size();
   parked.bounces_ = cloud.radiosity.size();
+  if (cloud.models.size() != parked.surfels_) {
+    return absl::InternalError("coarse cloud: its model indices do not match its surfels");
+  }
   ASSIGN_OR_RETURN(parked.file_, TempFile::Create("coarse cloud"));
   int64_t at = 0;
   auto write = [&](const auto& v) -> absl::Status {

@@ -193,9 +193,13 @@ TEST(FarFieldTest, AParkedCloudMapsBackBitForBit) {
   EXPECT_TRUE(none->view.surfels.empty());
   EXPECT_TRUE(MergeFarField(none->view, {}, receivers).surfels.empty());
 
-  // A cloud whose bounces do not match its surfels is a programmer's error, reported.
+  // A cloud whose bounces or model indices do not match its surfels is a programmer's error,
+  // reported.
   CoarseCloud bad = coarse;
   bad.radiosity[1].pop_back();
+  EXPECT_EQ(ParkedCloud::Park(std::move(bad)).status().code(), absl::StatusCode::kInternal);
+  bad = coarse;
+  bad.models.pop_back();
   EXPECT_EQ(ParkedCloud::Park(std::move(bad)).status().code(), absl::StatusCode::kInternal);
 }
 

@@ -310,9 +310,10 @@ int RunCase(const Flags& f) {
     return absl::OkStatus();
   };
   // The peak before the seams (the tiles') and the seams' own: a world's lightmaps meet there.
-  // With --rss-trace, each stage's own peak too, and at a tile's start, octree and gather what
-  // is resident.
-  bench::RssStages rss("bench_tiles", "seams", f.rss_trace, {"tile", "octree", "gather"});
+  // With --rss-trace, each stage's own peak too, and what is resident at the setup, after the
+  // shadow maps, at a tile's start and at each octree and gather.
+  bench::RssStages rss("bench_tiles", "seams", f.rss_trace,
+                       {"setup", "shadows", "tile", "octree", "gather"});
   int tile = 0;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
     stages.Add(p.stage, Clock::now());

@@ -224,8 +224,11 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   std::optional<ParkedCloud> coarse;
   std::string coarse_digest;
   const auto park = [&](CoarseCloud cloud) -> absl::Status {
-    coarse_digest = FarFieldDigest(input, cloud.RawBytes());
-    ASSIGN_OR_RETURN(coarse, ParkedCloud::Park(std::move(cloud)));
+    std::string raw;
+    ASSIGN_OR_RETURN(coarse, ParkedCloud::Park(cloud, &raw));
+    coarse_digest = FarFieldDigest(input, raw);
+    cloud = CoarseCloud();  // both gone before the heap is trimmed
+    std::string().swap(raw);
     ReturnFreeHeap(plan.tiled);
     return absl::OkStatus();
   };

@@ -1,6 +1,7 @@
 #include "server/bake/parked_cloud.h"
 
 #include <cstdint>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -9,37 +10,30 @@
 namespace cloudgi {
 namespace {
 
-// The file's layout, RawBytes' order: surfels, model indices, then each bounce's radiosity. Each
-// array starts at a multiple of its element's alignment (64, 4, 4 bytes after 64 · n).
+// The file holds RawBytes: surfels, model indices, then each bounce's radiosity. Each array
+// starts at a multiple of its element's alignment (64, 4, 4 bytes after 64 · n).
 size_t FileBytes(size_t surfels, size_t bounces) {
   return surfels * (sizeof(Surfel) + sizeof(int32_t) + bounces * sizeof(glm::vec3));
 }
 
 }  // namespace
 
-absl::StatusOr<ParkedCloud> ParkedCloud::Park(CoarseCloud cloud) {
+absl::StatusOr<ParkedCloud> ParkedCloud::Park(const CoarseCloud& cloud, std::string* raw_bytes) {
   ParkedCloud parked;
   parked.surfels_ = cloud.surfels.size();
   parked.bounces_ = cloud.radiosity.size();
   if (cloud.models.size() != parked.surfels_) {
     return absl::InternalError("coarse cloud: its model indices do not match its surfels");
   }
-  ASSIGN_OR_RETURN(parked.file_, TempFile::Create("coarse cloud"));
-  int64_t at = 0;
-  auto write = [&](const auto& v) -> absl::Status {
-    const size_t bytes = v.size() * sizeof(v[0]);
-    RETURN_IF_ERROR(parked.file_.Write(at, v.data(), bytes));
-    at += static_cast<int64_t>(bytes);
-    return absl::OkStatus();
-  };
-  RETURN_IF_ERROR(write(cloud.surfels));
-  RETURN_IF_ERROR(write(cloud.models));
   for (const std::vector<glm::vec3>& b : cloud.radiosity) {
     if (b.size() != parked.surfels_) {
       return absl::InternalError("coarse cloud: a bounce's radiosity does not match its surfels");
     }
-    RETURN_IF_ERROR(write(b));
   }
+  ASSIGN_OR_RETURN(parked.file_, TempFile::Create("coarse cloud"));
+  std::string raw = cloud.RawBytes();
+  RETURN_IF_ERROR(parked.file_.Write(0, raw.data(), raw.size()));
+  if (raw_bytes) *raw_bytes = std::move(raw);
   return parked;
 }
 

@@ -7,6 +7,7 @@
 #define CLOUDGI_SERVER_BAKE_PARKED_CLOUD_H_
 
 #include <cstddef>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "server/bake/indirect.h"
@@ -16,8 +17,10 @@ namespace cloudgi {
 
 class ParkedCloud {
  public:
-  // Writes the cloud's RawBytes() to a new temporary file; the cloud's vectors are freed.
-  static absl::StatusOr<ParkedCloud> Park(CoarseCloud cloud);
+  // Writes the cloud's RawBytes() to a new temporary file, and hands them to `raw_bytes` if set
+  // (the far field's digest reads them). INTERNAL if its arrays differ in length.
+  static absl::StatusOr<ParkedCloud> Park(const CoarseCloud& cloud,
+                                          std::string* raw_bytes = nullptr);
 
   // The cloud bit for bit, valid while this lives (the view's spans point into `file`).
   struct Mapped {

@@ -197,10 +197,10 @@ TEST(FarFieldTest, AParkedCloudMapsBackBitForBit) {
   // reported.
   CoarseCloud bad = coarse;
   bad.radiosity[1].pop_back();
-  EXPECT_EQ(ParkedCloud::Park(std::move(bad)).status().code(), absl::StatusCode::kInternal);
+  EXPECT_EQ(ParkedCloud::Park(bad).status().code(), absl::StatusCode::kInternal);
   bad = coarse;
   bad.models.pop_back();
-  EXPECT_EQ(ParkedCloud::Park(std::move(bad)).status().code(), absl::StatusCode::kInternal);
+  EXPECT_EQ(ParkedCloud::Park(bad).status().code(), absl::StatusCode::kInternal);
 }
 
 }  // namespace

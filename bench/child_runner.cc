@@ -1,5 +1,6 @@
 #include "bench/child_runner.h"
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -81,6 +82,11 @@ double StatusMib(const std::string& field) {
 double PeakRssMib() { return StatusMib("VmHWM:"); }
 
 double RssMib() { return StatusMib("VmRSS:"); }
+
+double LiveHeapMib() {
+  const struct mallinfo2 m = mallinfo2();
+  return static_cast<double>(m.uordblks + m.hblkhd) / (1024.0 * 1024.0);
+}
 
 std::string ResidentByKind() {
   std::ifstream smaps("/proc/self/smaps");

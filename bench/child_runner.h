@@ -25,6 +25,10 @@ double RssMib();
 // This process's resident memory by kind of mapping (/proc/self/smaps): "anonymous 60.1, files
 // 54.0, heap 25.0, … MiB" (files: mapped files, the driver's libraries among them).
 std::string ResidentByKind();
+// Bytes in live heap blocks (glibc's mallinfo2: arena and mmapped blocks in use, every thread's
+// arena), the caller's and the Vulkan driver's included. Unlike the peak RSS it does not depend
+// on which freed pages glibc still holds, so it moves by the bytes a change keeps or frees.
+double LiveHeapMib();
 // Starts the peak over from the memory resident now (/proc/self/clear_refs), so that a later
 // PeakRssMib is one stage's own. ru_maxrss may then under-report the whole run's peak: a caller
 // keeps the PeakRssMib it read before and reports the larger.

@@ -11,14 +11,21 @@
 
 namespace cloudgi::bench {
 
-RssStages::RssStages(std::string name, std::string split, bool trace, std::set<std::string> detail)
-    : name_(std::move(name)), split_(std::move(split)), trace_(trace), detail_(std::move(detail)) {}
+RssStages::RssStages(std::string name, std::string split, std::string tile, bool trace,
+                     std::set<std::string> detail)
+    : name_(std::move(name)),
+      split_(std::move(split)),
+      tile_(std::move(tile)),
+      trace_(trace),
+      detail_(std::move(detail)) {}
 
 void RssStages::Event(const std::string& stage, int tile) {
-  if (trace_ || stage == split_) {
+  const bool tile_begins = !split_seen_ && stage == tile_;
+  if (trace_ || stage == split_ || tile_begins) {
     const double peak = PeakRssMib();  // since the previous reset
     double& into = split_seen_ ? after_ : before_;
     into = std::max(into, peak);
+    if (in_tile_) tile_peaks_.back() = std::max(tile_peaks_.back(), peak);
     ResetPeakRss();
     if (trace_) {
       const std::string at = tile > 0 ? absl::StrCat(" tile ", tile) : "";
@@ -35,12 +42,41 @@ void RssStages::Event(const std::string& stage, int tile) {
       }
     }
   }
+  if (stage == split_) in_tile_ = false;
+  if (tile_begins) {
+    tile_starts_.push_back(RssMib());
+    tile_heaps_.push_back(LiveHeapMib());
+    tile_peaks_.push_back(tile_starts_.back());
+    in_tile_ = true;
+  }
   split_seen_ = split_seen_ || stage == split_;
   last_ = stage;
 }
 
 void RssStages::Finish() {
-  if (split_seen_) after_ = std::max(after_, PeakRssMib());
+  const double peak = PeakRssMib();
+  if (split_seen_) after_ = std::max(after_, peak);
+  if (in_tile_) tile_peaks_.back() = std::max(tile_peaks_.back(), peak);
+}
+
+void RssStages::TileFigures(nlohmann::json* j) const {
+  using nlohmann::json;
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  if (tile_starts_.empty()) {
+    for (const char* key :
+         {"tile_start_rss_mib", "tile_start_heap_mib", "tile_peak_rss_mib", "tile_excess_mib"})
+      (*j)[key] = nullptr;
+    return;
+  }
+  const double start = median(tile_starts_);
+  const double peak = *std::max_element(tile_peaks_.begin(), tile_peaks_.end());
+  (*j)["tile_start_rss_mib"] = start;
+  (*j)["tile_start_heap_mib"] = median(tile_heaps_);
+  (*j)["tile_peak_rss_mib"] = peak;
+  (*j)["tile_excess_mib"] = peak - start;
 }
 
 }  // namespace cloudgi::bench

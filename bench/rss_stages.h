@@ -1,21 +1,25 @@
 // The peak resident memory of a bake on either side of one progress event (bench_tiles: the
-// "seams", so that the tiles' peak and the end's show apart), and with a trace each stage's own
-// peak (bench_tiles --rss-trace).
+// "seams", so that the tiles' peak and the end's show apart), each tile's own (its start's RSS
+// and its peak), and with a trace each stage's own peak (bench_tiles --rss-trace).
 #ifndef CLOUDGI_BENCH_RSS_STAGES_H_
 #define CLOUDGI_BENCH_RSS_STAGES_H_
 
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <vector>
 
 namespace cloudgi::bench {
 
 class RssStages {
  public:
-  // `split`: the stage whose first event divides before from after. With `trace`, every event
+  // `split`: the stage whose first event divides before from after. Each event of `tile` before
+  // it begins a tile, which ends at the next one or at the split. With `trace`, every event
   // prints on stderr the RSS then and the peak since the event before (the peak is reset at each
   // event), and an event of a stage in `detail` also what is resident by kind of mapping and the
   // heap's live and free bytes. `name` begins each line.
-  RssStages(std::string name, std::string split, bool trace, std::set<std::string> detail);
+  RssStages(std::string name, std::string split, std::string tile, bool trace,
+            std::set<std::string> detail);
 
   // At a progress event of `stage`; `tile` counts the tiles begun (0: before the first).
   void Event(const std::string& stage, int tile);
@@ -25,14 +29,22 @@ class RssStages {
   // The largest peak (MiB) before the split and from it on; -1 where none was read.
   double before() const { return before_; }
   double after() const { return after_; }
+  // Into `j`, over the tiles (MiB; null when there were none): "tile_start_rss_mib" and
+  // "tile_start_heap_mib", the medians of the RSS and of the live heap (LiveHeapMib) at a tile's
+  // first event; "tile_peak_rss_mib", the largest tile's own peak (from its first event to the
+  // next tile's or the split); "tile_excess_mib", that less the median start: what the largest
+  // tile adds to what the tiles start on.
+  void TileFigures(nlohmann::json* j) const;
 
  private:
-  std::string name_, split_;
+  std::string name_, split_, tile_;
   bool trace_;
   std::set<std::string> detail_;
   std::string last_ = "start";
   bool split_seen_ = false;
   double before_ = -1, after_ = -1;
+  std::vector<double> tile_starts_, tile_heaps_, tile_peaks_;
+  bool in_tile_ = false;
 };
 
 }  // namespace cloudgi::bench

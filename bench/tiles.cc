@@ -49,7 +49,6 @@
 //   coarse_cloud_s  the coarse cloud's surfels and bounces ("shadows" to the first "tile")
 //   tiles_s         every tile: fine surfels, bounces, gathers and its models' bakes (first
 //                   "tile" to the end), with tile_s_max and tile_s_mean per tile
-#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -257,14 +256,6 @@ absl::StatusOr<BakeInput> MakeCase(const Flags& f, float side) {
   return in;
 }
 
-// Bytes in live heap blocks (glibc's mallinfo2: arena and mmapped blocks in use, every thread's
-// arena), the caller's and the Vulkan driver's included. Unlike the peak RSS it does not depend
-// on which freed pages glibc still holds, so it moves by the bytes a change keeps or frees.
-double LiveHeapMib() {
-  const struct mallinfo2 m = mallinfo2();
-  return static_cast<double>(m.uordblks + m.hblkhd) / kMiB;
-}
-
 // One case, in this process. Prints one JSON object; returns the exit code.
 int RunCase(const Flags& f) {
   const float side = f.sides[0];
@@ -283,8 +274,7 @@ int RunCase(const Flags& f) {
   }
   // Bake-internal, so not in a job file: set here for both kinds of input.
   if (f.sun_on_disk) input->settings.sun_resident_bytes = -1;
-  const double input_heap = LiveHeapMib();
-  std::vector<double> tile_heap;  // at each tile's start
+  const double input_heap = bench::LiveHeapMib();
   const Clock::time_point t1 = Clock::now();
   const double cpu1 = bench::ProcessCpuSeconds();
   const double steal1 = bench::MachineStealSeconds();
@@ -312,14 +302,13 @@ int RunCase(const Flags& f) {
   // The peak before the seams (the tiles') and the seams' own: a world's lightmaps meet there.
   // With --rss-trace, each stage's own peak too, and what is resident at the setup, after the
   // shadow maps, at a tile's start and at each octree and gather.
-  bench::RssStages rss("bench_tiles", "seams", f.rss_trace,
+  bench::RssStages rss("bench_tiles", "seams", "tile", f.rss_trace,
                        {"setup", "shadows", "tile", "octree", "gather"});
   int tile = 0;
   absl::StatusOr<BakeOutput> out = Bake(*input, [&](const BakeProgress& p) {
     stages.Add(p.stage, Clock::now());
     if (p.stage == "tile") ++tile;
     rss.Event(p.stage, tile);
-    if (p.stage == "tile") tile_heap.push_back(LiveHeapMib());
     const std::string prefix = "Vulkan device: ";
     if (p.stage == "setup" && p.message.rfind(prefix, 0) == 0)
       device = p.message.substr(prefix.size());
@@ -392,12 +381,7 @@ int RunCase(const Flags& f) {
   stages.Finish(plan.tiled, t2, j);
   // What the bake holds between its tiles, apart from its input (docs/benchmarks.md).
   j["input_heap_mib"] = input_heap;
-  if (tile_heap.empty()) {
-    j["tile_start_heap_mib"] = nullptr;
-  } else {
-    std::sort(tile_heap.begin(), tile_heap.end());
-    j["tile_start_heap_mib"] = tile_heap[tile_heap.size() / 2];  // the median
-  }
+  rss.TileFigures(&j);
   j["warnings"] = out->warnings.size();
   if (!out->warnings.empty())
     j["first_warning"] = out->warnings[0].entity_id + ": " + out->warnings[0].message;
@@ -480,6 +464,10 @@ json Summary(const json& cases) {
     };
     s["input_heap_growth_mib"] = growth("input_heap_mib");
     s["tile_start_heap_growth_mib"] = growth("tile_start_heap_mib");
+    // rss_growth split in two when the tiles set the peak: what the tiles start on, and what
+    // the largest tile adds to that.
+    s["tile_start_rss_growth_mib"] = growth("tile_start_rss_mib");
+    s["tile_excess_growth_mib"] = growth("tile_excess_mib");
     s["largest_coarse_cloud_mib"] = (*hi)["coarse_cloud_mib"];
     // Issue 5: the peak RSS may grow with the world by no more than the coarse cloud, the one
     // whole-world structure of a tiled bake.
@@ -493,7 +481,7 @@ json Summary(const json& cases) {
     for (const char* key :
          {"per_texel_cost_ratio_largest_over_smallest", "per_texel_cpu_ratio_largest_over_smallest",
           "rss_growth_mib", "coarse_cloud_growth_mib", "input_heap_growth_mib",
-          "tile_start_heap_growth_mib"})
+          "tile_start_heap_growth_mib", "tile_start_rss_growth_mib", "tile_excess_growth_mib"})
       s[key] = nullptr;
   }
   // rss_growth_max_mib: the largest world's coarse cloud (null without two worlds).

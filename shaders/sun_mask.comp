@@ -3,7 +3,12 @@
 // model, from one uploaded region of the sun's orthographic map (metres along the sun direction
 // below the map's near plane; 1e30 = no caster). A map is uploaded in chunks: this dispatch
 // writes only samples whose projection falls in pc.core; the region adds kSunMaskMargin texels
-// around it, more than any tap below reaches (normal lift <= 33.25 texels + disk <= 32).
+// around it, more than any tap below reaches (normal lift <= 33.25 texels + disk <= 32). A
+// few chunks each take a dispatch over the whole G-buffer, the first of which (pc.mode 2) also
+// writes 1 (lit) to the samples outside its core. With more, a first dispatch (mode 1: Bin
+// below) writes 1 everywhere and finds each chunk's rectangle of samples, and each chunk's
+// dispatch (mode 0) runs over its rectangle alone. One shader for all three: each pipeline
+// costs lavapipe ~5 MiB of resident compiler state and code for the whole bake.
 // Visibility is PCSS-style like direct_shadowed.comp, but all rays are parallel: lateral
 // quantities are map texels, depths metres. A blocker `depth` metres above the receiver hides
 // part of a sun of angular radius a within depth * tan(a) of it. Loop: 16 + 32 x 4 (block
@@ -18,18 +23,23 @@ layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
 layout(set = 0, binding = 2, r32f) uniform writeonly image2D mask;
 layout(set = 0, binding = 3) uniform sampler2D region_map;  // R32F, texelFetch only
+// Bin: per chunk, row-major, the samples [x0, x1) x [y0, y1) that may be its own; x0 > x1: none.
+layout(set = 0, binding = 4, std430) buffer Rects { ivec4 rects[]; };
 
 layout(push_constant) uniform Push {
   vec4 axis_u;   // u (map texels) = dot(xyz, p) + w
   vec4 axis_v;   // v (map texels)
   vec4 axis_z;   // depth (m) = dot(xyz, p) + w; xyz = the sun's travel direction
   vec4 params;   // x = texel size (m), y = tan(angular radius of the sun)
-  ivec4 region;  // uploaded region: origin (map texels), size
-  ivec4 core;    // samples projecting into [x0, x1) x [y0, y1) belong to this dispatch
+  ivec4 region;  // uploaded region: origin (map texels), size. Bin: the grid's first core corner
+                 // (map texels), the core side, the columns
+  ivec4 core;    // samples projecting into [x0, x1) x [y0, y1) belong to this dispatch. Bin:
+                 // one past the grid's last core texel (map texels), the rows
   ivec2 size;    // G-buffer size
-  int first;     // 1: samples outside the core get 1 (lit); later chunks overwrite theirs
+  ivec2 base;    // the first sample of this dispatch's rectangle
+  ivec2 origin;  // this G-buffer chunk's first sample in the model's G-buffer
   int supersample;  // G-buffer samples per texel per axis (tap interleaving, common.glsl)
-  ivec2 origin;   // this G-buffer chunk's first sample in the model's G-buffer
+  int mode;         // 0: a chunk; 1: Bin (base 0); 2: the first of a few chunks (base 0)
 }
 pc;
 
@@ -134,9 +144,36 @@ float Visibility(vec3 x, vec3 n) {
   return lit / float(g_filter.count);
 }
 
+// Writes 1 (lit) to sample p and adds it to the rectangle of every chunk within one texel of its
+// projection: a chunk's own dispatch decides ownership with its own arithmetic, which may round
+// a sample on a core's edge the other way. Integer atomics: the rectangles do not depend on the
+// order of invocations.
+void Bin(ivec2 p) {
+  imageStore(mask, p, vec4(1.0));
+  const vec4 position = imageLoad(g_position, p);
+  if (!(position.w > 0.0)) return;
+  const ivec2 t = ivec2(floor(MapUv(position.xyz)));
+  const ivec2 lo = max(t - 1, pc.region.xy), hi = min(t + 1, pc.core.xy - 1);
+  if (any(greaterThan(lo, hi))) return;  // beyond every core: stays lit
+  const ivec2 c0 = (lo - pc.region.xy) / pc.region.z, c1 = (hi - pc.region.xy) / pc.region.z;
+  for (int cy = c0.y; cy <= c1.y; ++cy) {  // at most 2 x 2: a core is >= 64 texels wide
+    for (int cx = c0.x; cx <= c1.x; ++cx) {
+      const int k = cy * pc.region.w + cx;
+      atomicMin(rects[k].x, p.x);
+      atomicMin(rects[k].y, p.y);
+      atomicMax(rects[k].z, p.x + 1);
+      atomicMax(rects[k].w, p.y + 1);
+    }
+  }
+}
+
 void main() {
-  const ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  const ivec2 p = ivec2(gl_GlobalInvocationID.xy) + pc.base;
   if (any(greaterThanEqual(p, pc.size))) return;
+  if (pc.mode == 1) {
+    Bin(p);
+    return;
+  }
   const vec4 position = imageLoad(g_position, p);
   const ivec2 t = ivec2(floor(MapUv(position.xyz)));
   const bool mine = all(greaterThanEqual(t, pc.core.xy)) && all(lessThan(t, pc.core.zw));
@@ -144,9 +181,7 @@ void main() {
     g_search = InterleavedTaps(kSearchTaps, pc.origin + p, pc.supersample, kSearchStride);
     g_filter = InterleavedTaps(kFilterTaps, pc.origin + p, pc.supersample, 64u);
     imageStore(mask, p, vec4(Visibility(position.xyz, imageLoad(g_normal, p).xyz)));
-  } else if (pc.first != 0) {
-    // Uncovered samples, and those outside every chunk, stay lit; a later chunk that owns a
-    // sample overwrites it.
-    imageStore(mask, p, vec4(1.0));
+  } else if (pc.mode == 2) {
+    imageStore(mask, p, vec4(1.0));  // uncovered, or beyond the map: lit
   }
 }

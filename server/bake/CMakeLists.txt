@@ -12,6 +12,7 @@ add_library(cloudgi_bake STATIC
   shadow_maps.cc
   surfels.cc
   sun_shadow.cc
+  sun_mask.cc
   direct_light_pass.cc
   far_field.cc
   parked_cloud.cc

@@ -65,6 +65,13 @@ class Planner {
           const std::vector<ModelExtent>& extents, const std::vector<MeshFacts>& facts)
       : input_(input), bounds_(bounds), extents_(extents) {
     const BakeSettings& s = input.settings;
+    // While a raster is lit, one chunk of a shadowed sun's map uploads for its mask at a time.
+    int64_t sun_mask = 0;
+    for (const auto& [id, light] : input.scene.lights) {
+      if (light.type == LightType::kDirectional && light.casts_shadows) {
+        sun_mask = kSunMaskChunkBytes;
+      }
+    }
     size_t i = 0;
     std::set<std::string> streamed;  // mesh hashes the source holds
     for (const auto& [id, model] : input.scene.models) {
@@ -83,9 +90,10 @@ class Planner {
       const int64_t chunk = std::min<int64_t>(samples, BakeSettings::kChunkSamples);
       const int64_t surfel_side = static_cast<int64_t>(IndirectSizeFor(size, s)) *
                                   SurfelSupersample(IndirectSizeFor(size, s));
-      c.raster = std::max(
-          chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3,
-          NeedsIndirect(input) ? surfel_side * surfel_side * kBytesPerSurfelSample : int64_t{0});
+      c.raster = std::max(chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3,
+                          NeedsIndirect(input) ? surfel_side * surfel_side * kBytesPerSurfelSample
+                                               : int64_t{0}) +
+                 sun_mask;
       costs_.push_back(c);
       coarse_total_ += c.coarse;
       lightmaps_ += int64_t{size} * size * kBytesPerLightmapTexel;

@@ -19,26 +19,7 @@ namespace {
 
 constexpr float kNothing = 1e30f;  // as shadow.frag clears it: no caster along that texel
 int g_tile_override = 0;
-
-// std430/push mirror of Push in shaders/sun_mask.comp.
-struct SunMaskPush {
-  glm::vec4 axis_u;  // u (texels) = dot(xyz, p) + w
-  glm::vec4 axis_v;
-  glm::vec4 axis_z;     // depth (m) = dot(xyz, p) + w
-  glm::vec4 params;     // x = texel (m), y = tan(source radius)
-  glm::ivec4 region;    // uploaded cache region: origin x, y; size x, y (map texels)
-  glm::ivec4 core;      // samples projecting into [x0, x1) x [y0, y1) are computed here
-  glm::ivec2 size;      // G-buffer size
-  int32_t first;        // 1: also write 1 (lit) to samples outside the core
-  int32_t supersample;  // G-buffer samples per texel per axis
-  glm::ivec2 origin;    // the G-buffer chunk's first sample in the model's raster
-};
-static_assert(sizeof(SunMaskPush) == 120);
-
-struct Chunk {
-  glm::ivec4 core;    // x0, y0, x1, y1 (exclusive)
-  glm::ivec4 region;  // x, y, width, height
-};
+int g_mask_region_override = 0;
 
 // Rows of an affine map into a glm (column-major) matrix.
 glm::mat4 FromRows(const glm::vec4& r0, const glm::vec4& r1, const glm::vec4& r2) {
@@ -62,9 +43,15 @@ void Corners(const Bounds& b, glm::vec3 out[8]) {
   }
 }
 
-// The chunks (cores of at most SunTileSize() - 2 margins, regions with the margins) covering
-// the footprint of `bounds` in the map.
-std::vector<Chunk> ChunksFor(const SunShadowPlan& p, const Bounds& bounds) {
+}  // namespace
+
+void SetSunTileSizeForTesting(int texels) { g_tile_override = std::max(0, texels); }
+int SunTileSize() { return g_tile_override > 0 ? g_tile_override : kSunTileSize; }
+void SetSunMaskRegionForTesting(int texels) { g_mask_region_override = std::max(0, texels); }
+int SunMaskRegion() { return g_mask_region_override > 0 ? g_mask_region_override : kSunMaskRegion; }
+int SunBlockSize() { return std::min(kSunRegionBlock, SunTileSize()); }
+
+SunMaskGrid SunMaskGridFor(const SunShadowPlan& p, const Bounds& bounds) {
   glm::vec3 corners[8];
   Corners(bounds, corners);
   double lo_u = std::numeric_limits<double>::max(), lo_v = lo_u, hi_u = -lo_u, hi_v = -lo_u;
@@ -77,31 +64,22 @@ std::vector<Chunk> ChunksFor(const SunShadowPlan& p, const Bounds& bounds) {
   const auto clamp_to = [](double x, int n) {
     return static_cast<int>(std::clamp(x, 0.0, static_cast<double>(n)));
   };
-  const int x0 = clamp_to(std::floor(lo_u) - 1, p.width),
-            x1 = clamp_to(std::ceil(hi_u) + 1, p.width);
-  const int y0 = clamp_to(std::floor(lo_v) - 1, p.height),
-            y1 = clamp_to(std::ceil(hi_v) + 1, p.height);
-  const int step = std::max(64, SunTileSize() - 2 * kSunMaskMargin);
-  std::vector<Chunk> chunks;
-  for (int cy = y0; cy < y1; cy += step) {
-    for (int cx = x0; cx < x1; cx += step) {
-      const glm::ivec4 core(cx, cy, std::min(cx + step, x1), std::min(cy + step, y1));
+  SunMaskGrid g;
+  g.origin = {clamp_to(std::floor(lo_u) - 1, p.width), clamp_to(std::floor(lo_v) - 1, p.height)};
+  g.end = {clamp_to(std::ceil(hi_u) + 1, p.width), clamp_to(std::ceil(hi_v) + 1, p.height)};
+  g.step = std::max(64, std::min(SunTileSize(), SunMaskRegion()) - 2 * kSunMaskMargin);
+  for (int cy = g.origin.y; cy < g.end.y; cy += g.step, ++g.rows) {
+    g.columns = 0;
+    for (int cx = g.origin.x; cx < g.end.x; cx += g.step, ++g.columns) {
+      const glm::ivec4 core(cx, cy, std::min(cx + g.step, g.end.x), std::min(cy + g.step, g.end.y));
       const int rx = std::max(0, cx - kSunMaskMargin), ry = std::max(0, cy - kSunMaskMargin);
       const int rx1 = std::min(p.width, core.z + kSunMaskMargin);
       const int ry1 = std::min(p.height, core.w + kSunMaskMargin);
-      chunks.push_back({core, glm::ivec4(rx, ry, rx1 - rx, ry1 - ry)});
+      g.chunks.push_back({core, glm::ivec4(rx, ry, rx1 - rx, ry1 - ry)});
     }
   }
-  // Nothing of the model projects into the map: one pass that only writes "lit".
-  if (chunks.empty()) chunks.push_back({glm::ivec4(0), glm::ivec4(0, 0, 1, 1)});
-  return chunks;
+  return g;
 }
-
-}  // namespace
-
-void SetSunTileSizeForTesting(int texels) { g_tile_override = std::max(0, texels); }
-int SunTileSize() { return g_tile_override > 0 ? g_tile_override : kSunTileSize; }
-int SunBlockSize() { return std::min(kSunRegionBlock, SunTileSize()); }
 
 SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
                             int64_t cache_bytes) {
@@ -160,21 +138,7 @@ SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& 
 
 absl::StatusOr<SunShadowPass> SunShadowPass::Create(const gpu::Context& ctx) {
   SunShadowPass p;
-  const auto binding = [](uint32_t b, VkDescriptorType type) {
-    return VkDescriptorSetLayoutBinding{b, type, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
-  };
-  ASSIGN_OR_RETURN(p.layout_, gpu::DescriptorSetLayout::Create(
-                                  ctx, {binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                        binding(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                        binding(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                        binding(3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER)}));
-  ASSIGN_OR_RETURN(p.shader_,
-                   gpu::ShaderModule::Create(ctx, spv::kSpv_sun_mask_comp,
-                                             spv::kSpv_sun_mask_comp_words, "sun_mask.comp"));
-  ASSIGN_OR_RETURN(p.pipeline_, gpu::ComputePipeline::Create(ctx, p.shader_, {p.layout_.handle()},
-                                                             sizeof(SunMaskPush)));
-  ASSIGN_OR_RETURN(p.sampler_, gpu::Sampler::Create(ctx, VK_FILTER_NEAREST,
-                                                    VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
+  RETURN_IF_ERROR(p.CreateMask(ctx));  // sun_mask.cc
   return p;
 }
 
@@ -461,7 +425,7 @@ absl::Status SunShadowPass::RenderRegions(const gpu::Context& ctx, const ShadowM
   const int b = SunBlockSize(), bw = (p.width + b - 1) / b;
   std::vector<bool> wanted(map.rendered.size(), false);
   for (const Bounds& bounds : receivers) {
-    for (const Chunk& c : ChunksFor(p, bounds)) {  // the texels a mask uploads
+    for (const SunMaskChunk& c : SunMaskGridFor(p, bounds).chunks) {  // what a mask uploads
       for (int by = c.region.y / b; by <= (c.region.y + c.region.w - 1) / b; ++by) {
         for (int bx = c.region.x / b; bx <= (c.region.x + c.region.z - 1) / b; ++bx) {
           wanted[static_cast<size_t>(by) * bw + bx] = true;
@@ -476,71 +440,6 @@ absl::Status SunShadowPass::RenderRegions(const gpu::Context& ctx, const ShadowM
   RETURN_IF_ERROR(RenderBlocks(ctx, shadow, casters, map, todo));
   for (const int i : todo) map.rendered[static_cast<size_t>(i)] = true;
   return absl::OkStatus();
-}
-
-absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::string_view what,
-                                               const SunShadowMap& map, const Bounds& bounds,
-                                               const GBuffer& gbuffer) const {
-  const SunShadowPlan& p = map.plan;
-  const uint32_t w = gbuffer.position.width(), h = gbuffer.position.height();
-  ASSIGN_OR_RETURN(gpu::Image mask, gpu::Image::Create(ctx, w, h, VK_FORMAT_R32_SFLOAT,
-                                                       VK_IMAGE_USAGE_STORAGE_BIT |
-                                                           VK_IMAGE_USAGE_TRANSFER_SRC_BIT));
-  SunMaskPush push{};
-  const float inv = static_cast<float>(1.0 / p.texel);
-  push.axis_u = glm::vec4(p.right * inv, static_cast<float>(-p.origin.x / p.texel));
-  push.axis_v = glm::vec4(p.up * inv, static_cast<float>(-p.origin.y / p.texel));
-  push.axis_z = glm::vec4(p.forward, static_cast<float>(-p.depth_origin));
-  push.params = glm::vec4(static_cast<float>(p.texel), std::tan(p.source_radius), 0, 0);
-  push.size = glm::ivec2(static_cast<int>(w), static_cast<int>(h));
-  push.supersample = gbuffer.supersample;
-  push.origin = gbuffer.origin;
-  const std::vector<Chunk> chunks = ChunksFor(p, bounds);
-  std::vector<float> region;
-  for (size_t c = 0; c < chunks.size(); ++c) {
-    const Chunk& chunk = chunks[c];
-    region.resize(static_cast<size_t>(chunk.region.z) * chunk.region.w);
-    RETURN_IF_ERROR(map.depth.Read(chunk.region.x, chunk.region.y, chunk.region.z, chunk.region.w,
-                                   region.data()));
-    ASSIGN_OR_RETURN(
-        const gpu::Image image,
-        gpu::Image::Create(ctx, static_cast<uint32_t>(chunk.region.z),
-                           static_cast<uint32_t>(chunk.region.w), VK_FORMAT_R32_SFLOAT,
-                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT));
-    RETURN_IF_ERROR(gpu::UploadImage(ctx, image, region.data(), region.size() * sizeof(float)));
-    ASSIGN_OR_RETURN(const gpu::DescriptorPool pool,
-                     gpu::DescriptorPool::Create(ctx, 1,
-                                                 {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3},
-                                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1}}));
-    ASSIGN_OR_RETURN(const VkDescriptorSet set, pool.Allocate(layout_));
-    gpu::DescriptorWriter(set)
-        .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.position.view(), VK_NULL_HANDLE,
-                   VK_IMAGE_LAYOUT_GENERAL)
-        .BindImage(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.normal.view(), VK_NULL_HANDLE,
-                   VK_IMAGE_LAYOUT_GENERAL)
-        .BindImage(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mask.view(), VK_NULL_HANDLE,
-                   VK_IMAGE_LAYOUT_GENERAL)
-        .BindImage(3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, image.view(), sampler_.handle(),
-                   VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)
-        .Update(ctx);
-    push.region = chunk.region;
-    push.core = chunk.core;
-    push.first = c == 0 ? 1 : 0;
-    RETURN_IF_ERROR(ctx.Submit(absl::StrCat("sun shadow mask of ", what), [&](VkCommandBuffer cmd) {
-      if (c == 0) {
-        gpu::DiscardToGeneral(cmd, mask);
-      } else {
-        gpu::ComputeToComputeBarrier(cmd);
-      }
-      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.handle());
-      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_.layout(), 0, 1, &set,
-                              0, nullptr);
-      vkCmdPushConstants(cmd, pipeline_.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push),
-                         &push);
-      vkCmdDispatch(cmd, Groups(w), Groups(h), 1);
-    }));
-  }
-  return mask;
 }
 
 }  // namespace cloudgi

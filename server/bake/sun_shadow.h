@@ -26,11 +26,21 @@
 
 namespace cloudgi {
 
-// Side (texels) of one rendered tile and of one uploaded mask chunk (core + margins).
+// Side (texels) of one rendered tile.
 inline constexpr int kSunTileSize = 4096;
 // Texels of cache around a mask chunk's core: covers the normal-offset lift plus the widest
 // PCF/blocker-search disk (see sun_mask.comp), so every tap of a core sample is uploaded.
 inline constexpr int kSunMaskMargin = 80;
+// Largest side (texels, core + margins) of one uploaded mask chunk. A chunk is held three times
+// while it uploads (read from the map, the staging buffer, the image: 12 bytes a texel), so this
+// bounds a mask's own memory at 12 MiB (kSunMaskChunkBytes, which the plan counts in every
+// raster): chunks as large as a tile held up to 192 MiB, for a G-buffer chunk of 1024² samples
+// at the finest density (four map texels a sample). 512 (3 MiB) would also split the city's
+// block grounds (~860² texels: 8–10 MiB at their masks, the largest transient of a tiled bake)
+// but cost its 1 km² direct light 9–22 % with every split footprint binned (docs/baking.md). The
+// mask reads whole-map texels (texelFetch), so the chunking changes no bit.
+inline constexpr int kSunMaskRegion = 1024;
+inline constexpr int64_t kSunMaskChunkBytes = int64_t{kSunMaskRegion} * kSunMaskRegion * 12;
 // Shadow texels per G-buffer sample (per axis) of the finest receiver. Finer than point/spot
 // maps (kShadowOversample): a sample next to a contact (a floor meeting a wall in the wall's
 // shadow) is half a sample from the wall, and its lifted lookup must stay over two shadow
@@ -39,9 +49,12 @@ inline constexpr double kSunShadowOversample = 4.0;
 // Texels of empty map kept around the projected scene bounds.
 inline constexpr int kSunMapPad = 2;
 
-// Tests force small tiles (and chunks) with this; 0 restores kSunTileSize.
+// Tests force small tiles (and mask chunks) with this; 0 restores kSunTileSize.
 void SetSunTileSizeForTesting(int texels);
 int SunTileSize();
+// Tests force the largest mask chunk with this; 0 restores kSunMaskRegion.
+void SetSunMaskRegionForTesting(int texels);
+int SunMaskRegion();
 
 // The orthographic frame of one sun's map. Map texel (i, j) covers
 //   u = dot(right, p) in [origin.x + i texel, origin.x + (i + 1) texel), v likewise with up;
@@ -71,6 +84,22 @@ struct SunShadowPlan {
 // receiver; when the map would exceed `cache_bytes` (R32F), the texel grows until it fits.
 SunShadowPlan PlanSunShadow(const Light& light, const std::vector<ModelExtent>& models,
                             int64_t cache_bytes);
+
+// One chunk of a mask (SunShadowPass::Mask): the samples whose projection falls in `core` are
+// computed from the map texels of `region`, the core and kSunMaskMargin around it (clamped).
+struct SunMaskChunk {
+  glm::ivec4 core;    // x0, y0, x1, y1 (map texels, exclusive)
+  glm::ivec4 region;  // x, y, width, height (map texels)
+};
+// The chunks covering the footprint of a receiver within `bounds` in `plan`'s map: cores of
+// `step` = min(SunTileSize(), SunMaskRegion()) - 2 margins (at least 64) from `origin` to `end`,
+// row-major, `columns` x `rows`. No chunks where nothing of the bounds projects into the map.
+struct SunMaskGrid {
+  glm::ivec2 origin{0}, end{0};  // map texels; end exclusive
+  int step = 0, columns = 0, rows = 0;
+  std::vector<SunMaskChunk> chunks;
+};
+SunMaskGrid SunMaskGridFor(const SunShadowPlan& plan, const Bounds& bounds);
 
 // Side (texels) of the blocks a map is rendered in, each alone in its own frame (its texels at
 // the viewport's origin of a block-sized image), so that a block's texels are the same bits
@@ -175,9 +204,15 @@ class SunShadowPass {
                             const CasterGeometry& casters, SunShadowMap& map,
                             const std::vector<int>& blocks) const;
 
+  // The mask's pipeline (sun_mask.cc): layout_, shader_, pipeline_, sampler_ and the stand-ins.
+  absl::Status CreateMask(const gpu::Context& ctx);
   gpu::ShaderModule shader_;
   gpu::ComputePipeline pipeline_;
   gpu::Sampler sampler_;
+  // Stand-ins for the bindings a dispatch does not read: the binning's region (1x1, "no caster")
+  // and the rectangles of an unbinned mask.
+  gpu::Image no_region_;
+  gpu::Buffer no_rects_;
   // Blocks of the last bake by key (Keep). A cache: rendering stays logically const.
   int64_t keep_bytes_ = 0;
   mutable int64_t kept_bytes_held_ = 0, kept_taken_ = 0;

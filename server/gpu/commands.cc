@@ -65,24 +65,34 @@ void ComputeToComputeBarrier(VkCommandBuffer cmd) {
                 VK_ACCESS_2_SHADER_READ_BIT | VK_ACCESS_2_SHADER_WRITE_BIT);
 }
 
+void ComputeToHostBarrier(VkCommandBuffer cmd) {
+  MemoryBarrier(cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_WRITE_BIT,
+                VK_PIPELINE_STAGE_2_HOST_BIT, VK_ACCESS_2_HOST_READ_BIT);
+}
+
+void RecordUpload(VkCommandBuffer cmd, const Buffer& staging, const Image& image,
+                  VkImageLayout final_layout) {
+  ImageBarrier(cmd, image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+               VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, VK_PIPELINE_STAGE_2_COPY_BIT,
+               VK_ACCESS_2_TRANSFER_WRITE_BIT);
+  const VkBufferImageCopy copy = WholeImage(image);
+  vkCmdCopyBufferToImage(cmd, staging.handle(), image.handle(),
+                         VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &copy);
+  const bool sampled = final_layout == VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+  ImageBarrier(
+      cmd, image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout, VK_PIPELINE_STAGE_2_COPY_BIT,
+      VK_ACCESS_2_TRANSFER_WRITE_BIT,
+      sampled ? VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT | VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT
+              : VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT,
+      sampled ? VK_ACCESS_2_SHADER_SAMPLED_READ_BIT : VK_ACCESS_2_MEMORY_READ_BIT);
+}
+
 absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes,
                          VkImageLayout final_layout) {
   ASSIGN_OR_RETURN(Buffer staging, Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT));
   staging.Upload(data, bytes);
-  return ctx.Submit("image upload", [&](VkCommandBuffer cmd) {
-    ImageBarrier(cmd, image, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                 VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, VK_PIPELINE_STAGE_2_COPY_BIT,
-                 VK_ACCESS_2_TRANSFER_WRITE_BIT);
-    const VkBufferImageCopy copy = WholeImage(image);
-    vkCmdCopyBufferToImage(cmd, staging.handle(), image.handle(),
-                           VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &copy);
-    const bool sampled = final_layout == VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
-    ImageBarrier(
-        cmd, image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, final_layout,
-        VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
-        sampled ? VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT : VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT,
-        sampled ? VK_ACCESS_2_SHADER_SAMPLED_READ_BIT : VK_ACCESS_2_MEMORY_READ_BIT);
-  });
+  return ctx.Submit("image upload",
+                    [&](VkCommandBuffer cmd) { RecordUpload(cmd, staging, image, final_layout); });
 }
 
 void RecordDownload(VkCommandBuffer cmd, const Image& image, VkImageLayout layout,

@@ -25,12 +25,20 @@ void DiscardToGeneral(VkCommandBuffer cmd, const Image& image);
 
 // Makes compute-shader writes visible to later compute-shader reads and writes.
 void ComputeToComputeBarrier(VkCommandBuffer cmd);
+// Makes compute-shader writes to host-visible memory visible to host reads after the submission.
+void ComputeToHostBarrier(VkCommandBuffer cmd);
 
 // Uploads tightly packed texels into `image` (whole image, any previous contents discarded)
 // and leaves it in `final_layout`: SHADER_READ_ONLY_OPTIMAL for fragment shaders, or GENERAL
 // for any later use.
 absl::Status UploadImage(const Context& ctx, const Image& image, const void* data, size_t bytes,
                          VkImageLayout final_layout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+
+// Records the upload of `staging` (tightly packed texels) into the whole `image` (previous
+// contents discarded), left in `final_layout` as UploadImage leaves it; `staging` must outlive
+// the submission.
+void RecordUpload(VkCommandBuffer cmd, const Buffer& staging, const Image& image,
+                  VkImageLayout final_layout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
 
 // Records a copy of the whole image, currently in `layout` after writes by `src_stage`, into
 // `buffer` at `offset` as tightly packed texels, and makes it visible to host reads once the

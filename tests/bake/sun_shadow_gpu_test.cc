@@ -17,6 +17,8 @@
 #include "absl/strings/str_cat.h"
 #include "common/lightmap.h"
 #include "server/bake/bake.h"
+#include "server/bake/lights.h"
+#include "server/bake/shadow_maps.h"
 #include "server/bake/sun_shadow.h"
 #include "server/store/derived_cache.h"
 #include "tests/bake/test_scenes.h"
@@ -173,6 +175,81 @@ TEST(SunShadowTest, BoxShadowMatchesTheAnalyticPolygon) {
                   0.01f * SunRadiance(sun, {0, 1, 0}));
     }
   }
+}
+
+// A mask's chunks tile the footprint: row-major cores of one step, each region the core and the
+// margins (clamped to the map) and never wider than the largest chunk.
+TEST(SunShadowTest, MaskChunksTileTheFootprint) {
+  const BoxOnGround scene(glm::vec3(-1.0f, -1.5f, -0.6f), 0.02f);
+  std::vector<ModelExtent> extents;
+  for (const auto& [id, model] : scene.in.scene.models) {
+    ASSERT_EQ(scene.in.meshes.count(model.mesh.hash), 1u) << id;
+    const MeshData& mesh = scene.in.meshes.at(model.mesh.hash);
+    ModelExtent e;
+    e.model = &model;
+    e.bounds = WorldBounds(mesh.positions, model.world);
+    e.density = BoxOnGround::kRes * std::min(scene.in.settings.supersample, 2) /
+                static_cast<double>(BoxOnGround::kSide);
+    extents.push_back(e);
+  }
+  const SunShadowPlan plan =
+      PlanSunShadow(scene.in.scene.lights.at("sun"), extents, int64_t{1} << 30);
+  ASSERT_GT(plan.width, 0);
+  const Bounds ground{glm::vec3(-4.0f, 0.0f, -4.0f), glm::vec3(4.0f, 0.0f, 4.0f)};
+  for (const int region : {0, 640, 224, 4096}) {
+    SetSunMaskRegionForTesting(region);
+    const SunMaskGrid g = SunMaskGridFor(plan, ground);
+    const int side = region > 0 ? region : kSunMaskRegion;
+    EXPECT_EQ(g.step, std::max(64, std::min(side, kSunTileSize) - 2 * kSunMaskMargin));
+    ASSERT_EQ(g.chunks.size(), static_cast<size_t>(g.columns) * g.rows) << region;
+    ASSERT_FALSE(g.chunks.empty());
+    if (region == 640) {  // a few chunks, each over the whole G-buffer
+      EXPECT_GT(g.chunks.size(), 1u);
+      EXPECT_LE(g.chunks.size(), 4u);
+    }
+    if (region == 224) {
+      EXPECT_GT(g.chunks.size(), 4u);  // binned
+    }
+    std::printf("mask chunks of %d: %zu\n", region, g.chunks.size());
+    int64_t area = 0;
+    for (int r = 0; r < g.rows; ++r) {
+      for (int c = 0; c < g.columns; ++c) {
+        const SunMaskChunk& k = g.chunks[static_cast<size_t>(r) * g.columns + c];
+        EXPECT_EQ(k.core.x, g.origin.x + c * g.step);
+        EXPECT_EQ(k.core.y, g.origin.y + r * g.step);
+        EXPECT_EQ(k.core.z, std::min(k.core.x + g.step, g.end.x));
+        EXPECT_EQ(k.core.w, std::min(k.core.y + g.step, g.end.y));
+        EXPECT_EQ(k.region.x, std::max(0, k.core.x - kSunMaskMargin));
+        EXPECT_EQ(k.region.x + k.region.z, std::min(plan.width, k.core.z + kSunMaskMargin));
+        EXPECT_LE(k.region.z, g.step + 2 * kSunMaskMargin);
+        EXPECT_LE(k.region.w, g.step + 2 * kSunMaskMargin);
+        area += int64_t{k.core.z - k.core.x} * (k.core.w - k.core.y);
+      }
+    }
+    EXPECT_EQ(area, int64_t{g.end.x - g.origin.x} * (g.end.y - g.origin.y));
+  }
+  SetSunMaskRegionForTesting(0);
+  // Bounds beyond the map: no chunk (the mask is all lit).
+  const Bounds away{glm::vec3(1e4f), glm::vec3(1e4f + 1.0f)};
+  EXPECT_TRUE(SunMaskGridFor(plan, away).chunks.empty());
+}
+
+// The mask reads whole-map texels, so how it is chunked (one chunk; a few, each over the whole
+// G-buffer; many, binned first, each over its own samples) changes no bit of a lightmap.
+TEST(SunShadowTest, MaskChunksGiveTheSameBits) {
+  const BoxOnGround scene(glm::vec3(-1.0f, -1.5f, -0.6f), 0.02f);
+  SetSunMaskRegionForTesting(4096);
+  const std::map<std::string, Lightmap> one = BakeAll(scene.in);
+  ASSERT_EQ(one.size(), 2u);
+  for (const int region : {640, 224}) {  // 2 x 2 cores of 480 texels; 64 texels: binned
+    SetSunMaskRegionForTesting(region);
+    const std::map<std::string, Lightmap> chunked = BakeAll(scene.in);
+    ASSERT_EQ(chunked.size(), 2u);
+    for (const auto& [id, a] : one) {
+      EXPECT_EQ(a.texels, chunked.at(id).texels) << id << ", mask chunks of " << region;
+    }
+  }
+  SetSunMaskRegionForTesting(0);
 }
 
 // Many 64^2 tiles and mask chunks against one tile: the same lightmaps.

@@ -3,8 +3,9 @@
 // region is uploaded in turn, and its dispatch runs over the whole G-buffer; with more than
 // kUnbinnedChunks, a first dispatch writes "lit" everywhere and finds, for each chunk, the
 // rectangle of samples that project into it, and each chunk's dispatch runs over that alone. A
-// chunk is at most kSunMaskRegion texels on a side, so a mask holds a few MiB of the map however
-// large the model, and a chunk no sample projects into is neither read nor run.
+// chunk is at most kSunMaskRegion texels on a side, so a mask holds at most kSunMaskChunkBytes
+// of the map however large the model; binned, a chunk no sample projects into is neither read
+// nor run.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -39,8 +40,8 @@ struct SunMaskPush {
   glm::ivec2 base;      // the first sample of the dispatch's rectangle
   glm::ivec2 origin;    // the G-buffer chunk's first sample in the model's raster
   int32_t supersample;  // G-buffer samples per texel per axis
-  int32_t mode;  // 0: a chunk over its rectangle; 1: the rectangles (region = the grid's origin,
-                 // step, columns; core = its end, rows); 2: the only chunk
+  int32_t mode;  // 0: a chunk; 1: the binning (region = the grid's origin, step, columns; core =
+                 // its end, rows); 2: the first of a few chunks, or no chunk: also writes "lit"
 };
 static_assert(sizeof(SunMaskPush) == 128);  // Vulkan's least maxPushConstantsSize
 
@@ -64,7 +65,8 @@ absl::Status SunShadowPass::CreateMask(const gpu::Context& ctx) {
                                                            sizeof(SunMaskPush)));
   ASSIGN_OR_RETURN(sampler_, gpu::Sampler::Create(ctx, VK_FILTER_NEAREST,
                                                   VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
-  // The first pass reads no region, but a descriptor the shader uses must be valid.
+  // The binning reads no region, and an unbinned mask no rectangles, but every descriptor the
+  // shader uses must be valid.
   ASSIGN_OR_RETURN(
       no_region_, gpu::Image::Create(ctx, 1, 1, VK_FORMAT_R32_SFLOAT,
                                      VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT));

@@ -7,8 +7,9 @@
 // few chunks each take a dispatch over the whole G-buffer, the first of which (pc.mode 2) also
 // writes 1 (lit) to the samples outside its core. With more, a first dispatch (mode 1: Bin
 // below) writes 1 everywhere and finds each chunk's rectangle of samples, and each chunk's
-// dispatch (mode 0) runs over its rectangle alone. One shader for all three: each pipeline
-// costs lavapipe ~5 MiB of resident compiler state and code for the whole bake.
+// dispatch (mode 0) runs over its rectangle alone. One shader for all three: lavapipe keeps a
+// pipeline's compiled state for the whole bake (heaptrack: 8.6 MiB for the octree build's and
+// the gather's 12 kernels).
 // Visibility is PCSS-style like direct_shadowed.comp, but all rays are parallel: lateral
 // quantities are map texels, depths metres. A blocker `depth` metres above the receiver hides
 // part of a sun of angular radius a within depth * tan(a) of it. Loop: 16 + 32 x 4 (block

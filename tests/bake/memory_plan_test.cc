@@ -54,6 +54,22 @@ TEST(MemoryPlanTest, AGenerousBudgetBakesUntiledWithTheSunAsAsked) {
   EXPECT_LE(plan->memory.Peak(), plan->memory_budget);
 }
 
+// The largest raster in flight counts one sun mask chunk while a shadowed sun lights it
+// (sun_shadow.h, kSunMaskChunkBytes): 12 bytes a texel of a chunk of at most kSunMaskRegion².
+TEST(MemoryPlanTest, TheLargestRasterCountsASunMaskChunk) {
+  BakeInput in = City();
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  absl::StatusOr<BakePlan> with_sun = Plan(in);
+  ASSERT_TRUE(with_sun.ok()) << with_sun.status();
+  for (auto& [id, light] : in.scene.lights) {
+    if (light.type == LightType::kDirectional) light.casts_shadows = false;
+  }
+  absl::StatusOr<BakePlan> unshadowed = Plan(in);
+  ASSERT_TRUE(unshadowed.ok()) << unshadowed.status();
+  EXPECT_EQ(kSunMaskChunkBytes, int64_t{kSunMaskRegion} * kSunMaskRegion * 12);
+  EXPECT_EQ(with_sun->memory.raster - unshadowed->memory.raster, kSunMaskChunkBytes);
+}
+
 TEST(MemoryPlanTest, ATighterBudgetTilesTheWorldAndStillFits) {
   BakeInput in = City();
   in.settings.memory_budget_bytes = int64_t{64} << 30;

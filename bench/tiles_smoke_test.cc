@@ -46,6 +46,13 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
     EXPECT_LE(c["steal_share"].get<double>(), 1.0);
   }
   EXPECT_GT(c["peak_rss_mib"].get<double>(), 1.0);
+  // Each tile's own peak is at least its start, and the largest is within the whole run's peak.
+  EXPECT_GT(c["tile_start_rss_mib"].get<double>(), 1.0);
+  EXPECT_GE(c["tile_peak_rss_mib"].get<double>(), c["tile_start_rss_mib"].get<double>());
+  EXPECT_LE(c["tile_peak_rss_mib"].get<double>(), c["peak_rss_mib"].get<double>());
+  EXPECT_DOUBLE_EQ(c["tile_excess_mib"].get<double>(),
+                   c["tile_peak_rss_mib"].get<double>() - c["tile_start_rss_mib"].get<double>());
+  EXPECT_GT(c["tile_start_heap_mib"].get<double>(), 0.0);
   EXPECT_GT(c["memory_budget_mib"].get<double>(), 0.0);
   EXPECT_GT(c["estimated_peak_mib"].get<double>(), 0.0);
   EXPECT_FALSE(c["estimate"].get<std::string>().empty());
@@ -61,6 +68,7 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   EXPECT_TRUE(s["rss_under_budget"].is_boolean());
   EXPECT_TRUE(s["per_texel_cost_ratio_largest_over_smallest"].is_null());  // one case only
   EXPECT_TRUE(s["per_texel_cpu_ratio_largest_over_smallest"].is_null());
+  EXPECT_TRUE(s["tile_excess_growth_mib"].is_null());
   EXPECT_EQ(s["aims"]["per_texel_cost_ratio_max"].get<double>(), 1.3);
   EXPECT_EQ(c["meshes"], "memory");
   EXPECT_TRUE(c["mesh_loads"].is_null());

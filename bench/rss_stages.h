@@ -1,9 +1,11 @@
 // The peak resident memory of a bake on either side of one progress event (bench_tiles: the
 // "seams", so that the tiles' peak and the end's show apart), each tile's own (its start's RSS
-// and its peak), and with a trace each stage's own peak (bench_tiles --rss-trace).
+// and its peak) and, within the tiles, each stage's; with a trace every stage's own peak
+// (bench_tiles --rss-trace).
 #ifndef CLOUDGI_BENCH_RSS_STAGES_H_
 #define CLOUDGI_BENCH_RSS_STAGES_H_
 
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -33,7 +35,10 @@ class RssStages {
   // "tile_start_heap_mib", the medians of the RSS and of the live heap (LiveHeapMib) at a tile's
   // first event; "tile_peak_rss_mib", the largest tile's own peak (from its first event to the
   // next tile's or the split); "tile_excess_mib", that less the median start: what the largest
-  // tile adds to what the tiles start on.
+  // tile adds to what the tiles start on. Within a tile each stretch between two events is
+  // named by the event that begins it: "tile_peak_stage", the stretch where the largest tile
+  // peaked; "tile_stage_peaks_mib", each stretch's highest peak over every tile (how near each
+  // stage comes to the largest tile's); "tile_peak_stage_counts", how many tiles peaked in each.
   void TileFigures(nlohmann::json* j) const;
 
  private:
@@ -43,7 +48,12 @@ class RssStages {
   std::string last_ = "start";
   bool split_seen_ = false;
   double before_ = -1, after_ = -1;
+  // A peak read within the current tile, in the stretch begun by last_.
+  void TilePeak(double peak);
+
   std::vector<double> tile_starts_, tile_heaps_, tile_peaks_;
+  std::vector<std::string> tile_peak_stages_;  // per tile: the stretch of its peak
+  std::map<std::string, double> stage_peaks_;  // per stretch: its highest peak in any tile
   bool in_tile_ = false;
 };
 

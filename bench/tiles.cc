@@ -468,6 +468,17 @@ json Summary(const json& cases) {
     // the largest tile adds to that.
     s["tile_start_rss_growth_mib"] = growth("tile_start_rss_mib");
     s["tile_excess_growth_mib"] = growth("tile_excess_mib");
+    // Each stage's highest peak within a tile, largest world less smallest (stages both have):
+    // whether one stage or all of them grow.
+    json stages = json::object();
+    if ((*hi)["tile_stage_peaks_mib"].is_object() && (*lo)["tile_stage_peaks_mib"].is_object()) {
+      for (const auto& [stage, peak] : (*hi)["tile_stage_peaks_mib"].items()) {
+        if ((*lo)["tile_stage_peaks_mib"].contains(stage)) {
+          stages[stage] = peak.get<double>() - (*lo)["tile_stage_peaks_mib"][stage].get<double>();
+        }
+      }
+    }
+    s["tile_stage_peak_growth_mib"] = stages;
     s["largest_coarse_cloud_mib"] = (*hi)["coarse_cloud_mib"];
     // Issue 5: the peak RSS may grow with the world by no more than the coarse cloud, the one
     // whole-world structure of a tiled bake.
@@ -481,7 +492,8 @@ json Summary(const json& cases) {
     for (const char* key :
          {"per_texel_cost_ratio_largest_over_smallest", "per_texel_cpu_ratio_largest_over_smallest",
           "rss_growth_mib", "coarse_cloud_growth_mib", "input_heap_growth_mib",
-          "tile_start_heap_growth_mib", "tile_start_rss_growth_mib", "tile_excess_growth_mib"})
+          "tile_start_heap_growth_mib", "tile_start_rss_growth_mib", "tile_excess_growth_mib",
+          "tile_stage_peak_growth_mib"})
       s[key] = nullptr;
   }
   // rss_growth_max_mib: the largest world's coarse cloud (null without two worlds).

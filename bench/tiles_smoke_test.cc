@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 
 #include "bench/run_json.h"
 
@@ -52,6 +53,21 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   EXPECT_LE(c["tile_peak_rss_mib"].get<double>(), c["peak_rss_mib"].get<double>());
   EXPECT_DOUBLE_EQ(c["tile_excess_mib"].get<double>(),
                    c["tile_peak_rss_mib"].get<double>() - c["tile_start_rss_mib"].get<double>());
+  // Every stage's highest peak is within the largest tile's, which is its stage's; each tile
+  // peaked in one stage.
+  const std::string stage = c["tile_peak_stage"].get<std::string>();
+  ASSERT_TRUE(c["tile_stage_peaks_mib"].contains(stage)) << stage;
+  EXPECT_DOUBLE_EQ(c["tile_stage_peaks_mib"][stage].get<double>(),
+                   c["tile_peak_rss_mib"].get<double>());
+  for (const auto& [name, peak] : c["tile_stage_peaks_mib"].items()) {
+    EXPECT_LE(peak.get<double>(), c["tile_peak_rss_mib"].get<double>()) << name;
+  }
+  int64_t peaked = 0;
+  for (const auto& [name, count] : c["tile_peak_stage_counts"].items()) {
+    EXPECT_GT(count.get<int64_t>(), 0) << name;
+    peaked += count.get<int64_t>();
+  }
+  EXPECT_EQ(peaked, c["tiles"].get<int64_t>());
   EXPECT_GT(c["tile_start_heap_mib"].get<double>(), 0.0);
   EXPECT_GT(c["memory_budget_mib"].get<double>(), 0.0);
   EXPECT_GT(c["estimated_peak_mib"].get<double>(), 0.0);
@@ -69,6 +85,7 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   EXPECT_TRUE(s["per_texel_cost_ratio_largest_over_smallest"].is_null());  // one case only
   EXPECT_TRUE(s["per_texel_cpu_ratio_largest_over_smallest"].is_null());
   EXPECT_TRUE(s["tile_excess_growth_mib"].is_null());
+  EXPECT_TRUE(s["tile_stage_peak_growth_mib"].is_null());
   EXPECT_EQ(s["aims"]["per_texel_cost_ratio_max"].get<double>(), 1.3);
   EXPECT_EQ(c["meshes"], "memory");
   EXPECT_TRUE(c["mesh_loads"].is_null());
@@ -90,6 +107,38 @@ TEST(BenchTiles, QuickRunReadsItsMeshesFromAStore) {
   EXPECT_GT(c["mesh_blob_mib"].get<double>(), 0.0);
   EXPECT_GT(c["mesh_cache_mib"].get<double>(), 0.0);
   EXPECT_GT(c["mesh_loads"].get<int64_t>(), 0);
+}
+
+// Two worlds: the summary's growths are the largest world's figures less the smallest's, and
+// the growth by stage covers the stages both worlds' tiles went through.
+TEST(BenchTiles, TwoQuickWorldsSummariseTheGrowthByStage) {
+  int status = -1;
+  const nlohmann::json doc =
+      cloudgi::bench::RunJson(BENCH_BINARY, "--quick --sides 60,72", &status);
+  ASSERT_TRUE(doc.is_object()) << doc.dump();
+  ASSERT_EQ(status, 0) << doc.dump();
+  ASSERT_EQ(doc["cases"].size(), 2u);
+  const nlohmann::json *lo = &doc["cases"][0], *hi = &doc["cases"][1];
+  if ((*lo)["side_m"].get<double>() > (*hi)["side_m"].get<double>()) std::swap(lo, hi);
+  const nlohmann::json& s = doc["summary"];
+  EXPECT_EQ(s["cases_used"].get<int>(), 2);
+  EXPECT_DOUBLE_EQ(s["rss_growth_mib"].get<double>(),
+                   (*hi)["peak_rss_mib"].get<double>() - (*lo)["peak_rss_mib"].get<double>());
+  EXPECT_DOUBLE_EQ(s["tile_excess_growth_mib"].get<double>(),
+                   (*hi)["tile_excess_mib"].get<double>() - (*lo)["tile_excess_mib"].get<double>());
+  const nlohmann::json& growth = s["tile_stage_peak_growth_mib"];
+  ASSERT_TRUE(growth.is_object()) << s.dump();
+  EXPECT_TRUE(growth.contains("direct")) << growth.dump();  // every tile bakes its models
+  for (const auto& [stage, peak] : (*hi)["tile_stage_peaks_mib"].items()) {
+    if (!(*lo)["tile_stage_peaks_mib"].contains(stage)) {
+      EXPECT_FALSE(growth.contains(stage)) << stage;
+      continue;
+    }
+    ASSERT_TRUE(growth.contains(stage)) << stage;
+    EXPECT_DOUBLE_EQ(growth[stage].get<double>(),
+                     peak.get<double>() - (*lo)["tile_stage_peaks_mib"][stage].get<double>())
+        << stage;
+  }
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 // Leaf nodes: sums over their surfels in sorted order, at most pc.chunk surfels per dispatch so
 // per-invocation loops stay far below lavapipe's 65,535-iteration cut. Dispatch c (chunk_begin =
 // c·chunk) continues the running sums of dispatch c−1; the last one turns sums into means.
+// A dispatch covers leaves base .. base + count − 1 (a window of the level, octree_gpu.cc) and
+// writes leaf j at j − out_base of its node buffers.
 #include "common.glsl"
 
 layout(local_size_x = 64) in;
@@ -19,11 +21,14 @@ layout(push_constant) uniform Push {
   uint chunk;        // surfels per leaf per dispatch
   uint last;         // 1 on the final dispatch
   uint level;
+  uint base;      // the window's first leaf
+  uint out_base;  // leaf j is at j − out_base in the node buffers
 } pc;
 
 void main() {
-  const uint j = gl_GlobalInvocationID.x;
-  if (j >= pc.count) return;
+  if (gl_GlobalInvocationID.x >= pc.count) return;
+  const uint j = pc.base + gl_GlobalInvocationID.x;
+  const uint o = j - pc.out_base;
   const uint begin = first[j] + pc.chunk_begin;
   const uint end = min(first[j + 1u], begin + pc.chunk);
   if (begin >= end && pc.last == 0u) return;
@@ -39,9 +44,9 @@ void main() {
     for (int k = 0; k < kShCoeffs; ++k) a[k] = 0.0;
     for (int k = 0; k < 3 * kShCoeffs; ++k) p[k] = 0.0;
   } else {
-    node = nodes[j];
-    for (int k = 0; k < kShCoeffs; ++k) a[k] = sh_area[j * kShCoeffs + k];
-    for (int k = 0; k < 3 * kShCoeffs; ++k) p[k] = sh_power[j * 3 * kShCoeffs + k];
+    node = nodes[o];
+    for (int k = 0; k < kShCoeffs; ++k) a[k] = sh_area[o * kShCoeffs + k];
+    for (int k = 0; k < 3 * kShCoeffs; ++k) p[k] = sh_power[o * 3 * kShCoeffs + k];
   }
   for (uint i = begin; i < end; ++i) {
     const GpuSurfel s = surfels[order[i]];
@@ -68,7 +73,7 @@ void main() {
       node.mean_nrm.xyz = vec3(0.0);
     }
   }
-  nodes[j] = node;
-  for (int k = 0; k < kShCoeffs; ++k) sh_area[j * kShCoeffs + k] = a[k];
-  for (int k = 0; k < 3 * kShCoeffs; ++k) sh_power[j * 3 * kShCoeffs + k] = p[k];
+  nodes[o] = node;
+  for (int k = 0; k < kShCoeffs; ++k) sh_area[o * kShCoeffs + k] = a[k];
+  for (int k = 0; k < 3 * kShCoeffs; ++k) sh_power[o * 3 * kShCoeffs + k] = p[k];
 }

@@ -112,6 +112,48 @@ TEST(OctreeGpuTest, TwoBuildsAreBitIdentical) {
   }
 }
 
+void ExpectBitIdentical(const Octree& a, const Octree& b) {
+  ASSERT_EQ(a.nodes.size(), b.nodes.size());
+  EXPECT_EQ(a.surfel_order, b.surfel_order);
+  for (size_t j = 0; j < a.nodes.size(); ++j) {
+    const OctreeNode& x = a.nodes[j];
+    const OctreeNode& y = b.nodes[j];
+    ASSERT_EQ(x.key, y.key) << j;
+    ASSERT_EQ(x.first, y.first) << j;
+    ASSERT_EQ(x.count, y.count) << j;
+    ASSERT_EQ(std::memcmp(&x.area, &y.area, sizeof(float)), 0) << j;
+    ASSERT_EQ(std::memcmp(&x.lo, &y.lo, sizeof(glm::vec3)), 0) << j;
+    ASSERT_EQ(std::memcmp(&x.hi, &y.hi, sizeof(glm::vec3)), 0) << j;
+    ASSERT_EQ(std::memcmp(&x.mean_position, &y.mean_position, sizeof(glm::vec3)), 0) << j;
+    ASSERT_EQ(std::memcmp(&x.mean_normal, &y.mean_normal, sizeof(glm::vec3)), 0) << j;
+    ASSERT_EQ(x.sh, y.sh) << j;
+  }
+  ASSERT_EQ(a.sh.size(), b.sh.size());
+  for (size_t j = 0; j < a.sh.size(); ++j) {
+    ASSERT_EQ(std::memcmp(&a.sh[j], &b.sh[j], sizeof(NodeSh)), 0) << "SH " << j;
+  }
+}
+
+// The lowest levels are summed a window of cells at a time: a window per cell, the default and
+// one window for the whole tree give the same bits, and the reference's tree.
+TEST(OctreeGpuTest, WindowsOfAnySizeBuildTheSameBits) {
+  const std::vector<Surfel> s = RandomSurfels(40000, kBox, 17);
+  absl::StatusOr<Octree> usual = BuildOctree(Ctx(), s, kBox);
+  ASSERT_TRUE(usual.ok()) << usual.status();
+  for (const uint32_t leaves : {1u, 300u, 1u << 30}) {
+    SetOctreeWindowLeavesForTesting(leaves);
+    absl::StatusOr<Octree> windowed = BuildOctree(Ctx(), s, kBox);
+    SetOctreeWindowLeavesForTesting(0);
+    ASSERT_TRUE(windowed.ok()) << windowed.status();
+    SCOPED_TRACE(leaves);
+    ExpectBitIdentical(*windowed, *usual);
+  }
+  absl::StatusOr<Octree> c = BuildOctreeCpu(s, kBox);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ExpectWellFormed(*usual, s);
+  ExpectMatchesReference(*usual, *c, s);
+}
+
 TEST(OctreeGpuTest, SmallAndEmptyInputs) {
   absl::StatusOr<Octree> empty = BuildOctree(Ctx(), {}, kBox);
   ASSERT_TRUE(empty.ok()) << empty.status();

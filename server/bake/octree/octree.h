@@ -19,8 +19,10 @@ namespace cloudgi {
 // Bits per axis of a leaf key; the leaf level is kOctreeDepth, the root level 0.
 inline constexpr int kOctreeDepth = 10;
 inline constexpr int kOctreeLevels = kOctreeDepth + 1;
-// Upper bound on surfels per build: the leaf level's power SH (27 floats per node) must fit one
-// 128 MiB storage-buffer binding (lavapipe's maxStorageBufferRange). Tiles keep below it.
+// Upper bound on surfels per build: set when the leaf level's power SH (27 floats per node) had
+// to fit one 128 MiB storage-buffer binding (lavapipe's maxStorageBufferRange). The lowest levels
+// now go a window at a time (docs/indirect.md) and the surfels' 48 bytes each would allow 2.8 M;
+// kept until a build that large has run. Tiles keep below it.
 inline constexpr uint32_t kMaxOctreeSurfels = (128u << 20) / (3 * kShCoeffs * 4);
 
 // A node's SH coefficients of its surfels' projected area and power.
@@ -85,6 +87,9 @@ absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bound
 // node aggregation; the nodes are read back. Deterministic: equal inputs give bit-equal output.
 absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Surfel>& surfels,
                                    const Bounds& bounds);
+// The GPU builder sums the lowest levels a window of at most this many leaves at a time (4096;
+// 0 restores it); a window always holds at least one whole cell of its top level. Tests only.
+void SetOctreeWindowLeavesForTesting(uint32_t leaves);
 
 // Reorders `surfels` (the input `tree` was built from) into the tree's sorted order and makes
 // surfel_order the identity: the tree is then the one built from the reordered surfels, and the

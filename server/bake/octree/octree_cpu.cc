@@ -155,23 +155,22 @@ absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bound
   return absl::OkStatus();
 }
 
-void FoldedTree::BeginLevel(size_t count) {
-  below_.swap(standing_);
-  standing_.clear();
-  standing_.reserve(count);
+void FoldedTree::Reserve(size_t leaves) {
   // The leaves come first: the kept inner nodes, each with 2+ children, are fewer than them.
-  if (kept_.empty()) kept_.reserve(2 * count);
+  kept_.reserve(2 * leaves);
   // Inner nodes are fewer than the leaves, and leaves of one surfel keep no SH: in a tile,
   // about a third of the nodes keep SH.
-  if (sh_.empty()) sh_.reserve(count);
+  sh_.reserve(leaves);
+  standing_[kOctreeDepth].reserve(leaves);
 }
 
 void FoldedTree::Add(const OctreeNode& node, const NodeSh& sh) {
+  std::vector<uint32_t>& standing = standing_[node.level];
   if (!node.is_leaf() && node.count == 1) {  // the cell holds what its one child holds
-    standing_.push_back(below_[node.first]);
+    standing.push_back(standing_[node.level + 1][node.first]);
     return;
   }
-  standing_.push_back(static_cast<uint32_t>(kept_.size()));
+  standing.push_back(static_cast<uint32_t>(kept_.size()));
   kept_.push_back(node);
   if (node.is_leaf() && node.count == 1) {
     kept_.back().sh = kSurfelSh;
@@ -181,11 +180,11 @@ void FoldedTree::Add(const OctreeNode& node, const NodeSh& sh) {
   sh_.push_back(sh);
   if (node.is_leaf()) return;
   kept_.back().first = static_cast<uint32_t>(children_.size());
-  for (uint32_t c = node.first; c < node.first + node.count; ++c) children_.push_back(below_[c]);
+  const std::vector<uint32_t>& below = standing_[node.level + 1];
+  for (uint32_t c = node.first; c < node.first + node.count; ++c) children_.push_back(below[c]);
 }
 
 void FoldedTree::AddLevel(const std::vector<OctreeNode>& level, const std::vector<NodeSh>& sh) {
-  BeginLevel(level.size());
   for (size_t j = 0; j < level.size(); ++j) Add(level[j], sh[j]);
 }
 
@@ -193,14 +192,14 @@ absl::Status FoldedTree::Finish(Octree* tree) {
   tree->nodes.clear();
   tree->sh.clear();
   if (kept_.empty()) return absl::OkStatus();
-  if (standing_.size() != 1) {
-    return absl::InternalError(absl::StrCat("octree build: ", standing_.size(), " roots"));
+  if (standing_[0].size() != 1) {
+    return absl::InternalError(absl::StrCat("octree build: ", standing_[0].size(), " roots"));
   }
   // Breadth first: order[k] is the kept_ node that goes to position k; first[k] its first
   // child's position.
   std::vector<uint32_t> order, first(kept_.size(), 0);
   order.reserve(kept_.size());
-  order.push_back(standing_[0]);
+  order.push_back(standing_[0][0]);
   for (size_t k = 0; k < order.size(); ++k) {
     const OctreeNode& node = kept_[order[k]];
     if (node.is_leaf()) continue;
@@ -214,12 +213,21 @@ absl::Status FoldedTree::Finish(Octree* tree) {
         absl::StrCat("octree build: ", kept_.size() - order.size(), " nodes not under the root"));
   }
   PermuteInPlace(order, &kept_);  // a copy would fault in the tree's size again
+  // The SH follow the nodes' order too, so that the tree does not depend on the order the nodes
+  // came in (a level whole or window by window).
+  std::vector<uint32_t> sh_order;
+  sh_order.reserve(sh_.size());
   for (size_t k = 0; k < kept_.size(); ++k) {
     if (!kept_[k].is_leaf()) kept_[k].first = first[k];
+    if (kept_[k].sh == kSurfelSh) continue;
+    sh_order.push_back(kept_[k].sh);
+    kept_[k].sh = static_cast<uint32_t>(sh_order.size() - 1);
   }
+  PermuteInPlace(sh_order, &sh_);
   tree->nodes.swap(kept_);
   tree->sh.swap(sh_);
-  children_.clear(), below_.clear(), standing_.clear(), kept_.clear(), sh_.clear();
+  children_.clear(), kept_.clear(), sh_.clear();
+  for (std::vector<uint32_t>& s : standing_) s.clear();
   return absl::OkStatus();
 }
 
@@ -287,6 +295,7 @@ absl::StatusOr<Octree> BuildOctreeCpu(const std::vector<Surfel>& surfels, const 
     }
   }
   FoldedTree folded;
+  folded.Reserve(levels[kOctreeDepth].size());
   for (int level = kOctreeDepth; level >= 0; --level) folded.AddLevel(levels[level], sh[level]);
   Octree tree;
   tree.bounds = bounds;

@@ -1,8 +1,9 @@
 // BuildOctree on the GPU (docs/indirect.md): one submission for keys + radix sort + the leaf
 // level's unique/compact, one per parent level (its node count sizes the next), then the node
-// aggregation level by level from the leaves up, each level read back and folded (FoldedTree)
-// as soon as the level above is summed.
+// aggregation from the leaves up, the lowest levels a window of cells at a time, each level (or
+// window of it) read back and folded (FoldedTree) as soon as the level above is summed.
 #include <algorithm>
+#include <array>
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
@@ -37,7 +38,6 @@ struct Level {
   uint32_t count = 0;
   gpu::Buffer keys;   // unique keys of the level, sorted
   gpu::Buffer first;  // count + 1 entries: first child (leaves: sorted surfel), then sentinel
-  gpu::Buffer nodes, sh_area, sh_power;
 };
 
 // Queues unique + scan + compact of `n` sorted keys shifted by `shift` into `out`.
@@ -60,20 +60,27 @@ uint32_t ReadMeta(const gpu::Buffer& meta, int index) {
   return v;
 }
 
-absl::Status AllocateNodes(const gpu::Context& ctx, Level* level) {
-  ASSIGN_OR_RETURN(level->nodes, StorageBuffer(ctx, uint64_t{level->count} * sizeof(GpuNode)));
-  ASSIGN_OR_RETURN(level->sh_area, StorageBuffer(ctx, uint64_t{level->count} * kShCoeffs * 4));
-  ASSIGN_OR_RETURN(level->sh_power, StorageBuffer(ctx, uint64_t{level->count} * 3 * kShCoeffs * 4));
+// A level's nodes and SH on the device: all of it (a level at or above kWindowLevel) or a
+// window of it.
+struct NodeBuffers {
+  uint32_t count = 0;
+  gpu::Buffer nodes, sh_area, sh_power;
+};
+
+absl::Status AllocateNodes(const gpu::Context& ctx, uint32_t count, NodeBuffers* out) {
+  out->count = count;
+  ASSIGN_OR_RETURN(out->nodes, StorageBuffer(ctx, uint64_t{count} * sizeof(GpuNode)));
+  ASSIGN_OR_RETURN(out->sh_area, StorageBuffer(ctx, uint64_t{count} * kShCoeffs * 4));
+  ASSIGN_OR_RETURN(out->sh_power, StorageBuffer(ctx, uint64_t{count} * 3 * kShCoeffs * 4));
   return absl::OkStatus();
 }
 
-// Hands one level's nodes to `folded` (inner `first` indices level-local), read back a slice
+// Hands the nodes in `level` to `folded` (inner `first` indices level-local), read back a slice
 // at a time.
-void ReadLevel(const Level& level, FoldedTree* folded) {
+void ReadNodes(const NodeBuffers& level, FoldedTree* folded) {
   constexpr uint32_t kSlice = 1024;
   std::vector<GpuNode> gpu(kSlice);
   std::vector<float> area(kSlice * kShCoeffs), power(kSlice * 27);
-  folded->BeginLevel(level.count);
   for (uint32_t begin = 0; begin < level.count; begin += kSlice) {
     const uint32_t n = std::min(kSlice, level.count - begin);
     level.nodes.Download(gpu.data(), n * sizeof(GpuNode), uint64_t{begin} * sizeof(GpuNode));
@@ -99,48 +106,138 @@ void ReadLevel(const Level& level, FoldedTree* folded) {
   }
 }
 
-// Aggregates the leaves (in chunks of kLeafChunk surfels), then each inner level from the one
-// below, one submission per level: a level is read back into `folded` and its buffers freed
-// once the level above holds its sums, so the device holds two levels' nodes at a time, not all
-// of them (~4 nodes per surfel in a sparse cloud).
-absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKernels& k,
-                              const gpu::Buffer& surfels, const gpu::Buffer& order,
-                              uint32_t max_leaf, std::vector<Level>& levels, FoldedTree* folded) {
-  Level& leaves = levels[kOctreeDepth];
-  RETURN_IF_ERROR(AllocateNodes(ctx, &leaves));
+// Levels below this one are aggregated a window at a time: a run of its cells, each of which
+// holds at most 8^4 = 4096 leaves, and everything under them. In a sparse cloud (a tile's far
+// field) each of the lowest levels has nearly a node per surfel, and holding two of them whole
+// with their SH (224 bytes a node) was the largest part of a build (docs/indirect.md).
+constexpr int kWindowLevel = kOctreeDepth - 4;
+constexpr uint32_t kDefaultWindowLeaves = 4096;
+uint32_t window_leaves = kDefaultWindowLeaves;  // SetOctreeWindowLeavesForTesting
+
+// Where one window lies in each level: nodes [lo[l], hi[l]).
+struct Window {
+  std::array<uint32_t, kOctreeLevels> lo{}, hi{};
+};
+
+// Windows over the cells of kWindowLevel, each as many whole cells as fit `window_leaves`
+// leaves (at least one). `first[l]` is level l's `first` (indices into level l + 1).
+std::vector<Window> Windows(const std::vector<std::vector<uint32_t>>& first, uint32_t cells) {
+  const auto descend = [&](uint32_t lo, uint32_t hi, Window* w) {
+    w->lo[kWindowLevel] = lo, w->hi[kWindowLevel] = hi;
+    for (int l = kWindowLevel; l < kOctreeDepth; ++l) {
+      w->lo[l + 1] = first[l][w->lo[l]];
+      w->hi[l + 1] = first[l][w->hi[l]];
+    }
+  };
+  std::vector<Window> out;
+  for (uint32_t lo = 0; lo < cells;) {
+    uint32_t hi = lo + 1;
+    Window w;
+    descend(lo, hi, &w);
+    for (Window wider; hi < cells; ++hi) {
+      descend(lo, hi + 1, &wider);
+      if (wider.hi[kOctreeDepth] - wider.lo[kOctreeDepth] > window_leaves) break;
+      w = wider;
+    }
+    out.push_back(w);
+    lo = hi;
+  }
+  return out;
+}
+
+// Sums `count` nodes of level `l` from `base` on, written from index base − out_base of `into`,
+// from their children in `child` (its first node being child_base of level l + 1); then reads
+// `child` back into `folded`.
+absl::Status SumLevel(const gpu::Context& ctx, const octree::OctreeKernels& k, const Level& level,
+                      int l, uint32_t count, uint32_t base, uint32_t out_base, uint32_t child_base,
+                      const NodeBuffers& child, const NodeBuffers& into, FoldedTree* folded) {
+  ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, 1));
+  const uint32_t push[5] = {count, uint32_t(l), base, out_base, child_base};
+  RETURN_IF_ERROR(rec.Dispatch(k.inner,
+                               {&level.keys, &level.first, &child.nodes, &child.sh_area,
+                                &child.sh_power, &into.nodes, &into.sh_area, &into.sh_power},
+                               push, 20, DivUp(count, 64)));
+  RETURN_IF_ERROR(rec.Submit(absl::StrCat("octree level ", l, " aggregation")));
+  ReadNodes(child, folded);
+  return absl::OkStatus();
+}
+
+// Aggregates one window's leaves (in chunks of kLeafChunk surfels) and its inner levels below
+// kWindowLevel, writing its kWindowLevel nodes into `top` (that level whole). Each level is read
+// back into `folded` and freed once the level above holds its sums.
+absl::Status AggregateWindow(const gpu::Context& ctx, const octree::OctreeKernels& k,
+                             const gpu::Buffer& surfels, const gpu::Buffer& order,
+                             uint32_t max_leaf, const std::vector<Level>& levels, const Window& w,
+                             NodeBuffers* top, FoldedTree* folded) {
+  static_assert(kWindowLevel < kOctreeDepth);
+  NodeBuffers child;
+  const uint32_t leaves = w.hi[kOctreeDepth] - w.lo[kOctreeDepth];
+  RETURN_IF_ERROR(AllocateNodes(ctx, leaves, &child));
+  const Level& leaf = levels[kOctreeDepth];
   const uint32_t chunks = std::max(1u, DivUp(max_leaf, kLeafChunk));
   {
     ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, chunks));
     for (uint32_t c = 0; c < chunks; ++c) {
-      const uint32_t push[5] = {leaves.count, c * kLeafChunk, kLeafChunk, c + 1 == chunks ? 1u : 0u,
-                                uint32_t(kOctreeDepth)};
+      const uint32_t push[7] = {leaves,
+                                c * kLeafChunk,
+                                kLeafChunk,
+                                c + 1 == chunks ? 1u : 0u,
+                                uint32_t(kOctreeDepth),
+                                w.lo[kOctreeDepth],
+                                w.lo[kOctreeDepth]};
       RETURN_IF_ERROR(rec.Dispatch(k.leaf_accum,
-                                   {&surfels, &order, &leaves.keys, &leaves.first, &leaves.nodes,
-                                    &leaves.sh_area, &leaves.sh_power},
-                                   push, 20, DivUp(leaves.count, 64)));
+                                   {&surfels, &order, &leaf.keys, &leaf.first, &child.nodes,
+                                    &child.sh_area, &child.sh_power},
+                                   push, 28, DivUp(leaves, 64)));
     }
     RETURN_IF_ERROR(rec.Submit("octree leaf aggregation"));
   }
-  for (int l = kOctreeDepth - 1; l >= 0; --l) {
-    Level& c = levels[l + 1];
-    Level& p = levels[l];
-    RETURN_IF_ERROR(AllocateNodes(ctx, &p));
-    ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, 1));
-    const uint32_t push[2] = {p.count, uint32_t(l)};
-    RETURN_IF_ERROR(rec.Dispatch(
-        k.inner,
-        {&p.keys, &p.first, &c.nodes, &c.sh_area, &c.sh_power, &p.nodes, &p.sh_area, &p.sh_power},
-        push, 8, DivUp(p.count, 64)));
-    RETURN_IF_ERROR(rec.Submit(absl::StrCat("octree level ", l, " aggregation")));
-    ReadLevel(c, folded);
-    c = Level{};
+  for (int l = kOctreeDepth - 1; l >= kWindowLevel; --l) {
+    NodeBuffers parent;
+    const uint32_t count = w.hi[l] - w.lo[l];
+    NodeBuffers* into = l == kWindowLevel ? top : &parent;
+    if (into == &parent) RETURN_IF_ERROR(AllocateNodes(ctx, count, &parent));
+    RETURN_IF_ERROR(SumLevel(ctx, k, levels[l], l, count, w.lo[l], into == top ? 0u : w.lo[l],
+                             w.lo[l + 1], child, *into, folded));
+    child = std::move(parent);
   }
-  ReadLevel(levels[0], folded);
-  levels[0] = Level{};
+  return absl::OkStatus();
+}
+
+// The leaves and the levels below kWindowLevel window by window, then each level above from the
+// one below, one submission per level: a level is read back into `folded` and freed once the
+// level above holds its sums.
+absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKernels& k,
+                              const gpu::Buffer& surfels, const gpu::Buffer& order,
+                              uint32_t max_leaf, const std::vector<Level>& levels,
+                              FoldedTree* folded) {
+  std::vector<std::vector<uint32_t>> first(kOctreeLevels);
+  for (int l = kWindowLevel; l < kOctreeDepth; ++l) {
+    first[l].resize(size_t{levels[l].count} + 1);
+    levels[l].first.Download(first[l].data(), first[l].size() * 4);
+  }
+  folded->Reserve(levels[kOctreeDepth].count);
+  NodeBuffers child;
+  RETURN_IF_ERROR(AllocateNodes(ctx, levels[kWindowLevel].count, &child));
+  for (const Window& w : Windows(first, levels[kWindowLevel].count)) {
+    RETURN_IF_ERROR(AggregateWindow(ctx, k, surfels, order, max_leaf, levels, w, &child, folded));
+  }
+  for (int l = kWindowLevel - 1; l >= 0; --l) {
+    NodeBuffers parent;
+    RETURN_IF_ERROR(AllocateNodes(ctx, levels[l].count, &parent));
+    RETURN_IF_ERROR(
+        SumLevel(ctx, k, levels[l], l, levels[l].count, 0, 0, 0, child, parent, folded));
+    child = std::move(parent);
+  }
+  ReadNodes(child, folded);
   return absl::OkStatus();
 }
 
 }  // namespace
+
+void SetOctreeWindowLeavesForTesting(uint32_t leaves) {
+  window_leaves = leaves > 0 ? leaves : kDefaultWindowLeaves;
+}
 
 absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Surfel>& surfels,
                                    const Bounds& bounds) {

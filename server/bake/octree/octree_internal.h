@@ -2,6 +2,7 @@
 #ifndef CLOUDGI_SERVER_BAKE_OCTREE_OCTREE_INTERNAL_H_
 #define CLOUDGI_SERVER_BAKE_OCTREE_OCTREE_INTERNAL_H_
 
+#include <array>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -15,17 +16,20 @@ float MortonScale(const Bounds& bounds);
 // Sets the means from the area-weighted sums (box centre and zero normal for zero area).
 void FinishMeans(const glm::vec3& wpos, const glm::vec3& wnrm, OctreeNode* node);
 
-// Folds a tree given level by level into Octree::nodes' layout. It stores only the nodes the
-// folded tree keeps (leaves, and inner nodes of 2+ children) and lays them out in place, so a
-// builder can hand it each level's nodes one by one and free the level.
+// Folds a tree given bottom-up into Octree::nodes' layout. It stores only the nodes the folded
+// tree keeps (leaves, and inner nodes of 2+ children) and lays them out in place, so a builder
+// can hand it nodes as it reads them back and free them.
 class FoldedTree {
  public:
-  // Starts the next level, from the leaves (kOctreeDepth, the first call) up to the root (0).
-  void BeginLevel(size_t count);
-  // The level's next node and its SH, in key order; an inner node's `first` indexes the level
-  // before. A leaf of one surfel keeps no SH (OctreeNode::sh).
+  // Room for a tree of `leaves` leaves (a hint: the kept nodes are at most about twice that).
+  void Reserve(size_t leaves);
+  // The next node of its level and its SH. Each level's nodes come in key order, and an inner
+  // node only once every child of it was added: a level whole after the one below (the CPU
+  // reference), or window by window, a window's levels from the leaves up (the GPU builder).
+  // An inner node's `first` indexes its level below. A leaf of one surfel keeps no SH
+  // (OctreeNode::sh).
   void Add(const OctreeNode& node, const NodeSh& sh);
-  // BeginLevel + Add of each node.
+  // Add of each node of one level.
   void AddLevel(const std::vector<OctreeNode>& level, const std::vector<NodeSh>& sh);
   // tree->nodes breadth first from the root and tree->sh; empty when no node was added.
   // InternalError when the top level does not hold exactly one node.
@@ -35,8 +39,8 @@ class FoldedTree {
   std::vector<OctreeNode> kept_;    // leaves and nodes of 2+ children; inner `first` into children_
   std::vector<NodeSh> sh_;          // of the kept nodes but leaves of one surfel
   std::vector<uint32_t> children_;  // kept_ indices
-  std::vector<uint32_t> below_;     // the kept_ node standing for each node of the level before
-  std::vector<uint32_t> standing_;  // the same for the level being added
+  // Per level, the kept_ node standing for each node added so far (4 bytes a node).
+  std::array<std::vector<uint32_t>, kOctreeLevels> standing_;
 };
 
 }  // namespace cloudgi

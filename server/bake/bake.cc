@@ -331,6 +331,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
             out.warnings.push_back(std::move(w));
           }
         }
+        ReturnFreeHeapIfGrown(plan.tiled);
         rank[index] = static_cast<int64_t>(out.tiles.size());
         // Progress counts models in the order they are baked (tile by tile).
         const Reporter report{progress, baked++, std::max<size_t>(to_bake, 1), model.id};

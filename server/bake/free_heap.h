@@ -3,8 +3,11 @@
 #define CLOUDGI_SERVER_BAKE_FREE_HEAP_H_
 
 #include <malloc.h>
+#include <unistd.h>
 
+#include <atomic>
 #include <cstddef>
+#include <cstdio>
 
 namespace cloudgi {
 
@@ -16,6 +19,44 @@ namespace cloudgi {
 // incremental bake of bench_minpatch took 0.74 s with it, 0.56 s without). glibc-specific.
 inline void ReturnFreeHeap(bool tiled) {
   if (tiled) malloc_trim(0);
+}
+
+// Between the models of a tiled bake the heap is given back only once the process has grown by
+// this much since it was last given back here. Each model's bake (its G-buffer, masks, lamp maps
+// and read-backs; or its surfels' rasters) frees blocks that later, differently sized blocks do
+// not fit, so the pages under them stay resident and the base under the next model's peak
+// creeps: an interior tile of the 1 km² city rose 7.2 MiB over its 37 models with its live heap
+// flat (a corner tile of the 0.06 km² city 3.0 over 75). A trim before every model took the
+// 1 km² bake from 46 to 65 s (each model's pages faulted in again). After 3 MiB of growth,
+// bench_tiles' cases from a store interleaved with never and 5 MiB: the 1 km² peaks 154.6 / 154.5
+// MiB against 158.2 / 157.3 and 156.1 / 156.6, for 2.7–6.5 s more kernel time; the 0.06 km²
+// peaks 147.5 / 147.7 / 148.0 against 149.2 / 148.6 / 150.3 (docs/tiles.md).
+inline constexpr size_t kRegrowthTrimBytes = size_t{3} << 20;
+
+// The process's resident bytes (/proc/self/statm); 0 when unreadable.
+inline size_t ResidentBytes() {
+  long pages = 0, resident = 0;
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (f == nullptr) return 0;
+  if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+  std::fclose(f);
+  return static_cast<size_t>(resident) * static_cast<size_t>(sysconf(_SC_PAGESIZE));
+}
+
+// ReturnFreeHeap once the process has grown by kRegrowthTrimBytes since the last time this gave
+// the heap back (or since its smallest size after that): the mark is the process's, as the heap
+// and the resident memory are. Tiled bakes only, as ReturnFreeHeap.
+inline void ReturnFreeHeapIfGrown(bool tiled) {
+  static std::atomic<size_t> mark{0};
+  if (!tiled) return;
+  const size_t now = ResidentBytes();
+  if (now == 0) return;
+  if (now > mark.load() + kRegrowthTrimBytes) {
+    malloc_trim(0);
+    mark.store(ResidentBytes());
+  } else if (now < mark.load()) {
+    mark.store(now);
+  }
 }
 
 // From this size up, a block that the heap's free space cannot hold gets pages of its own,

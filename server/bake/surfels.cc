@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
+#include "server/bake/free_heap.h"
 #include "server/bake/lights.h"
 #include "server/bake/surfel_set.h"
 #include "server/gpu/commands.h"
@@ -229,6 +230,7 @@ absl::StatusOr<SurfelSet> MakeSurfelSet(const gpu::Context& ctx, const SurfelPas
       ASSIGN_OR_RETURN(cached, cache->Find(index));
     }
     if (!cached) {
+      ReturnFreeHeapIfGrown(cache != nullptr);  // a cache: a tile's surfels
       ASSIGN_OR_RETURN(ModelSurfels made,
                        MakeModelSurfels(ctx, passes, input, *models[index], size));
       if (!cache) {

@@ -149,6 +149,36 @@ TEST(FreeHeapTest, LargeBlocksGetPagesOfTheirOwnInATiledBake) {
   EXPECT_EQ(mapped_blocks(), before) << "unmapped when freed";
 }
 
+// Between a tiled bake's models the heap goes back to the kernel only once the process has grown
+// by kRegrowthTrimBytes since the last time (free_heap.h).
+TEST(FreeHeapTest, GivesTheHeapBackOnlyOnceTheProcessHasGrown) {
+  void* (*volatile allocate)(size_t) = std::malloc;
+  // free() itself never gives the heap's top back here, as in a fragmented heap it cannot.
+  ASSERT_EQ(mallopt(M_TRIM_THRESHOLD, 1 << 30), 1);
+  const auto churn = [&](size_t bytes) {  // touches `bytes` of heap, then frees it
+    std::vector<void*> blocks;
+    for (size_t done = 0; done < bytes; done += size_t{64} << 10) {
+      blocks.push_back(allocate(size_t{64} << 10));
+      ASSERT_NE(blocks.back(), nullptr);
+      std::memset(blocks.back(), 1, size_t{64} << 10);
+    }
+    for (void* b : blocks) std::free(b);
+  };
+  ASSERT_GT(ResidentBytes(), 0u);
+  ReturnFreeHeapIfGrown(true);  // the mark: the process as it is now
+  churn(size_t{1} << 20);       // under the step: kept
+  const size_t small = ResidentBytes();
+  ReturnFreeHeapIfGrown(true);
+  EXPECT_GE(ResidentBytes() + (size_t{256} << 10), small) << "given back under the step";
+  churn(size_t{16} << 20);
+  const size_t grown = ResidentBytes();
+  ReturnFreeHeapIfGrown(false);  // an untiled bake never trims
+  EXPECT_GE(ResidentBytes() + (size_t{256} << 10), grown) << "an untiled bake gave it back";
+  ReturnFreeHeapIfGrown(true);
+  EXPECT_LE(ResidentBytes() + (size_t{12} << 20), grown) << "not given back";
+  mallopt(M_TRIM_THRESHOLD, 128 << 10);  // glibc's default
+}
+
 // A tiled bake parks its coarse cloud in a file through the tiles (parked_cloud.h): mapped back,
 // it is the cloud's RawBytes, and the far field merged from it is the in-memory one bit for bit.
 TEST(FarFieldTest, AParkedCloudMapsBackBitForBit) {

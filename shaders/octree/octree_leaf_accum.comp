@@ -4,7 +4,7 @@
 // per-invocation loops stay far below lavapipe's 65,535-iteration cut. Dispatch c (chunk_begin =
 // c·chunk) continues the running sums of dispatch c−1; the last one turns sums into means.
 // A dispatch covers leaves base .. base + count − 1 (a window of the level, octree_gpu.cc) and
-// writes leaf j at j − out_base of its node buffers.
+// writes leaf base + i at i of its node buffers.
 #include "common.glsl"
 
 layout(local_size_x = 64) in;
@@ -21,14 +21,13 @@ layout(push_constant) uniform Push {
   uint chunk;        // surfels per leaf per dispatch
   uint last;         // 1 on the final dispatch
   uint level;
-  uint base;      // the window's first leaf
-  uint out_base;  // leaf j is at j − out_base in the node buffers
+  uint base;  // the window's first leaf
 } pc;
 
 void main() {
-  if (gl_GlobalInvocationID.x >= pc.count) return;
-  const uint j = pc.base + gl_GlobalInvocationID.x;
-  const uint o = j - pc.out_base;
+  const uint o = gl_GlobalInvocationID.x;  // in the window
+  if (o >= pc.count) return;
+  const uint j = pc.base + o;  // in the level
   const uint begin = first[j] + pc.chunk_begin;
   const uint end = min(first[j + 1u], begin + pc.chunk);
   if (begin >= end && pc.last == 0u) return;

@@ -44,7 +44,7 @@ absl::StatusOr<OctreeKernels> OctreeKernels::Create(const gpu::Context& ctx) {
   CLOUDGI_OCTREE_KERNEL(unique, octree_unique, 2, 8);
   CLOUDGI_OCTREE_KERNEL(compact, octree_compact, 5, 8);
   CLOUDGI_OCTREE_KERNEL(leaf_max, octree_leaf_max, 2, 4);
-  CLOUDGI_OCTREE_KERNEL(leaf_accum, octree_leaf_accum, 7, 28);
+  CLOUDGI_OCTREE_KERNEL(leaf_accum, octree_leaf_accum, 7, 24);
   CLOUDGI_OCTREE_KERNEL(inner, octree_inner, 8, 20);
 #undef CLOUDGI_OCTREE_KERNEL
   return k;

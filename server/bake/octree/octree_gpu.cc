@@ -178,17 +178,16 @@ absl::Status AggregateWindow(const gpu::Context& ctx, const octree::OctreeKernel
   {
     ASSIGN_OR_RETURN(Recorder rec, Recorder::Create(ctx, chunks));
     for (uint32_t c = 0; c < chunks; ++c) {
-      const uint32_t push[7] = {leaves,
+      const uint32_t push[6] = {leaves,
                                 c * kLeafChunk,
                                 kLeafChunk,
                                 c + 1 == chunks ? 1u : 0u,
                                 uint32_t(kOctreeDepth),
-                                w.lo[kOctreeDepth],
                                 w.lo[kOctreeDepth]};
       RETURN_IF_ERROR(rec.Dispatch(k.leaf_accum,
                                    {&surfels, &order, &leaf.keys, &leaf.first, &child.nodes,
                                     &child.sh_area, &child.sh_power},
-                                   push, 28, DivUp(leaves, 64)));
+                                   push, 24, DivUp(leaves, 64)));
     }
     RETURN_IF_ERROR(rec.Submit("octree leaf aggregation"));
   }

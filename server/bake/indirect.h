@@ -190,8 +190,12 @@ class IndirectLight {
   // Adds E_indirect / π to the rgb of every covered sample (w > 0) of `radiance` (RGBA32F,
   // GENERAL, the size of `gbuffer`), before down-sampling and the gutter: one value per texel
   // (gbuffer.supersample² samples), interpolated at their mean position and normal.
+  // The G-buffer is read back a band of kAddBandTexelRows texel rows at a time.
+  static constexpr uint32_t kAddBandTexelRows = 32;
   absl::Status AddTo(const gpu::Context& ctx, absl::string_view what, int32_t model,
                      const GBuffer& gbuffer, const gpu::Image& radiance) const;
+  // Texel rows per band in AddTo (0 restores kAddBandTexelRows). Tests only.
+  static void SetBandTexelRowsForTesting(uint32_t rows);
 
   const std::vector<Surfel>& surfels() const { return surfels_; }
   const std::vector<glm::vec3>& indirect() const { return indirect_; }  // lux per surfel

@@ -33,8 +33,13 @@ VkDescriptorSetLayoutBinding Binding(uint32_t binding, VkDescriptorType type) {
 }
 
 struct AddPush {
-  int32_t width, height;
+  int32_t width, height;   // samples
+  int32_t supersample;     // samples per texel per axis
+  int32_t texels_per_row;  // of the per-texel buffer
 };
+
+// Texel rows of G-buffer read back at a time (positions and normals, 32 bytes a sample).
+uint32_t band_texel_rows = IndirectLight::kAddBandTexelRows;  // SetBandTexelRowsForTesting
 
 }  // namespace
 
@@ -151,6 +156,10 @@ absl::Status IndirectLight::CreatePipeline(const gpu::Context& ctx) {
   return absl::OkStatus();
 }
 
+void IndirectLight::SetBandTexelRowsForTesting(uint32_t rows) {
+  band_texel_rows = rows > 0 ? rows : kAddBandTexelRows;
+}
+
 absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view what, int32_t model,
                                   const GBuffer& gbuffer, const gpu::Image& radiance) const {
   const uint32_t w = radiance.width(), h = radiance.height();
@@ -159,46 +168,56 @@ absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view wha
         "indirect light for ", std::string(what), ": G-buffer ", gbuffer.position.width(), "x",
         gbuffer.position.height(), " but radiance ", w, "x", h));
   }
-  const size_t count = static_cast<size_t>(w) * h;
-  std::vector<glm::vec4> pos(count), nrm(count);
-  for (auto [image, out] : {std::pair{&gbuffer.position, &pos}, {&gbuffer.normal, &nrm}}) {
-    RETURN_IF_ERROR(gpu::DownloadImage(ctx, *image, VK_IMAGE_LAYOUT_GENERAL,
-                                       VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, out->data(),
-                                       count * sizeof(glm::vec4)));
-  }
   // Indirect light is smooth at texel scale: one interpolation per texel, at the mean position
-  // and normal of its covered samples, shared by them (chunks start on texel boundaries).
+  // and normal of its covered samples, shared by them (chunks start on texel boundaries). The
+  // G-buffer comes back a band of texel rows at a time, and the light goes up one value per
+  // texel: a whole chunk's positions, normals and per-sample light took 64 bytes a sample
+  // (64 MiB for a 1024² chunk, beside the G-buffer itself).
   const uint32_t f = static_cast<uint32_t>(std::max(1, gbuffer.supersample));
-  std::vector<glm::vec4> add(count, glm::vec4(0.0f));
-  for (uint32_t ty = 0; ty * f < h; ++ty) {
-    for (uint32_t tx = 0; tx * f < w; ++tx) {
-      glm::dvec3 p_sum(0.0), n_sum(0.0);
-      int covered = 0;
-      for (uint32_t y = ty * f; y < std::min(h, ty * f + f); ++y) {
-        for (uint32_t x = tx * f; x < std::min(w, tx * f + f); ++x) {
-          const size_t i = static_cast<size_t>(y) * w + x;
-          if (!(pos[i].w > 0) || !(glm::length(glm::vec3(nrm[i])) > 0.5f)) continue;
-          p_sum += glm::dvec3(pos[i]);
-          n_sum += glm::dvec3(nrm[i]);
-          ++covered;
+  const uint32_t tw = (w + f - 1) / f, th = (h + f - 1) / f;
+  std::vector<glm::vec4> add(static_cast<size_t>(tw) * th, glm::vec4(0.0f));
+  const uint32_t band = std::min(h, band_texel_rows * f);  // sample rows
+  const size_t band_bytes = static_cast<size_t>(w) * band * sizeof(glm::vec4);
+  ASSIGN_OR_RETURN(gpu::Buffer staging,
+                   gpu::Buffer::Create(ctx, 2 * band_bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT));
+  std::vector<glm::vec4> pos(static_cast<size_t>(w) * band), nrm(pos.size());
+  for (uint32_t y0 = 0; y0 < h; y0 += band) {
+    const uint32_t rows = std::min(band, h - y0);
+    const size_t bytes = static_cast<size_t>(w) * rows * sizeof(glm::vec4);
+    RETURN_IF_ERROR(ctx.Submit("indirect light's G-buffer rows", [&](VkCommandBuffer cmd) {
+      gpu::RecordDownload(cmd, gbuffer.position, VK_IMAGE_LAYOUT_GENERAL,
+                          VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, staging, 0, y0, rows);
+      gpu::RecordDownload(cmd, gbuffer.normal, VK_IMAGE_LAYOUT_GENERAL,
+                          VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, staging, band_bytes, y0, rows);
+    }));
+    staging.Download(pos.data(), bytes, 0);
+    staging.Download(nrm.data(), bytes, band_bytes);
+    for (uint32_t ty = y0 / f; ty * f < y0 + rows; ++ty) {
+      for (uint32_t tx = 0; tx * f < w; ++tx) {
+        glm::dvec3 p_sum(0.0), n_sum(0.0);
+        int covered = 0;
+        for (uint32_t y = ty * f; y < std::min(y0 + rows, ty * f + f); ++y) {
+          for (uint32_t x = tx * f; x < std::min(w, tx * f + f); ++x) {
+            const size_t i = static_cast<size_t>(y - y0) * w + x;
+            if (!(pos[i].w > 0) || !(glm::length(glm::vec3(nrm[i])) > 0.5f)) continue;
+            p_sum += glm::dvec3(pos[i]);
+            n_sum += glm::dvec3(nrm[i]);
+            ++covered;
+          }
         }
-      }
-      const double len = glm::length(n_sum);
-      if (covered == 0 || !(len > 1e-6)) continue;
-      const glm::vec4 e(Interpolate(glm::vec3(p_sum / static_cast<double>(covered)),
-                                    glm::vec3(n_sum / len), model) *
-                            kInvPi,
-                        0.0f);
-      for (uint32_t y = ty * f; y < std::min(h, ty * f + f); ++y) {
-        for (uint32_t x = tx * f; x < std::min(w, tx * f + f); ++x) {
-          add[static_cast<size_t>(y) * w + x] = e;
-        }
+        const double len = glm::length(n_sum);
+        if (covered == 0 || !(len > 1e-6)) continue;
+        add[static_cast<size_t>(ty) * tw + tx] =
+            glm::vec4(Interpolate(glm::vec3(p_sum / static_cast<double>(covered)),
+                                  glm::vec3(n_sum / len), model) *
+                          kInvPi,
+                      0.0f);
       }
     }
   }
-  ASSIGN_OR_RETURN(gpu::Buffer buffer, gpu::Buffer::Create(ctx, count * sizeof(glm::vec4),
+  ASSIGN_OR_RETURN(gpu::Buffer buffer, gpu::Buffer::Create(ctx, add.size() * sizeof(glm::vec4),
                                                            VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
-  buffer.Upload(add.data(), count * sizeof(glm::vec4));
+  buffer.Upload(add.data(), add.size() * sizeof(glm::vec4));
   ASSIGN_OR_RETURN(
       gpu::DescriptorPool pool,
       gpu::DescriptorPool::Create(
@@ -215,7 +234,8 @@ absl::Status IndirectLight::AddTo(const gpu::Context& ctx, absl::string_view wha
         vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, add_->pipeline.handle());
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, add_->pipeline.layout(), 0, 1,
                                 &set, 0, nullptr);
-        const AddPush push{static_cast<int32_t>(w), static_cast<int32_t>(h)};
+        const AddPush push{static_cast<int32_t>(w), static_cast<int32_t>(h),
+                           static_cast<int32_t>(f), static_cast<int32_t>(tw)};
         vkCmdPushConstants(cmd, add_->pipeline.layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0,
                            sizeof(push), &push);
         vkCmdDispatch(cmd, Groups(w), Groups(h), 1);

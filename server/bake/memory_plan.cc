@@ -37,6 +37,10 @@ constexpr int64_t kBytesPerCachedSurfel = sizeof(Surfel) + 12 + 8;
 constexpr int64_t kBytesPerSample = 5 * 16 + 4;
 // A surfel raster's sample: the G-buffer and radiance on the GPU, and their 5 downloads.
 constexpr int64_t kBytesPerSurfelSample = 2 * 5 * 16;
+// The indirect light added to a chunk (IndirectLight::AddTo): per sample of a band of rows, its
+// position and normal read back and copied; per texel, the light on the CPU and on the GPU.
+constexpr int64_t kBytesPerAddBandSample = 4 * 16;
+constexpr int64_t kBytesPerAddTexel = 2 * 16;
 // A finished lightmap texel: RGB half in the output, and once more while it is encoded.
 constexpr int64_t kBytesPerLightmapTexel = 2 * 3 * 2;
 // Covered texels of a UV layout are utilisation × size², plus the partly covered texels on the
@@ -90,7 +94,13 @@ class Planner {
       const int64_t chunk = std::min<int64_t>(samples, BakeSettings::kChunkSamples);
       const int64_t surfel_side = static_cast<int64_t>(IndirectSizeFor(size, s)) *
                                   SurfelSupersample(IndirectSizeFor(size, s));
-      c.raster = std::max(chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3,
+      const int64_t band =
+          std::min<int64_t>(chunk, int64_t{IndirectLight::kAddBandTexelRows} * s.supersample);
+      const int64_t chunk_texels = (chunk + s.supersample - 1) / s.supersample;
+      const int64_t add = NeedsIndirect(input) ? chunk * band * kBytesPerAddBandSample +
+                                                     chunk_texels * chunk_texels * kBytesPerAddTexel
+                                               : 0;
+      c.raster = std::max(chunk * chunk * kBytesPerSample + int64_t{size} * size * 16 * 3 + add,
                           NeedsIndirect(input) ? surfel_side * surfel_side * kBytesPerSurfelSample
                                                : int64_t{0}) +
                  sun_mask;

@@ -96,12 +96,17 @@ absl::Status UploadImage(const Context& ctx, const Image& image, const void* dat
 }
 
 void RecordDownload(VkCommandBuffer cmd, const Image& image, VkImageLayout layout,
-                    VkPipelineStageFlags2 src_stage, const Buffer& buffer, VkDeviceSize offset) {
+                    VkPipelineStageFlags2 src_stage, const Buffer& buffer, VkDeviceSize offset,
+                    uint32_t first_row, uint32_t rows) {
   ImageBarrier(cmd, image, layout, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, src_stage,
                VK_ACCESS_2_MEMORY_WRITE_BIT, VK_PIPELINE_STAGE_2_COPY_BIT,
                VK_ACCESS_2_TRANSFER_READ_BIT);
   VkBufferImageCopy copy = WholeImage(image);
   copy.bufferOffset = offset;
+  if (rows > 0) {
+    copy.imageOffset.y = static_cast<int32_t>(first_row);
+    copy.imageExtent.height = rows;
+  }
   vkCmdCopyImageToBuffer(cmd, image.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buffer.handle(),
                          1, &copy);
   ImageBarrier(cmd, image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, layout,

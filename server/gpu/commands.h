@@ -40,11 +40,13 @@ absl::Status UploadImage(const Context& ctx, const Image& image, const void* dat
 void RecordUpload(VkCommandBuffer cmd, const Buffer& staging, const Image& image,
                   VkImageLayout final_layout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
 
-// Records a copy of the whole image, currently in `layout` after writes by `src_stage`, into
-// `buffer` at `offset` as tightly packed texels, and makes it visible to host reads once the
-// submission has completed; the image is left in `layout`.
+// Records a copy of the whole image (or of its `rows` rows from `first_row` on, when `rows` > 0),
+// currently in `layout` after writes by `src_stage`, into `buffer` at `offset` as tightly packed
+// texels, and makes it visible to host reads once the submission has completed; the image is
+// left in `layout`.
 void RecordDownload(VkCommandBuffer cmd, const Image& image, VkImageLayout layout,
-                    VkPipelineStageFlags2 src_stage, const Buffer& buffer, VkDeviceSize offset);
+                    VkPipelineStageFlags2 src_stage, const Buffer& buffer, VkDeviceSize offset,
+                    uint32_t first_row = 0, uint32_t rows = 0);
 
 // Copies the whole image, currently in `layout` after writes by `src_stage`, into `out` as
 // tightly packed texels; the image is left in `layout`.

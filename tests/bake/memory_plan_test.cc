@@ -13,8 +13,10 @@
 #include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
+#include "server/bake/indirect.h"
 #include "server/bake/sun_shadow.h"
 #include "server/bake/uv_analysis.h"
+#include "tests/bake/test_scenes.h"
 
 namespace cloudgi {
 namespace {
@@ -68,6 +70,25 @@ TEST(MemoryPlanTest, TheLargestRasterCountsASunMaskChunk) {
   ASSERT_TRUE(unshadowed.ok()) << unshadowed.status();
   EXPECT_EQ(kSunMaskChunkBytes, int64_t{kSunMaskRegion} * kSunMaskRegion * 12);
   EXPECT_EQ(with_sun->memory.raster - unshadowed->memory.raster, kSunMaskChunkBytes);
+}
+
+// A model's raster counts the indirect light added to each chunk (IndirectLight::AddTo): a band of
+// rows of read-back positions and normals, and one value per texel on the CPU and the GPU.
+TEST(MemoryPlanTest, TheLargestRasterCountsTheIndirectLightsAddition) {
+  BakeInput in;
+  in.settings.resolution = 512;
+  in.settings.supersample = 2;
+  in.settings.bounces = 0;
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  testing::AddModel(in, "floor", testing::Quad(10.0f));
+  absl::StatusOr<BakePlan> direct = Plan(in);
+  ASSERT_TRUE(direct.ok()) << direct.status();
+  in.settings.bounces = 1;
+  absl::StatusOr<BakePlan> bounced = Plan(in);
+  ASSERT_TRUE(bounced.ok()) << bounced.status();
+  // One chunk of 1024² samples (512 texels at 2×2), read back 32 texel rows (64 samples) at a time.
+  const int64_t band = 1024 * (IndirectLight::kAddBandTexelRows * 2) * 4 * 16;
+  EXPECT_EQ(bounced->memory.raster - direct->memory.raster, band + int64_t{512} * 512 * 2 * 16);
 }
 
 TEST(MemoryPlanTest, ATighterBudgetTilesTheWorldAndStillFits) {

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/bake/bake.h"
+#include "server/bake/indirect.h"
 #include "tests/bake/test_scenes.h"
 
 namespace cloudgi {
@@ -125,6 +126,32 @@ TEST(SupersampleTest, ChunkedRasterMatchesOneChunk) {
     }
     EXPECT_LE(diff, 1e-3 * sum) << id;
     EXPECT_GT(sum, 0) << id;
+  }
+}
+
+// The indirect light is added from the G-buffer read back a band of texel rows at a time: a band
+// of one texel row and one band for the whole raster give the same bits.
+TEST(SupersampleTest, IndirectLightBandsGiveTheSameBits) {
+  BakeInput in;
+  in.settings.texel_density = 10.0f;
+  in.settings.supersample = 2;
+  in.settings.bounces = 1;
+  AddModel(in, "floor", Quad(6.0f));
+  AddModel(in, "lid", Quad(1.0f), glm::translate(glm::mat4(1.0f), glm::vec3(0.4f, 1.0f, -0.3f)));
+  Light& bulb = AddLight(in, "bulb", LightType::kPoint);
+  bulb.position = {0.0f, 2.5f, 0.0f};
+  bulb.intensity = 60.0f;
+  in.scene.environment.sky_radiance = glm::vec3(300.0f);  // indirect light on every texel
+  const auto usual = BakeAll(in);  // 60 texel rows: two bands
+  ASSERT_EQ(usual.at("floor").height, 60);
+  for (const uint32_t rows : {1u, 1000u}) {
+    IndirectLight::SetBandTexelRowsForTesting(rows);
+    const auto banded = BakeAll(in);
+    IndirectLight::SetBandTexelRowsForTesting(0);
+    ASSERT_EQ(banded.size(), usual.size());
+    for (const auto& [id, lm] : usual) {
+      EXPECT_TRUE(banded.at(id).texels == lm.texels) << id << ", bands of " << rows;
+    }
   }
 }
 

@@ -94,10 +94,11 @@ TEST(SupersampleTest, ThinPoleTexelsGetTheAnalyticLight) {
 // A shadowed point light, a sun and one bounce on a floor with a lid over it: chunks of 96
 // samples (24 texels at 4x4, the last ones partial) against one chunk for the floor's whole
 // 240^2 raster (60 texels at 10 texels/m).
-TEST(SupersampleTest, ChunkedRasterMatchesOneChunk) {
+// A 6 m floor (60 texels a side at 10 texels/m) under a 1 m lid, lit by a bulb, 1 bounce.
+BakeInput FloorUnderALid(int supersample) {
   BakeInput in;
   in.settings.texel_density = 10.0f;
-  in.settings.supersample = 4;
+  in.settings.supersample = supersample;
   in.settings.bounces = 1;
   AddModel(in, "floor", Quad(6.0f));
   AddModel(in, "lid", Quad(1.0f), glm::translate(glm::mat4(1.0f), glm::vec3(0.4f, 1.0f, -0.3f)));
@@ -105,6 +106,11 @@ TEST(SupersampleTest, ChunkedRasterMatchesOneChunk) {
   bulb.position = {0.0f, 2.5f, 0.0f};
   bulb.intensity = 60.0f;
   bulb.source_size = 0.1f;
+  return in;
+}
+
+TEST(SupersampleTest, ChunkedRasterMatchesOneChunk) {
+  BakeInput in = FloorUnderALid(4);
   Light& sun = AddLight(in, "sun", LightType::kDirectional);
   sun.direction = glm::normalize(glm::vec3(0.4f, -1.0f, 0.3f));
   sun.intensity = 300.0f;
@@ -132,17 +138,9 @@ TEST(SupersampleTest, ChunkedRasterMatchesOneChunk) {
 // The indirect light is added from the G-buffer read back a band of texel rows at a time: a band
 // of one texel row and one band for the whole raster give the same bits.
 TEST(SupersampleTest, IndirectLightBandsGiveTheSameBits) {
-  BakeInput in;
-  in.settings.texel_density = 10.0f;
-  in.settings.supersample = 2;
-  in.settings.bounces = 1;
-  AddModel(in, "floor", Quad(6.0f));
-  AddModel(in, "lid", Quad(1.0f), glm::translate(glm::mat4(1.0f), glm::vec3(0.4f, 1.0f, -0.3f)));
-  Light& bulb = AddLight(in, "bulb", LightType::kPoint);
-  bulb.position = {0.0f, 2.5f, 0.0f};
-  bulb.intensity = 60.0f;
+  BakeInput in = FloorUnderALid(2);
   in.scene.environment.sky_radiance = glm::vec3(300.0f);  // indirect light on every texel
-  const auto usual = BakeAll(in);  // 60 texel rows: two bands
+  const auto usual = BakeAll(in);                         // 60 texel rows: two bands
   ASSERT_EQ(usual.at("floor").height, 60);
   for (const uint32_t rows : {1u, 1000u}) {
     IndirectLight::SetBandTexelRowsForTesting(rows);

@@ -82,14 +82,20 @@ absl::StatusOr<std::vector<glm::vec3>> GatherFrom(
   if (progress) progress({"octree", 0.0, absl::StrCat(what, ": ", sources.size(), " surfels")});
   ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds));
   SortSurfelsLikeTree(&tree, &sources);
+  // What no receiver's cut reaches goes before the gather: most of a tile's far field.
+  GatherOptions cut = options;
+  const PruneStats pruned = PruneForReceivers(&tree, &sources, receivers, &cut);
   if (progress) {
-    progress({"gather", 0.0, absl::StrCat(what, ": ", receivers.size(), " receivers")});
+    progress({"gather", 0.0,
+              absl::StrCat(what, ": ", receivers.size(), " receivers, ", pruned.nodes_after, " of ",
+                           pruned.nodes_before, " nodes, ", pruned.surfels_after, " of ",
+                           pruned.surfels_before, " surfels")});
   }
   // The gather is a tile's peak, and it stacked on the heap that the surfel rasters, the far
   // field and the octree build had freed: pages glibc keeps resident, more of them the larger
   // the tile's far field (the 1 km² city: 8 MiB, the 0.06 km² city: 4; docs/tiles.md).
   ReturnFreeHeap(tiled);
-  return GatherIrradiance(ctx, tree, sources, receivers, options, back);
+  return GatherIrradiance(ctx, tree, sources, receivers, cut, back);
 }
 
 // One bounce of a solve in parts: E (and the back fraction) at `receivers`, the surfels
@@ -186,7 +192,6 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
   const int gathers = std::max(1, bounces);
   inside->assign(surfels.size(), false);
   std::vector<Surfel> sources;  // the surfels seen: all but those found inside closed geometry
-  if (!parts) sources.reserve(surfels.size() + (fixed ? fixed->size() : 0));  // not twice that
   for (int k = 1; k <= gathers; ++k) {
     const bool last = k == gathers;
     if (seen) {
@@ -206,6 +211,8 @@ absl::StatusOr<std::vector<glm::vec3>> SolveBounces(
                                     what, &e, &back));
     } else {
       sources.clear();
+      // Not twice that (the gather's pruning gives the capacity back each bounce).
+      sources.reserve(surfels.size() + (fixed ? fixed->size() : 0));
       for (size_t i = 0; i < surfels.size(); ++i) {
         if (!(*inside)[i]) sources.push_back(surfels[i]);
       }

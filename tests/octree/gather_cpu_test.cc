@@ -223,6 +223,56 @@ TEST(GatherCpuTest, FarDistanceCutsLessAndStillMatchesMonteCarloInAStreet) {
   EXPECT_LT(weighted * 10, relaxed * 8);  // at least 20 % fewer again
 }
 
+// A gather for a few receivers keeps, of the tree, only what their cuts can reach, and gives
+// them the same E to the bit: the street seen from a corner of it, and from its middle.
+TEST(GatherCpuTest, PruningForTheReceiversKeepsTheirCutsAndDropsTheRest) {
+  const std::vector<Surfel> s = Street();
+  std::vector<std::vector<Receiver>> sets(2);
+  for (int i = 0; i < 40; ++i) {
+    const float a = 0.37f * float(i);
+    const glm::vec3 up(0, 1, 0), side = glm::normalize(glm::vec3(std::cos(a), 0.3f, std::sin(a)));
+    sets[0].push_back({glm::vec3(-70.0f + 0.2f * float(i), 0.0f, -72.0f + 0.1f * float(i)), up});
+    sets[0].push_back({glm::vec3(-66.0f, 1.0f + 0.05f * float(i), -70.0f), side});
+    sets[1].push_back({glm::vec3(4.0f * std::cos(a), 0.0f, 4.0f * std::sin(a)), up});
+  }
+  GatherOptions plain;  // the default cut (0.03 sr), no far distance
+  plain.sky_radiance = glm::vec3(1.0f);
+  GatherOptions bake = plain;  // as the bake's
+  bake.max_solid_angle = 0.1f;
+  bake.far_distance = 32.0f;
+  bake.min_cosine = 0.25f;
+  bake.pad_area = 4.0f;  // the ground's surfels
+  for (const std::vector<Receiver>& rx : sets) {
+    for (const GatherOptions& o : {plain, bake}) {
+      absl::StatusOr<Octree> tree = BuildOctreeCpu(s, BoundsOf(s, rx));
+      ASSERT_TRUE(tree.ok()) << tree.status();
+      std::vector<float> back, pruned_back;
+      absl::StatusOr<std::vector<glm::vec3>> e = GatherIrradianceCpu(*tree, s, rx, o, &back);
+      ASSERT_TRUE(e.ok()) << e.status();
+      std::vector<Surfel> sources = s;
+      SortSurfelsLikeTree(&*tree, &sources);
+      GatherOptions cut = o;
+      const PruneStats stats = PruneForReceivers(&*tree, &sources, rx, &cut);
+      std::printf(
+          "max_solid_angle %.2f, receivers at (%.0f, %.0f): %zu of %zu nodes, %zu of %zu "
+          "surfels\n",
+          o.max_solid_angle, rx[0].position.x, rx[0].position.z, stats.nodes_after,
+          stats.nodes_before, stats.surfels_after, stats.surfels_before);
+      EXPECT_EQ(stats.nodes_after, tree->nodes.size());
+      EXPECT_EQ(stats.surfels_after, sources.size());
+      EXPECT_LT(stats.nodes_after * 2, stats.nodes_before);
+      EXPECT_LT(stats.surfels_after * 2, stats.surfels_before);
+      absl::StatusOr<std::vector<glm::vec3>> got =
+          GatherIrradianceCpu(*tree, sources, rx, cut, &pruned_back);
+      ASSERT_TRUE(got.ok()) << got.status();
+      for (size_t i = 0; i < rx.size(); ++i) {
+        EXPECT_EQ((*got)[i], (*e)[i]) << "receiver " << i;
+        EXPECT_EQ(pruned_back[i], back[i]) << "receiver " << i;
+      }
+    }
+  }
+}
+
 // Per cell, the nearest hit's radiance (sky where none) of each receiver's cut.
 std::vector<glm::vec3> CellRadiance(const std::vector<Surfel>& surfels,
                                     const std::vector<Receiver>& rx, const GatherOptions& o,

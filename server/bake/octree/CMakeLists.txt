@@ -18,6 +18,7 @@ add_library(cloudgi_octree STATIC
   gather_cpu.cc
   gather_cut.cc
   gather_gpu.cc
+  gather_prune.cc
   gather_setup.cc
   gpu_kernels.cc
   octree_cpu.cc

@@ -47,11 +47,11 @@ struct GatherOptions {
   // it never sees its own (or a coplanar) surfel.
   float offset_factor = 0.05f;
   // > 0: node bounds are padded (and the origin offset) by the disk radius of a surfel of this
-  // area (m²) instead of the largest surfel's. A tiled bake passes its fine surfels' largest, so
-  // the coarse cloud's large surfels beyond the margin do not change how the near field is cut
-  // (measured: with them in the pad a tile's 99th-percentile texel moved 10 % from the untiled
-  // bake; without, 3.6 %). The price: a far disk larger than this pad may be culled where it
-  // rises above a receiver's tangent plane by less than its radius minus the pad.
+  // area (m²) instead of the largest surfel's (PruneForReceivers sets it). A tiled bake passes its
+  // fine surfels' largest, so the coarse cloud's large surfels beyond the margin do not change how
+  // the near field is cut (measured: with them in the pad a tile's 99th-percentile texel moved 10 %
+  // from the untiled bake; without, 3.6 %). The price: a far disk larger than this pad may be
+  // culled where it rises above a receiver's tangent plane by less than its radius minus the pad.
   float pad_area = 0.0f;
   // true: the cut is walked nearest first and skips every node and disk that no cell's ray can
   // reach in front of the disks already taken (CollectCut). Exact: each cell's nearest hit, and
@@ -75,6 +75,23 @@ absl::StatusOr<std::vector<glm::vec3>> GatherIrradiance(
     const gpu::Context& ctx, const Octree& tree, const std::vector<Surfel>& surfels,
     const std::vector<Receiver>& receivers, const GatherOptions& options,
     std::vector<float>* back_fraction = nullptr);
+
+// Nodes and surfels before and after PruneForReceivers.
+struct PruneStats {
+  size_t nodes_before = 0, nodes_after = 0;
+  size_t surfels_before = 0, surfels_after = 0;
+};
+
+// Cuts `tree` (built from `surfels`, which SortSurfelsLikeTree has put in its order) down to what
+// a gather for `receivers` with `*options` can reach: below every node that no receiver anywhere
+// in the receivers' bounding box descends into (its padded solid angle from the box's nearest
+// point within the cut's limit), the subtree goes, and with it the surfels only it held; the node
+// keeps its own sums, the disk the cut takes. Each receiver's cut, and so E, is unchanged. Sets
+// options->pad_area to the pad the whole tree gave, for the gather to use. A tile's far field
+// seen from its receivers keeps only the nodes its cuts can take, their number growing with the
+// logarithm of the world's size rather than its area (docs/indirect.md, "Pruning").
+PruneStats PruneForReceivers(Octree* tree, std::vector<Surfel>* surfels,
+                             const std::vector<Receiver>& receivers, GatherOptions* options);
 
 // The CPU reference of the same algorithm (same cut, cells and order of sums; tests).
 absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(

@@ -41,8 +41,13 @@ template <typename Take, typename Descend>
 void WalkNode(const Setup& s, const std::vector<Surfel>& sorted, const Frame& f, uint32_t index,
               Take take, Descend descend) {
   const OctreeNode& node = (*s.nodes)[index];
-  const NodeAction action = ClassifyNode(node, f, s, sorted);
+  NodeAction action = ClassifyNode(node, f, s, sorted);
   if (action == NodeAction::kCull) return;
+  // An inner node without children was pruned as one no receiver descends into
+  // (PruneForReceivers); should rounding ever disagree, its own disk stands in for its subtree.
+  if (action == NodeAction::kDescend && !node.is_leaf() && node.count == 0) {
+    action = NodeAction::kAggregate;
+  }
   Element e;
   if (action == NodeAction::kAggregate) {
     if (AggregateElement(node, f, s, sorted, &e)) take(e, node, 0);

@@ -17,6 +17,9 @@ namespace cloudgi::gather {
 inline constexpr int kJitterPatterns = 16;
 inline constexpr uint32_t kJitterSeed = 0x6a09e667u;
 inline constexpr int kOcclusionBins = 16;  // ~1 cell per bin at 16² cells
+// A mixed-normal node within max_solid_angle but above this fraction of it aggregates only when
+// it is seen from outside a closed surface (ClassifyNode).
+inline constexpr float kIncoherentShrink = 0.125f;
 
 struct Setup {
   int resolution = 0;
@@ -113,6 +116,10 @@ inline float MaxCosineToCap(float cos_theta, float cos_a, float sin_a) {
   if (cos_theta >= cos_a) return 1.0f;
   return cos_theta * cos_a + std::sqrt(std::max(0.0f, 1.0f - cos_theta * cos_theta)) * sin_a;
 }
+
+// The area (m²) of the surfel whose disk radius pads node bounds: GatherOptions::pad_area, or
+// the largest surfel's.
+float PadArea(const std::vector<Surfel>& surfels, const GatherOptions& options);
 
 // A node whose normals lie within ~25° of their mean: its aggregate is a disk in its plane.
 bool Coherent(const OctreeNode& node);

@@ -12,9 +12,6 @@ namespace {
 constexpr float kPi = std::numbers::pi_v<float>;
 // |mean normal| from which a node counts as a flat patch (its normals within ~25° of the mean).
 constexpr float kCoherentNormal = 0.9f;
-// A mixed-normal node within max_solid_angle but above this fraction of it aggregates only when
-// it is seen from outside a closed surface (ClassifyNode).
-constexpr float kIncoherentShrink = 0.125f;
 // Back-facing over front-facing projected area from which a node counts as seen from outside a
 // closed surface (1 for a closed convex one; 0 for an open shell seen from its open side).
 constexpr float kClosedBackFraction = 0.8f;
@@ -79,6 +76,13 @@ std::vector<int> MortonCellOrder(int res) {
 
 }  // namespace
 
+float PadArea(const std::vector<Surfel>& surfels, const GatherOptions& options) {
+  if (options.pad_area > 0.0f) return options.pad_area;
+  float max_area = 0.0f;
+  for (const Surfel& sf : surfels) max_area = std::max(max_area, sf.area);
+  return max_area;
+}
+
 bool Coherent(const OctreeNode& node) {
   return glm::dot(node.mean_normal, node.mean_normal) >= kCoherentNormal * kCoherentNormal;
 }
@@ -137,10 +141,7 @@ absl::StatusOr<Setup> MakeSetup(const Octree& tree, const std::vector<Surfel>& s
   s.max_solid_angle = options.max_solid_angle;
   s.min_cosine = options.min_cosine;
   s.far_d2 = options.far_distance * options.far_distance;
-  float max_area = 0.0f;
-  for (const Surfel& sf : surfels) max_area = std::max(max_area, sf.area);
-  if (options.pad_area > 0.0f) max_area = std::min(max_area, options.pad_area);
-  s.pad = options.disk_factor * std::sqrt(max_area / kPi);
+  s.pad = options.disk_factor * std::sqrt(PadArea(surfels, options) / kPi);
   s.offset = options.offset_factor * s.pad;
   s.nodes = &tree.nodes;
   s.sh = &tree.sh;

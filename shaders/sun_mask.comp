@@ -23,7 +23,8 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0, rgba32f) uniform readonly image2D g_position;
 layout(set = 0, binding = 1, rgba32f) uniform readonly image2D g_normal;
 layout(set = 0, binding = 2, r32f) uniform writeonly image2D mask;
-layout(set = 0, binding = 3) uniform sampler2D region_map;  // R32F, texelFetch only
+// The uploaded region's depths, row-major, pc.region.z texels a row.
+layout(set = 0, binding = 3, std430) readonly buffer Region { float region_map[]; };
 // Bin: per chunk, row-major, the samples [x0, x1) x [y0, y1) that may be its own; x0 > x1: none.
 layout(set = 0, binding = 4, std430) buffer Rects { ivec4 rects[]; };
 
@@ -60,7 +61,7 @@ const float kNothing = 1e30;
 float Stored(vec2 uv) {
   const ivec2 t = ivec2(floor(uv)) - pc.region.xy;
   if (any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, pc.region.zw))) return kNothing;
-  return abs(texelFetch(region_map, t, 0).r);  // BLEND casters are stored negative
+  return abs(region_map[t.y * pc.region.z + t.x]);  // BLEND casters are stored negative
 }
 
 // Whether map position uv is lit against `reference` (m): 0 or 1 from its own texel, except
@@ -75,7 +76,7 @@ float Lit(vec2 uv, float reference) {
     const ivec2 t = base + ivec2(k & 1, k >> 1);
     s[k] = any(lessThan(t, ivec2(0))) || any(greaterThanEqual(t, pc.region.zw))
                ? kNothing
-               : texelFetch(region_map, t, 0).r;
+               : region_map[t.y * pc.region.z + t.x];
   }
   if (any(lessThan(s, vec4(0.0)))) {
     return dot(vec4(greaterThanEqual(abs(s), vec4(reference))), vec4(0.25));

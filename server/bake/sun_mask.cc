@@ -56,22 +56,19 @@ absl::Status SunShadowPass::CreateMask(const gpu::Context& ctx) {
                                 ctx, {Binding(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
                                       Binding(1, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
                                       Binding(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE),
-                                      Binding(3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER),
+                                      Binding(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER),
                                       Binding(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER)}));
   ASSIGN_OR_RETURN(shader_,
                    gpu::ShaderModule::Create(ctx, spv::kSpv_sun_mask_comp,
                                              spv::kSpv_sun_mask_comp_words, "sun_mask.comp"));
   ASSIGN_OR_RETURN(pipeline_, gpu::ComputePipeline::Create(ctx, shader_, {layout_.handle()},
                                                            sizeof(SunMaskPush)));
-  ASSIGN_OR_RETURN(sampler_, gpu::Sampler::Create(ctx, VK_FILTER_NEAREST,
-                                                  VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
   // The binning reads no region, and an unbinned mask no rectangles, but every descriptor the
   // shader uses must be valid.
-  ASSIGN_OR_RETURN(
-      no_region_, gpu::Image::Create(ctx, 1, 1, VK_FORMAT_R32_SFLOAT,
-                                     VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT));
+  ASSIGN_OR_RETURN(no_region_,
+                   gpu::Buffer::Create(ctx, sizeof(float), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
   const float nothing = 1e30f;
-  RETURN_IF_ERROR(gpu::UploadImage(ctx, no_region_, &nothing, sizeof(nothing)));
+  no_region_.Upload(&nothing, sizeof(nothing));
   ASSIGN_OR_RETURN(
       no_rects_, gpu::Buffer::Create(ctx, sizeof(glm::ivec4), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
   return absl::OkStatus();
@@ -109,16 +106,14 @@ absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::st
     binned_rects.Upload(rects.data(), rect_bytes);
   }
   const gpu::Buffer& rect_buffer = binned ? binned_rects : no_rects_;
-  // One dispatch over `groups` with `region` as the map texels it reads, uploaded first from
-  // `staging` when given. `first`: the first of the mask, which leaves it in GENERAL; with
-  // `to_host` the rectangles are then read back.
-  const auto dispatch = [&](const gpu::Image& region, const gpu::Buffer* staging, glm::uvec2 groups,
-                            bool first, bool to_host) -> absl::Status {
+  // One dispatch over `groups` with `region` as the map texels it reads. `first`: the first of
+  // the mask, which leaves it in GENERAL; with `to_host` the rectangles are then read back.
+  const auto dispatch = [&](const gpu::Buffer& region, glm::uvec2 groups, bool first,
+                            bool to_host) -> absl::Status {
     ASSIGN_OR_RETURN(const gpu::DescriptorPool pool,
                      gpu::DescriptorPool::Create(ctx, 1,
                                                  {{VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 3},
-                                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1},
-                                                  {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}}));
+                                                  {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}}));
     ASSIGN_OR_RETURN(const VkDescriptorSet set, pool.Allocate(layout_));
     gpu::DescriptorWriter(set)
         .BindImage(0, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, gbuffer.position.view(), VK_NULL_HANDLE,
@@ -127,12 +122,10 @@ absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::st
                    VK_IMAGE_LAYOUT_GENERAL)
         .BindImage(2, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, mask.view(), VK_NULL_HANDLE,
                    VK_IMAGE_LAYOUT_GENERAL)
-        .BindImage(3, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, region.view(), sampler_.handle(),
-                   VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)
+        .BindBuffer(3, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, region.handle())
         .BindBuffer(4, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, rect_buffer.handle())
         .Update(ctx);
     return ctx.Submit(absl::StrCat("sun shadow mask of ", what), [&](VkCommandBuffer cmd) {
-      if (staging) gpu::RecordUpload(cmd, *staging, region);
       if (first) {
         gpu::DiscardToGeneral(cmd, mask);
       } else {
@@ -153,33 +146,28 @@ absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::st
     push.region = glm::ivec4(grid.origin, grid.step, grid.columns);
     push.core = glm::ivec4(grid.end, grid.rows, 0);
     push.mode = 1;
-    RETURN_IF_ERROR(dispatch(no_region_, nullptr, whole, true, true));
+    RETURN_IF_ERROR(dispatch(no_region_, whole, true, true));
     binned_rects.Download(rects.data(), rect_bytes);
   } else if (grid.chunks.empty()) {  // nothing projects into the map: all lit
     push.region = glm::ivec4(0, 0, 1, 1);
     push.core = glm::ivec4(0);
     push.mode = 2;
-    RETURN_IF_ERROR(dispatch(no_region_, nullptr, whole, true, false));
+    RETURN_IF_ERROR(dispatch(no_region_, whole, true, false));
   }
   // Each chunk that has samples, from its region of the map: over its rectangle, or over the whole
-  // G-buffer, the first of them also writing "lit" to the samples outside its core.
-  std::vector<float> texels;
+  // G-buffer, the first of them also writing "lit" to the samples outside its core. The map's
+  // texels go straight into the buffer the shader reads (host memory on lavapipe), where a host
+  // copy, a staging buffer and an image had held them three times.
   for (size_t c = 0; c < grid.chunks.size(); ++c) {
     const SunMaskChunk& chunk = grid.chunks[c];
     const glm::ivec4 rect = binned ? rects[c] : glm::ivec4(0);
     if (binned && (rect.x >= rect.z || rect.y >= rect.w)) continue;
-    texels.resize(static_cast<size_t>(chunk.region.z) * chunk.region.w);
+    const VkDeviceSize bytes = VkDeviceSize{static_cast<uint32_t>(chunk.region.z)} *
+                               static_cast<uint32_t>(chunk.region.w) * sizeof(float);
+    ASSIGN_OR_RETURN(gpu::Buffer region,
+                     gpu::Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT));
     RETURN_IF_ERROR(map.depth.Read(chunk.region.x, chunk.region.y, chunk.region.z, chunk.region.w,
-                                   texels.data()));
-    ASSIGN_OR_RETURN(
-        const gpu::Image region,
-        gpu::Image::Create(ctx, static_cast<uint32_t>(chunk.region.z),
-                           static_cast<uint32_t>(chunk.region.w), VK_FORMAT_R32_SFLOAT,
-                           VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT));
-    const VkDeviceSize bytes = texels.size() * sizeof(float);
-    ASSIGN_OR_RETURN(gpu::Buffer staging,
-                     gpu::Buffer::Create(ctx, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT));
-    staging.Upload(texels.data(), bytes);
+                                   static_cast<float*>(region.mapped())));
     push.region = chunk.region;
     push.core = chunk.core;
     const bool first = !binned && c == 0;
@@ -188,7 +176,7 @@ absl::StatusOr<gpu::Image> SunShadowPass::Mask(const gpu::Context& ctx, absl::st
     const glm::uvec2 groups = binned ? glm::uvec2(Groups(static_cast<uint32_t>(rect.z - rect.x)),
                                                   Groups(static_cast<uint32_t>(rect.w - rect.y)))
                                      : whole;
-    RETURN_IF_ERROR(dispatch(region, &staging, groups, first, false));
+    RETURN_IF_ERROR(dispatch(region, groups, first, false));
   }
   return mask;
 }

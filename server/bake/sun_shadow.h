@@ -31,16 +31,16 @@ inline constexpr int kSunTileSize = 4096;
 // Texels of cache around a mask chunk's core: covers the normal-offset lift plus the widest
 // PCF/blocker-search disk (see sun_mask.comp), so every tap of a core sample is uploaded.
 inline constexpr int kSunMaskMargin = 80;
-// Largest side (texels, core + margins) of one uploaded mask chunk. A chunk is held three times
-// while it uploads (read from the map, the staging buffer, the image: 12 bytes a texel), so this
-// bounds a mask's own memory at 12 MiB (kSunMaskChunkBytes, which the plan counts in every
-// raster): chunks as large as a tile held up to 192 MiB, for a G-buffer chunk of 1024² samples
-// at the finest density (four map texels a sample). 512 (3 MiB) would also split the city's
-// block grounds (~860² texels: 8–10 MiB at their masks, the largest transient of a tiled bake)
-// but cost its 1 km² direct light 9–22 % with every split footprint binned (docs/baking.md). The
-// mask reads whole-map texels (texelFetch), so the chunking changes no bit.
+// Largest side (texels, core + margins) of one uploaded mask chunk. A chunk is read from the map
+// straight into the storage buffer the shader reads (4 bytes a texel, where a host copy, a
+// staging buffer and an image had taken 12), so this bounds a mask's own memory at 4 MiB
+// (kSunMaskChunkBytes, which the plan counts in every raster): chunks as large as a tile held up to
+// 192 MiB, for a G-buffer chunk of 1024² samples at the finest density (four map texels a sample).
+// 512 would also split the city's block grounds (~860² texels: 3 MiB at their masks, 8–10 with the
+// copies) but cost its 1 km² direct light 9–22 % with every split footprint binned
+// (docs/baking.md). The mask reads whole-map texels, so the chunking changes no bit.
 inline constexpr int kSunMaskRegion = 1024;
-inline constexpr int64_t kSunMaskChunkBytes = int64_t{kSunMaskRegion} * kSunMaskRegion * 12;
+inline constexpr int64_t kSunMaskChunkBytes = int64_t{kSunMaskRegion} * kSunMaskRegion * 4;
 // Shadow texels per G-buffer sample (per axis) of the finest receiver. Finer than point/spot
 // maps (kShadowOversample): a sample next to a contact (a floor meeting a wall in the wall's
 // shadow) is half a sample from the wall, and its lifted lookup must stay over two shadow
@@ -204,14 +204,13 @@ class SunShadowPass {
                             const CasterGeometry& casters, SunShadowMap& map,
                             const std::vector<int>& blocks) const;
 
-  // The mask's pipeline (sun_mask.cc): layout_, shader_, pipeline_, sampler_ and the stand-ins.
+  // The mask's pipeline (sun_mask.cc): layout_, shader_, pipeline_ and the stand-ins.
   absl::Status CreateMask(const gpu::Context& ctx);
   gpu::ShaderModule shader_;
   gpu::ComputePipeline pipeline_;
-  gpu::Sampler sampler_;
-  // Stand-ins for the bindings a dispatch does not read: the binning's region (1x1, "no caster")
-  // and the rectangles of an unbinned mask.
-  gpu::Image no_region_;
+  // Stand-ins for the bindings a dispatch does not read: the binning's region (one texel, "no
+  // caster") and the rectangles of an unbinned mask.
+  gpu::Buffer no_region_;
   gpu::Buffer no_rects_;
   // Blocks of the last bake by key (Keep). A cache: rendering stays logically const.
   int64_t keep_bytes_ = 0;

@@ -64,6 +64,8 @@ class Buffer {
   void Upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset = 0);
   void Download(void* data, VkDeviceSize bytes, VkDeviceSize offset = 0) const;
   bool memory_mapped() const { return memory_.mapped(); }  // DeviceMemory::mapped()
+  // The mapping itself (size() bytes), to fill in place rather than copy from a host array.
+  void* mapped() { return mapped_; }
 
  private:
   void Reset();

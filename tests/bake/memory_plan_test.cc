@@ -57,7 +57,7 @@ TEST(MemoryPlanTest, AGenerousBudgetBakesUntiledWithTheSunAsAsked) {
 }
 
 // The largest raster in flight counts one sun mask chunk while a shadowed sun lights it
-// (sun_shadow.h, kSunMaskChunkBytes): 12 bytes a texel of a chunk of at most kSunMaskRegion².
+// (sun_shadow.h, kSunMaskChunkBytes): 4 bytes a texel of a chunk of at most kSunMaskRegion².
 TEST(MemoryPlanTest, TheLargestRasterCountsASunMaskChunk) {
   BakeInput in = City();
   in.settings.memory_budget_bytes = int64_t{64} << 30;
@@ -68,7 +68,7 @@ TEST(MemoryPlanTest, TheLargestRasterCountsASunMaskChunk) {
   }
   absl::StatusOr<BakePlan> unshadowed = Plan(in);
   ASSERT_TRUE(unshadowed.ok()) << unshadowed.status();
-  EXPECT_EQ(kSunMaskChunkBytes, int64_t{kSunMaskRegion} * kSunMaskRegion * 12);
+  EXPECT_EQ(kSunMaskChunkBytes, int64_t{kSunMaskRegion} * kSunMaskRegion * 4);
   EXPECT_EQ(with_sun->memory.raster - unshadowed->memory.raster, kSunMaskChunkBytes);
 }
 

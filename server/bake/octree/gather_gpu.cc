@@ -26,7 +26,10 @@ using octree::StorageBuffer;
 // Mirrors common.glsl.
 constexpr uint32_t kWg = 64;
 constexpr uint32_t kChunk = 256;
-constexpr uint32_t kBatch = 1024;
+// Receivers per batch. Their cells (16 bytes each, 256 per receiver at 16²) and their cuts'
+// elements are a tile's largest buffers: 1,024 held ~7 MiB at the 1 km² city's gathers, and
+// 512 gather as fast (bench_tiles, docs/tiles.md "Not yet").
+constexpr uint32_t kBatch = 512;
 // Ray–disk tests per invocation per round (cells it owns × elements): lavapipe cuts every
 // invocation's loops at 65,535 iterations.
 constexpr uint32_t kTestsPerRound = 32768;

@@ -80,10 +80,12 @@ absl::StatusOr<std::vector<glm::vec3>> GatherFrom(
     const std::vector<Receiver>& receivers, const GatherOptions& options, bool tiled,
     const BakeProgressFn& progress, const std::string& what, std::vector<float>* back) {
   if (progress) progress({"octree", 0.0, absl::StrCat(what, ": ", sources.size(), " surfels")});
-  ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds));
-  SortSurfelsLikeTree(&tree, &sources);
-  // What no receiver's cut reaches goes before the gather: most of a tile's far field.
+  // What no receiver's cut reaches goes before the gather, most of a tile's far field: below
+  // the cells that bound it, never held by the build; the rest, and the surfels, then.
   GatherOptions cut = options;
+  ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds,
+                                            SealCellsForReceivers(sources, receivers, &cut)));
+  SortSurfelsLikeTree(&tree, &sources);
   const PruneStats pruned = PruneForReceivers(&tree, &sources, receivers, &cut);
   if (progress) {
     progress({"gather", 0.0,

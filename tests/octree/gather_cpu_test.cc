@@ -144,24 +144,6 @@ TEST(GatherCpuTest, MatchesMonteCarloInAColouredRoom) {
 // Closed boxes ("buildings", outward normals, each face its own colour) on a ground square, at
 // 30–70 m from receivers near the origin: the distant clutter GatherOptions::far_distance lets
 // aggregate whichever way its nodes face.
-std::vector<Surfel> Street() {
-  std::vector<Surfel> s;
-  AddQuad(&s, glm::vec3(0.0f), glm::vec3(160, 0, 0), glm::vec3(0, 0, 160), glm::vec3(0, 1, 0), 80,
-          glm::vec3(0.3f, 0.25f, 0.2f));
-  const glm::vec3 lows[] = {{30, 0, -8}, {-45, 0, 20}, {10, 0, 50}, {-20, 0, -60}, {55, 0, 40}};
-  for (size_t k = 0; k < std::size(lows); ++k) {
-    const float side = 10.0f + 2.0f * float(k);
-    std::vector<Surfel> box = BoxRoom(lows[k], side, 10, glm::vec3(0.0f));
-    for (Surfel& b : box) {
-      b.normal = -b.normal;
-      b.radiosity =
-          glm::vec3(0.6f + 0.3f * b.normal.x, 0.5f + 0.4f * b.normal.y, 0.4f + 0.3f * b.normal.z);
-    }
-    s.insert(s.end(), box.begin(), box.end());
-  }
-  return s;
-}
-
 // The cut's rule alone: occlusion culling off (OcclusionCullingKeepsEveryCellsNearestHit).
 size_t CutSize(const std::vector<Surfel>& surfels, const Receiver& r, GatherOptions o) {
   o.occlusion_cull = false;
@@ -227,21 +209,15 @@ TEST(GatherCpuTest, FarDistanceCutsLessAndStillMatchesMonteCarloInAStreet) {
 // them the same E to the bit: the street seen from a corner of it, and from its middle.
 TEST(GatherCpuTest, PruningForTheReceiversKeepsTheirCutsAndDropsTheRest) {
   const std::vector<Surfel> s = Street();
-  std::vector<std::vector<Receiver>> sets(2);
+  std::vector<std::vector<Receiver>> sets = {StreetCornerReceivers(), {}};
   for (int i = 0; i < 40; ++i) {
     const float a = 0.37f * float(i);
-    const glm::vec3 up(0, 1, 0), side = glm::normalize(glm::vec3(std::cos(a), 0.3f, std::sin(a)));
-    sets[0].push_back({glm::vec3(-70.0f + 0.2f * float(i), 0.0f, -72.0f + 0.1f * float(i)), up});
-    sets[0].push_back({glm::vec3(-66.0f, 1.0f + 0.05f * float(i), -70.0f), side});
-    sets[1].push_back({glm::vec3(4.0f * std::cos(a), 0.0f, 4.0f * std::sin(a)), up});
+    sets[1].push_back(
+        {glm::vec3(4.0f * std::cos(a), 0.0f, 4.0f * std::sin(a)), glm::vec3(0, 1, 0)});
   }
   GatherOptions plain;  // the default cut (0.03 sr), no far distance
   plain.sky_radiance = glm::vec3(1.0f);
-  GatherOptions bake = plain;  // as the bake's
-  bake.max_solid_angle = 0.1f;
-  bake.far_distance = 32.0f;
-  bake.min_cosine = 0.25f;
-  bake.pad_area = 4.0f;  // the ground's surfels
+  const GatherOptions bake = BakeLikeStreetOptions();
   for (const std::vector<Receiver>& rx : sets) {
     for (const GatherOptions& o : {plain, bake}) {
       absl::StatusOr<Octree> tree = BuildOctreeCpu(s, BoundsOf(s, rx));

@@ -65,6 +65,50 @@ inline std::vector<Surfel> DiskOfSurfels(float radius, float z, float pitch, con
   return out;
 }
 
+// A 160 m street: the ground of 80² surfels and five closed boxes (outward walls of varied
+// radiosity) on it.
+inline std::vector<Surfel> Street() {
+  std::vector<Surfel> s;
+  AddQuad(&s, glm::vec3(0.0f), glm::vec3(160, 0, 0), glm::vec3(0, 0, 160), glm::vec3(0, 1, 0), 80,
+          glm::vec3(0.3f, 0.25f, 0.2f));
+  const glm::vec3 lows[] = {{30, 0, -8}, {-45, 0, 20}, {10, 0, 50}, {-20, 0, -60}, {55, 0, 40}};
+  for (size_t k = 0; k < std::size(lows); ++k) {
+    const float side = 10.0f + 2.0f * float(k);
+    std::vector<Surfel> box = BoxRoom(lows[k], side, 10, glm::vec3(0.0f));
+    for (Surfel& b : box) {
+      b.normal = -b.normal;
+      b.radiosity =
+          glm::vec3(0.6f + 0.3f * b.normal.x, 0.5f + 0.4f * b.normal.y, 0.4f + 0.3f * b.normal.z);
+    }
+    s.insert(s.end(), box.begin(), box.end());
+  }
+  return s;
+}
+
+// Receivers near one corner of Street(): on the ground, and on a low line facing sideways.
+inline std::vector<Receiver> StreetCornerReceivers() {
+  std::vector<Receiver> rx;
+  for (int i = 0; i < 40; ++i) {
+    const float a = 0.37f * float(i);
+    const glm::vec3 up(0, 1, 0), side = glm::normalize(glm::vec3(std::cos(a), 0.3f, std::sin(a)));
+    rx.push_back({glm::vec3(-70.0f + 0.2f * float(i), 0.0f, -72.0f + 0.1f * float(i)), up});
+    rx.push_back({glm::vec3(-66.0f, 1.0f + 0.05f * float(i), -70.0f), side});
+  }
+  return rx;
+}
+
+// The bake's cut (indirect_solve.cc) for Street(): 0.1 sr, mixed-normal nodes from 32 m on, the
+// cosine weighting down to 0.25, the ground surfels' pad.
+inline GatherOptions BakeLikeStreetOptions() {
+  GatherOptions o;
+  o.sky_radiance = glm::vec3(1.0f);
+  o.max_solid_angle = 0.1f;
+  o.far_distance = 32.0f;
+  o.min_cosine = 0.25f;
+  o.pad_area = 4.0f;
+  return o;
+}
+
 inline Bounds BoundsOf(const std::vector<Surfel>& surfels, const std::vector<Receiver>& extra) {
   Bounds b{glm::vec3(1e30f), glm::vec3(-1e30f)};
   for (const Surfel& s : surfels) {

@@ -93,6 +93,15 @@ struct PruneStats {
 PruneStats PruneForReceivers(Octree* tree, std::vector<Surfel>* surfels,
                              const std::vector<Receiver>& receivers, GatherOptions* options);
 
+// The same bound for a cell of the build (BuildOctree's `seal`): any node within [lo, hi] is
+// taken as of spread normals, so a cell seals only where every node in it would. The build then
+// never holds what the pruning would drop below such cells; the pruning afterwards drops the
+// rest and the surfels, and the tree is the one the whole build and the pruning give. Sets
+// options->pad_area as PruneForReceivers does, from `surfels` (those the tree is built from); null
+// for no receivers.
+CellSealFn SealCellsForReceivers(const std::vector<Surfel>& surfels,
+                                 const std::vector<Receiver>& receivers, GatherOptions* options);
+
 // The CPU reference of the same algorithm (same cut, cells and order of sums; tests).
 absl::StatusOr<std::vector<glm::vec3>> GatherIrradianceCpu(
     const Octree& tree, const std::vector<Surfel>& surfels, const std::vector<Receiver>& receivers,

@@ -1,4 +1,5 @@
-// PruneForReceivers (gather.h): the cut rule's bound over a box of receivers. ClassifyNode
+// PruneForReceivers and SealCellsForReceivers (gather.h): the cut rule's bound over a box of
+// receivers. ClassifyNode
 // descends into a node only when the receiver lies within its padded bounding sphere, or when the
 // node's solid angle π R² / d² (never more: the cosine weighting is at most 1) reaches the limit
 // that applies to it: max_solid_angle for a flat node or beyond far_distance, kIncoherentShrink
@@ -40,38 +41,72 @@ std::vector<uint32_t> Compact(const std::vector<bool>& keep, std::vector<T>* v) 
   return index;
 }
 
+// The bound over the receivers' box: MakeSetup's pad (m), the box of MakeFrame's offset origins,
+// the cut's limits.
+struct ReceiverBox {
+  double pad = 0.0;
+  glm::dvec3 lo{0.0}, hi{0.0};
+  double far_d2 = 0.0;  // m²; 0: never
+  double limit = 0.0;   // sr
+
+  // Whether no receiver in the box descends into a node at distance² d2 (m², the least over
+  // the box) whose positions lie within `radius` (m) of its centre; `coherent`: a flat node.
+  bool Seals(double d2, double radius, bool coherent) const {
+    const double r = radius + pad;
+    const double r2 = r * r * (1.0 + kSlack);
+    d2 *= 1.0 - kSlack;
+    if (d2 <= r2) return false;  // some receiver may lie inside its sphere
+    const bool full = coherent || (far_d2 > 0.0 && d2 >= far_d2);
+    return std::numbers::pi * r2 < limit * (full ? 1.0 : gather::kIncoherentShrink) * d2;
+  }
+};
+
+// Fixes options->pad_area at what `surfels` give (PruneForReceivers, gather.h).
+ReceiverBox BoxOf(const std::vector<Surfel>& surfels, const std::vector<Receiver>& receivers,
+                  GatherOptions* options) {
+  ReceiverBox box;
+  options->pad_area = gather::PadArea(surfels, *options);
+  box.pad = options->disk_factor * std::sqrt(options->pad_area / std::numbers::pi);
+  const float offset = options->offset_factor * static_cast<float>(box.pad);
+  box.lo = box.hi = glm::dvec3(receivers.empty() ? glm::vec3(0.0f) : receivers[0].position);
+  for (const Receiver& r : receivers) {
+    const glm::dvec3 o(r.position + r.normal * offset);
+    box.lo = glm::min(box.lo, o);
+    box.hi = glm::max(box.hi, o);
+  }
+  box.far_d2 = double(options->far_distance) * options->far_distance;
+  box.limit = options->max_solid_angle;
+  return box;
+}
+
 }  // namespace
+
+CellSealFn SealCellsForReceivers(const std::vector<Surfel>& surfels,
+                                 const std::vector<Receiver>& receivers, GatherOptions* options) {
+  const ReceiverBox box = BoxOf(surfels, receivers, options);
+  if (receivers.empty()) return nullptr;
+  // A node in the cell has its centre in it and its positions within its half-diagonal; its
+  // normals are unknown, so it is held to the limit of spread normals unless far.
+  return [box](const glm::dvec3& lo, const glm::dvec3& hi) {
+    const glm::dvec3 gap = glm::max(glm::max(box.lo - hi, lo - box.hi), glm::dvec3(0.0));
+    return box.Seals(glm::dot(gap, gap), 0.5 * glm::length(hi - lo), false);
+  };
+}
 
 PruneStats PruneForReceivers(Octree* tree, std::vector<Surfel>* surfels,
                              const std::vector<Receiver>& receivers, GatherOptions* options) {
   std::vector<OctreeNode>& nodes = tree->nodes;
   PruneStats stats{nodes.size(), nodes.size(), surfels->size(), surfels->size()};
-  const float pad_area = gather::PadArea(*surfels, *options);
-  options->pad_area = pad_area;  // what the whole tree gave, whichever surfels leave
+  const ReceiverBox box = BoxOf(*surfels, receivers, options);
   if (nodes.empty() || receivers.empty()) return stats;
   for (size_t i = 0; i < tree->surfel_order.size(); ++i) {
     CHECK(tree->surfel_order[i] == i);  // SortSurfelsLikeTree first
   }
-  // As MakeSetup and MakeFrame: the pad (m), and the box of the receivers' offset origins.
-  const double pad = options->disk_factor * std::sqrt(pad_area / std::numbers::pi);
-  const float offset = options->offset_factor * static_cast<float>(pad);
-  glm::dvec3 lo(receivers[0].position), hi(lo);
-  for (const Receiver& r : receivers) {
-    const glm::dvec3 o(r.position + r.normal * offset);
-    lo = glm::min(lo, o);
-    hi = glm::max(hi, o);
-  }
-  const double far_d2 = double(options->far_distance) * options->far_distance;
-  const double limit = options->max_solid_angle;
-  // Whether some receiver in the box may descend into node j (ClassifyNode's kDescend).
+  // Whether some receiver in the box may descend into the node (ClassifyNode's kDescend).
   const auto may_descend = [&](const OctreeNode& node) {
-    const glm::dvec3 c = 0.5 * (glm::dvec3(node.lo) + glm::dvec3(node.hi));
-    const double radius = 0.5 * glm::length(glm::dvec3(node.hi) - glm::dvec3(node.lo)) + pad;
-    const double r2 = radius * radius * (1.0 + kSlack);
-    const double d2 = SquaredDistanceToBox(c, lo, hi) * (1.0 - kSlack);
-    if (d2 <= r2) return true;
-    const bool full = gather::Coherent(node) || (far_d2 > 0.0 && d2 >= far_d2);
-    return std::numbers::pi * r2 >= limit * (full ? 1.0 : gather::kIncoherentShrink) * d2;
+    const glm::dvec3 lo(node.lo), hi(node.hi);
+    const double d2 = SquaredDistanceToBox(0.5 * (lo + hi), box.lo, box.hi);
+    return !box.Seals(d2, 0.5 * glm::length(hi - lo), gather::Coherent(node));
   };
   // Breadth first: a node is reached when its parent may descend; a reached inner node that no
   // receiver descends into keeps its own sums and loses its children.

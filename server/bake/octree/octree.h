@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -83,11 +84,19 @@ uint32_t MortonKeyOf(const glm::vec3& p, const Bounds& bounds);
 // position outside `bounds`) or bad bounds; ResourceExhausted above kMaxOctreeSurfels.
 absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bounds& bounds);
 
+// Whether any node whose surfel positions lie in the box [lo, hi] (world m) is one a gather
+// never descends into (SealCellsForReceivers, gather.h).
+using CellSealFn = std::function<bool(const glm::dvec3& lo, const glm::dvec3& hi)>;
+
 // The GPU builder (compute shaders): Morton keys, LSD radix sort, unique/compact per level,
 // node aggregation; the nodes are read back. Deterministic: equal inputs give bit-equal output.
+// With `seal`, the tree holds no node below a cell it seals: the node standing for that cell
+// keeps its sums and no children, and the leaves below it (so their surfels) are in no node's
+// range. It is then the whole tree less subtrees that such a gather never enters, which are never
+// held on the host (docs/indirect.md, "Pruning").
 absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Surfel>& surfels,
-                                   const Bounds& bounds);
-// The GPU builder sums the lowest levels a window of at most this many leaves at a time (4096;
+                                   const Bounds& bounds, const CellSealFn& seal = nullptr);
+// The GPU builder sums the lowest levels a window of at most this many leaves at a time (1024;
 // 0 restores it); a window always holds at least one whole cell of its top level. Tests only.
 void SetOctreeWindowLeavesForTesting(uint32_t leaves);
 

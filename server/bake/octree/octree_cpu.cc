@@ -166,6 +166,13 @@ void FoldedTree::Reserve(size_t leaves) {
 
 void FoldedTree::Add(const OctreeNode& node, const NodeSh& sh) {
   std::vector<uint32_t>& standing = standing_[node.level];
+  const std::vector<uint8_t>& fates = fates_[node.level];
+  // Nodes of a level come in index order, so this is the node's index in its level.
+  const uint8_t fate = fates.empty() ? uint8_t{kLive} : fates[standing.size()];
+  if (fate == kDead) {  // below a sealed node: no parent reads its entry
+    standing.push_back(UINT32_MAX);
+    return;
+  }
   if (!node.is_leaf() && node.count == 1) {  // the cell holds what its one child holds
     standing.push_back(standing_[node.level + 1][node.first]);
     return;
@@ -179,6 +186,11 @@ void FoldedTree::Add(const OctreeNode& node, const NodeSh& sh) {
   kept_.back().sh = static_cast<uint32_t>(sh_.size());
   sh_.push_back(sh);
   if (node.is_leaf()) return;
+  if (fate == kSealed) {  // its children were never held
+    kept_.back().first = 0;
+    kept_.back().count = 0;
+    return;
+  }
   kept_.back().first = static_cast<uint32_t>(children_.size());
   const std::vector<uint32_t>& below = standing_[node.level + 1];
   for (uint32_t c = node.first; c < node.first + node.count; ++c) children_.push_back(below[c]);

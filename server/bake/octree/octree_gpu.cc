@@ -4,6 +4,7 @@
 // window of it) read back and folded (FoldedTree) as soon as the level above is summed.
 #include <algorithm>
 #include <array>
+#include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
@@ -109,9 +110,11 @@ void ReadNodes(const NodeBuffers& level, FoldedTree* folded) {
 // Levels below this one are aggregated a window at a time: a run of its cells, each of which
 // holds at most 8^4 = 4096 leaves, and everything under them. In a sparse cloud (a tile's far
 // field) each of the lowest levels has nearly a node per surfel, and holding two of them whole
-// with their SH (224 bytes a node) was the largest part of a build (docs/indirect.md).
+// with their SH (224 bytes a node) was the largest part of a build (docs/indirect.md). Windows
+// of 1,024 leaves (a cell with more is a window of its own) rather than 4,096: the 1 km² city's
+// octree stage, its tiles' peak, 150.3 → 149.3 MiB for +0.3 s of its 3 s.
 constexpr int kWindowLevel = kOctreeDepth - 4;
-constexpr uint32_t kDefaultWindowLeaves = 4096;
+constexpr uint32_t kDefaultWindowLeaves = 1024;
 uint32_t window_leaves = kDefaultWindowLeaves;  // SetOctreeWindowLeavesForTesting
 
 // Where one window lies in each level: nodes [lo[l], hi[l]).
@@ -232,6 +235,60 @@ absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKerne
   return absl::OkStatus();
 }
 
+// The box (world m) that holds every surfel position whose leaf key lies in cell `key` of
+// `level`, padded by a hundredth of a leaf cell for the float rounding of the keys.
+void CellBox(uint32_t key, int level, const Bounds& bounds, float scale, glm::dvec3* lo,
+             glm::dvec3* hi) {
+  uint32_t c[3] = {0, 0, 0};
+  for (int bit = 0; bit < level; ++bit) {
+    for (int a = 0; a < 3; ++a) c[a] |= ((key >> (3 * bit + a)) & 1u) << bit;
+  }
+  const double leaves = std::ldexp(1.0, kOctreeDepth - level);  // leaf cells per side
+  for (int a = 0; a < 3; ++a) {
+    const double first = c[a] * leaves - 0.01, last = (c[a] + 1) * leaves + 0.01;
+    (*lo)[a] = bounds.lo[a] + first / scale;
+    (*hi)[a] = bounds.lo[a] + last / scale;
+  }
+}
+
+// Each node's fate (FoldedTree::Fate) from the root down: a node under a sealed node of two or
+// more children is never held; a sealed node, and the single-child chain under it, keep their
+// sums and no children. Reads each level's keys and `first` back, two levels at a time.
+std::array<std::vector<uint8_t>, kOctreeLevels> CellFates(const std::vector<Level>& levels,
+                                                          const Bounds& bounds,
+                                                          const CellSealFn& seal) {
+  std::array<std::vector<uint8_t>, kOctreeLevels> fates;
+  const float scale = MortonScale(bounds);
+  if (!seal || !(scale > 0.0f)) return fates;
+  glm::dvec3 lo, hi;
+  CellBox(0, 0, bounds, scale, &lo, &hi);
+  fates[0] = {seal(lo, hi) ? FoldedTree::kSealed : FoldedTree::kLive};
+  std::vector<uint32_t> first, keys;
+  for (int l = 0; l < kOctreeDepth; ++l) {
+    const uint32_t count = levels[l].count, below = levels[l + 1].count;
+    first.resize(size_t{count} + 1);
+    levels[l].first.Download(first.data(), first.size() * 4);
+    keys.resize(below);
+    levels[l + 1].keys.Download(keys.data(), size_t{below} * 4);
+    std::vector<uint8_t>& out = fates[l + 1];
+    out.assign(below, FoldedTree::kDead);
+    for (uint32_t i = 0; i < count; ++i) {
+      const uint8_t fate = fates[l][i];
+      const uint32_t children = first[i + 1] - first[i];
+      for (uint32_t c = first[i]; c < first[i + 1]; ++c) {
+        if (fate == FoldedTree::kDead || (fate == FoldedTree::kSealed && children > 1)) continue;
+        if (fate == FoldedTree::kSealed) {  // the chain: the same node as its parent
+          out[c] = FoldedTree::kSealed;
+          continue;
+        }
+        CellBox(keys[c], l + 1, bounds, scale, &lo, &hi);
+        out[c] = seal(lo, hi) ? FoldedTree::kSealed : FoldedTree::kLive;
+      }
+    }
+  }
+  return fates;
+}
+
 }  // namespace
 
 void SetOctreeWindowLeavesForTesting(uint32_t leaves) {
@@ -239,7 +296,7 @@ void SetOctreeWindowLeavesForTesting(uint32_t leaves) {
 }
 
 absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Surfel>& surfels,
-                                   const Bounds& bounds) {
+                                   const Bounds& bounds, const CellSealFn& seal) {
   RETURN_IF_ERROR(ValidateOctreeInput(surfels, bounds));
   const uint32_t n = static_cast<uint32_t>(surfels.size());
   if (n == 0) return Octree{bounds, {}, {}, {}};
@@ -294,6 +351,7 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
     return absl::InternalError(absl::StrCat("octree build: ", levels[0].count, " roots"));
   }
   FoldedTree folded;
+  folded.SetFates(CellFates(levels, bounds, seal));
   RETURN_IF_ERROR(AggregateAndRead(ctx, k, surfel_buf, order, ReadMeta(meta, 1), levels, &folded));
   Octree tree;
   tree.bounds = bounds;

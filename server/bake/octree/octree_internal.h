@@ -3,6 +3,8 @@
 #define CLOUDGI_SERVER_BAKE_OCTREE_OCTREE_INTERNAL_H_
 
 #include <array>
+#include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -21,6 +23,13 @@ void FinishMeans(const glm::vec3& wpos, const glm::vec3& wnrm, OctreeNode* node)
 // can hand it nodes as it reads them back and free them.
 class FoldedTree {
  public:
+  // What becomes of a node (index within its level, as added): kept, kept without children (a
+  // cell that seals, or the chain of single-child cells under one), or never held.
+  enum Fate : uint8_t { kLive = 0, kSealed = 1, kDead = 2 };
+  // Per level, each node's fate (empty: all kLive). Set before the first Add.
+  void SetFates(std::array<std::vector<uint8_t>, kOctreeLevels> fates) {
+    fates_ = std::move(fates);
+  }
   // Room for a tree of `leaves` leaves (a hint: the kept nodes are at most about twice that).
   void Reserve(size_t leaves);
   // The next node of its level and its SH. Each level's nodes come in key order, and an inner
@@ -41,6 +50,7 @@ class FoldedTree {
   std::vector<uint32_t> children_;  // kept_ indices
   // Per level, the kept_ node standing for each node added so far (4 bytes a node).
   std::array<std::vector<uint32_t>, kOctreeLevels> standing_;
+  std::array<std::vector<uint8_t>, kOctreeLevels> fates_;
 };
 
 }  // namespace cloudgi

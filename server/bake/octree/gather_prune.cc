@@ -1,10 +1,9 @@
 // PruneForReceivers and SealCellsForReceivers (gather.h): the cut rule's bound over a box of
-// receivers. ClassifyNode
-// descends into a node only when the receiver lies within its padded bounding sphere, or when the
-// node's solid angle π R² / d² (never more: the cosine weighting is at most 1) reaches the limit
-// that applies to it: max_solid_angle for a flat node or beyond far_distance, kIncoherentShrink
-// times that for a node of spread normals nearer. Taking d at its least over the box of the
-// receivers' origins bounds every receiver's decision at once.
+// receivers. ClassifyNode descends into a node only when the receiver lies within its padded
+// bounding sphere, or when the node's solid angle π R² / d² (never more: the cosine weighting is
+// at most 1) reaches the limit that applies to it: max_solid_angle for a flat node or beyond
+// far_distance, kIncoherentShrink times that for a node of spread normals nearer. Taking d at its
+// least over the box of the receivers' origins bounds every receiver's decision at once.
 #include <algorithm>
 #include <cmath>
 #include <numbers>

@@ -175,52 +175,55 @@ TEST(GatherGpuTest, FurnaceLeakAndDeterminism) {
   }
 }
 
-// Back hits: inside a box whose surfels face outwards (a solid block seen from within), every
-// cell sees the back of a surfel; inside an inward-facing room none does. GPU equals CPU.
-// A build told which cells a corner of the street's gather never enters holds far fewer nodes,
-// and once pruned it is the whole build's pruned tree to the byte, in windows of any size.
+// A build told which nodes a gather's receivers never enter holds only the nodes the pruning
+// keeps, and once pruned it is the whole build's pruned tree to the byte, in windows of any size:
+// for a corner of the street, whose far field is beyond the cut's 32 m, and for ground beside a
+// box, whose corners' nodes of mixed normals are nearer.
 TEST(GatherGpuTest, ASealedBuildPrunesToTheSameTree) {
   const std::vector<Surfel> s = Street();
-  const std::vector<Receiver> rx = StreetCornerReceivers();
-  const Bounds bounds = BoundsOf(s, rx);
-  for (const uint32_t window : {0u, 300u}) {
-    SetOctreeWindowLeavesForTesting(window);
-    GatherOptions whole_cut = BakeLikeStreetOptions(), sealed_cut = whole_cut;
-    absl::StatusOr<Octree> whole = BuildOctree(Ctx(), s, bounds);
-    absl::StatusOr<Octree> sealed =
-        BuildOctree(Ctx(), s, bounds, SealCellsForReceivers(s, rx, &sealed_cut));
-    ASSERT_TRUE(whole.ok()) << whole.status();
-    ASSERT_TRUE(sealed.ok()) << sealed.status();
-    std::vector<Surfel> whole_s = s, sealed_s = s;
-    SortSurfelsLikeTree(&*whole, &whole_s);
-    SortSurfelsLikeTree(&*sealed, &sealed_s);
-    const size_t built = sealed->nodes.size();
-    const PruneStats stats = PruneForReceivers(&*whole, &whole_s, rx, &whole_cut);
-    PruneForReceivers(&*sealed, &sealed_s, rx, &sealed_cut);
-    std::printf("window %u: the whole build %zu nodes, the sealed one %zu; pruned, %zu\n", window,
-                stats.nodes_before, built, stats.nodes_after);
-    EXPECT_LT(built * 3, stats.nodes_before);
-    EXPECT_EQ(whole_cut.pad_area, sealed_cut.pad_area);
-    ASSERT_EQ(whole->nodes.size(), sealed->nodes.size());
-    ASSERT_EQ(whole->sh.size(), sealed->sh.size());
-    ASSERT_EQ(whole_s.size(), sealed_s.size());
-    EXPECT_EQ(whole->surfel_keys, sealed->surfel_keys);
-    EXPECT_EQ(0, std::memcmp(whole->nodes.data(), sealed->nodes.data(),
-                             whole->nodes.size() * sizeof(OctreeNode)));
-    EXPECT_EQ(0,
-              std::memcmp(whole->sh.data(), sealed->sh.data(), whole->sh.size() * sizeof(NodeSh)));
-    EXPECT_EQ(0, std::memcmp(whole_s.data(), sealed_s.data(), whole_s.size() * sizeof(Surfel)));
-    absl::StatusOr<std::vector<glm::vec3>> e =
-        GatherIrradiance(Ctx(), *sealed, sealed_s, rx, sealed_cut);
-    absl::StatusOr<std::vector<glm::vec3>> ref =
-        GatherIrradiance(Ctx(), *whole, whole_s, rx, whole_cut);
-    ASSERT_TRUE(e.ok()) << e.status();
-    ASSERT_TRUE(ref.ok()) << ref.status();
-    for (size_t i = 0; i < rx.size(); ++i) EXPECT_EQ((*e)[i], (*ref)[i]) << "receiver " << i;
+  for (const std::vector<Receiver>& rx : {StreetCornerReceivers(), StreetBoxReceivers()}) {
+    const Bounds bounds = BoundsOf(s, rx);
+    for (const uint32_t window : {0u, 300u}) {
+      SetOctreeWindowLeavesForTesting(window);
+      GatherOptions whole_cut = BakeLikeStreetOptions(), sealed_cut = whole_cut;
+      absl::StatusOr<Octree> whole = BuildOctree(Ctx(), s, bounds);
+      absl::StatusOr<Octree> sealed =
+          BuildOctree(Ctx(), s, bounds, SealCellsForReceivers(s, rx, &sealed_cut));
+      ASSERT_TRUE(whole.ok()) << whole.status();
+      ASSERT_TRUE(sealed.ok()) << sealed.status();
+      std::vector<Surfel> whole_s = s, sealed_s = s;
+      SortSurfelsLikeTree(&*whole, &whole_s);
+      SortSurfelsLikeTree(&*sealed, &sealed_s);
+      const size_t built = sealed->nodes.size();
+      const PruneStats stats = PruneForReceivers(&*whole, &whole_s, rx, &whole_cut);
+      PruneForReceivers(&*sealed, &sealed_s, rx, &sealed_cut);
+      std::printf("window %u: the whole build %zu nodes, the sealed one %zu; pruned, %zu\n", window,
+                  stats.nodes_before, built, stats.nodes_after);
+      EXPECT_EQ(built, stats.nodes_after);
+      EXPECT_EQ(whole_cut.pad_area, sealed_cut.pad_area);
+      ASSERT_EQ(whole->nodes.size(), sealed->nodes.size());
+      ASSERT_EQ(whole->sh.size(), sealed->sh.size());
+      ASSERT_EQ(whole_s.size(), sealed_s.size());
+      EXPECT_EQ(whole->surfel_keys, sealed->surfel_keys);
+      EXPECT_EQ(0, std::memcmp(whole->nodes.data(), sealed->nodes.data(),
+                               whole->nodes.size() * sizeof(OctreeNode)));
+      EXPECT_EQ(
+          0, std::memcmp(whole->sh.data(), sealed->sh.data(), whole->sh.size() * sizeof(NodeSh)));
+      EXPECT_EQ(0, std::memcmp(whole_s.data(), sealed_s.data(), whole_s.size() * sizeof(Surfel)));
+      absl::StatusOr<std::vector<glm::vec3>> e =
+          GatherIrradiance(Ctx(), *sealed, sealed_s, rx, sealed_cut);
+      absl::StatusOr<std::vector<glm::vec3>> ref =
+          GatherIrradiance(Ctx(), *whole, whole_s, rx, whole_cut);
+      ASSERT_TRUE(e.ok()) << e.status();
+      ASSERT_TRUE(ref.ok()) << ref.status();
+      for (size_t i = 0; i < rx.size(); ++i) EXPECT_EQ((*e)[i], (*ref)[i]) << "receiver " << i;
+    }
   }
   SetOctreeWindowLeavesForTesting(0);
 }
 
+// Back hits: inside a box whose surfels face outwards (a solid block seen from within), every
+// cell sees the back of a surfel; inside an inward-facing room none does. GPU equals CPU.
 TEST(GatherGpuTest, CountsCellsThatSeeBackFaces) {
   std::vector<Surfel> room = BoxRoom(glm::vec3(-1.0f), 2.0f, 8, glm::vec3(1.0f));
   std::vector<Surfel> block = room;

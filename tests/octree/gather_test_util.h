@@ -97,6 +97,17 @@ inline std::vector<Receiver> StreetCornerReceivers() {
   return rx;
 }
 
+// Receivers on the ground of Street() beside its first box, a few metres from its walls, so that
+// the box's nodes of mixed normals lie within the cut's 32 m (BakeLikeStreetOptions).
+inline std::vector<Receiver> StreetBoxReceivers() {
+  std::vector<Receiver> rx;
+  for (int i = 0; i < 40; ++i) {
+    rx.push_back({glm::vec3(18.0f + 0.3f * float(i % 8), 0.0f, -20.0f + 0.5f * float(i / 8)),
+                  glm::vec3(0, 1, 0)});
+  }
+  return rx;
+}
+
 // The bake's cut (indirect_solve.cc) for Street(): 0.1 sr, mixed-normal nodes from 32 m on, the
 // cosine weighting down to 0.25, the ground surfels' pad.
 inline GatherOptions BakeLikeStreetOptions() {

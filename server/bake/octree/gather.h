@@ -93,12 +93,12 @@ struct PruneStats {
 PruneStats PruneForReceivers(Octree* tree, std::vector<Surfel>* surfels,
                              const std::vector<Receiver>& receivers, GatherOptions* options);
 
-// The same bound for a cell of the build (BuildOctree's `seal`): any node within [lo, hi] is
-// taken as of spread normals, so a cell seals only where every node in it would. The build then
-// never holds what the pruning would drop below such cells; the pruning afterwards drops the
-// rest and the surfels, and the tree is the one the whole build and the pruning give. Sets
-// options->pad_area as PruneForReceivers does, from `surfels` (those the tree is built from); null
-// for no receivers.
+// The same test for a node of the build (BuildOctree's `seal`), on the box its sums will have;
+// a node counts as flat only where its mean normal clears the threshold by more than the float
+// sums can move it, so a node the build seals is one the pruning would. The build then never
+// holds what the pruning would drop, and the pruning afterwards drops only the surfels: the tree
+// is the one the whole build and the pruning give. Sets options->pad_area as PruneForReceivers
+// does, from `surfels` (those the tree is built from); null for no receivers.
 CellSealFn SealCellsForReceivers(const std::vector<Surfel>& surfels,
                                  const std::vector<Receiver>& receivers, GatherOptions* options);
 

@@ -20,6 +20,8 @@ inline constexpr int kOcclusionBins = 16;  // ~1 cell per bin at 16² cells
 // A mixed-normal node within max_solid_angle but above this fraction of it aggregates only when
 // it is seen from outside a closed surface (ClassifyNode).
 inline constexpr float kIncoherentShrink = 0.125f;
+// |mean normal| from which a node counts as a flat patch (its normals within ~25° of the mean).
+inline constexpr float kCoherentNormal = 0.9f;
 
 struct Setup {
   int resolution = 0;

@@ -18,6 +18,10 @@ namespace {
 // from world coordinates of up to a few km, ~1e-6 relative; 1e-3 leaves room for that many times
 // over, at the cost of keeping nodes within 0.1 % of the limit.
 constexpr double kSlack = 1e-3;
+// How far over kCoherentNormal a cell's mean normal, summed in double before the build, must be
+// for the node's float sums to make it coherent too: theirs differ by a few float roundings per
+// level and per leaf surfel (under 1e-4 for the 256 of a leaf chunk and 10 levels).
+constexpr double kCoherentMargin = 1e-3;
 
 // Squared distance (m²) from p to the box; 0 inside.
 double SquaredDistanceToBox(const glm::dvec3& p, const glm::dvec3& lo, const glm::dvec3& hi) {
@@ -58,6 +62,12 @@ struct ReceiverBox {
     const bool full = coherent || (far_d2 > 0.0 && d2 >= far_d2);
     return std::numbers::pi * r2 < limit * (full ? 1.0 : gather::kIncoherentShrink) * d2;
   }
+  // The same for a node whose positions lie in [lo, hi] (world m): its bounding sphere, centred
+  // on the box, as ClassifyNode takes it.
+  bool SealsBox(const glm::dvec3& node_lo, const glm::dvec3& node_hi, bool coherent) const {
+    const double d2 = SquaredDistanceToBox(0.5 * (node_lo + node_hi), lo, hi);
+    return Seals(d2, 0.5 * glm::length(node_hi - node_lo), coherent);
+  }
 };
 
 // Fixes options->pad_area at what `surfels` give (PruneForReceivers, gather.h).
@@ -84,11 +94,10 @@ CellSealFn SealCellsForReceivers(const std::vector<Surfel>& surfels,
                                  const std::vector<Receiver>& receivers, GatherOptions* options) {
   const ReceiverBox box = BoxOf(surfels, receivers, options);
   if (receivers.empty()) return nullptr;
-  // A node in the cell has its centre in it and its positions within its half-diagonal; its
-  // normals are unknown, so it is held to the limit of spread normals unless far.
-  return [box](const glm::dvec3& lo, const glm::dvec3& hi) {
-    const glm::dvec3 gap = glm::max(glm::max(box.lo - hi, lo - box.hi), glm::dvec3(0.0));
-    return box.Seals(glm::dot(gap, gap), 0.5 * glm::length(hi - lo), false);
+  // The node's box is the one its sums will have; it counts as flat only where its float sums are
+  // sure to make it so, else it is held to the limit of spread normals (unless far).
+  return [box](const glm::dvec3& lo, const glm::dvec3& hi, double mean_normal) {
+    return box.SealsBox(lo, hi, mean_normal >= gather::kCoherentNormal + kCoherentMargin);
   };
 }
 
@@ -103,9 +112,7 @@ PruneStats PruneForReceivers(Octree* tree, std::vector<Surfel>* surfels,
   }
   // Whether some receiver in the box may descend into the node (ClassifyNode's kDescend).
   const auto may_descend = [&](const OctreeNode& node) {
-    const glm::dvec3 lo(node.lo), hi(node.hi);
-    const double d2 = SquaredDistanceToBox(0.5 * (lo + hi), box.lo, box.hi);
-    return !box.Seals(d2, 0.5 * glm::length(hi - lo), gather::Coherent(node));
+    return !box.SealsBox(glm::dvec3(node.lo), glm::dvec3(node.hi), gather::Coherent(node));
   };
   // Breadth first: a node is reached when its parent may descend; a reached inner node that no
   // receiver descends into keeps its own sums and loses its children.

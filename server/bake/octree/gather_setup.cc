@@ -10,8 +10,6 @@ namespace cloudgi::gather {
 namespace {
 
 constexpr float kPi = std::numbers::pi_v<float>;
-// |mean normal| from which a node counts as a flat patch (its normals within ~25° of the mean).
-constexpr float kCoherentNormal = 0.9f;
 // Back-facing over front-facing projected area from which a node counts as seen from outside a
 // closed surface (1 for a closed convex one; 0 for an open shell seen from its open side).
 constexpr float kClosedBackFraction = 0.8f;

@@ -84,9 +84,12 @@ uint32_t MortonKeyOf(const glm::vec3& p, const Bounds& bounds);
 // position outside `bounds`) or bad bounds; ResourceExhausted above kMaxOctreeSurfels.
 absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bounds& bounds);
 
-// Whether any node whose surfel positions lie in the box [lo, hi] (world m) is one a gather
-// never descends into (SealCellsForReceivers, gather.h).
-using CellSealFn = std::function<bool(const glm::dvec3& lo, const glm::dvec3& hi)>;
+// Whether a node is one a gather never descends into (SealCellsForReceivers, gather.h), from
+// what the build knows of it before its sums: the box [lo, hi] of its surfel positions (world m,
+// the node's own lo and hi) and |Σ A n| / Σ A of its surfels in double precision (0 when
+// Σ A = 0), which the node's float mean_normal approaches to ~1e-5.
+using CellSealFn =
+    std::function<bool(const glm::dvec3& lo, const glm::dvec3& hi, double mean_normal)>;
 
 // The GPU builder (compute shaders): Morton keys, LSD radix sort, unique/compact per level,
 // node aggregation; the nodes are read back. Deterministic: equal inputs give bit-equal output.

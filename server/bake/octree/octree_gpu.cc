@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "common/check.h"
 #include "common/status_macros.h"
 #include "server/bake/octree/gpu_kernels.h"
 #include "server/bake/octree/octree.h"
@@ -235,34 +237,42 @@ absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKerne
   return absl::OkStatus();
 }
 
-// The box (world m) that holds every surfel position whose leaf key lies in cell `key` of
-// `level`, padded by a hundredth of a leaf cell for the float rounding of the keys.
-void CellBox(uint32_t key, int level, const Bounds& bounds, float scale, glm::dvec3* lo,
-             glm::dvec3* hi) {
-  uint32_t c[3] = {0, 0, 0};
-  for (int bit = 0; bit < level; ++bit) {
-    for (int a = 0; a < 3; ++a) c[a] |= ((key >> (3 * bit + a)) & 1u) << bit;
-  }
-  const double leaves = std::ldexp(1.0, kOctreeDepth - level);  // leaf cells per side
-  for (int a = 0; a < 3; ++a) {
-    const double first = c[a] * leaves - 0.01, last = (c[a] + 1) * leaves + 0.01;
-    (*lo)[a] = bounds.lo[a] + first / scale;
-    (*hi)[a] = bounds.lo[a] + last / scale;
-  }
-}
-
 // Each node's fate (FoldedTree::Fate) from the root down: a node under a sealed node of two or
 // more children is never held; a sealed node, and the single-child chain under it, keep their
-// sums and no children. Reads each level's keys and `first` back, two levels at a time.
+// sums and no children. `seal` is asked about a node's own box, the least and greatest of its
+// surfels' positions (what the aggregation takes too: min and max, exact in any order), and its
+// mean normal, so that it can apply the pruning's own test rather than bound it over the node's
+// cell, whose cube is ~2x a far-field node across and whose normals could be any. Its surfels are
+// a run of the sorted ones (`sorted_keys`, leaf keys ascending; `order`, their indices into
+// `surfels`). Reads each level's keys and `first` back, two levels at a time.
 std::array<std::vector<uint8_t>, kOctreeLevels> CellFates(const std::vector<Level>& levels,
-                                                          const Bounds& bounds,
+                                                          const std::vector<Surfel>& surfels,
+                                                          const std::vector<uint32_t>& sorted_keys,
+                                                          const std::vector<uint32_t>& order,
                                                           const CellSealFn& seal) {
   std::array<std::vector<uint8_t>, kOctreeLevels> fates;
-  const float scale = MortonScale(bounds);
-  if (!seal || !(scale > 0.0f)) return fates;
-  glm::dvec3 lo, hi;
-  CellBox(0, 0, bounds, scale, &lo, &hi);
-  fates[0] = {seal(lo, hi) ? FoldedTree::kSealed : FoldedTree::kLive};
+  if (!seal) return fates;
+  const auto seals = [&](uint32_t key, int level) {
+    const int shift = 3 * (kOctreeDepth - level);
+    const uint64_t lo_key = uint64_t{key} << shift, hi_key = uint64_t{key + 1} << shift;
+    const auto begin = std::lower_bound(sorted_keys.begin(), sorted_keys.end(), lo_key,
+                                        [](uint32_t k, uint64_t v) { return k < v; });
+    const auto end = std::lower_bound(begin, sorted_keys.end(), hi_key,
+                                      [](uint32_t k, uint64_t v) { return k < v; });
+    CHECK(begin != end);  // every node holds a surfel
+    glm::vec3 lo(std::numeric_limits<float>::infinity()), hi = -lo;
+    glm::dvec3 normal(0.0);
+    double area = 0.0;
+    for (auto i = begin; i != end; ++i) {
+      const Surfel& s = surfels[order[static_cast<size_t>(i - sorted_keys.begin())]];
+      lo = glm::min(lo, s.position);
+      hi = glm::max(hi, s.position);
+      normal += double{s.area} * glm::dvec3(s.normal);
+      area += s.area;
+    }
+    return seal(glm::dvec3(lo), glm::dvec3(hi), area > 0.0 ? glm::length(normal) / area : 0.0);
+  };
+  fates[0] = {seals(0, 0) ? FoldedTree::kSealed : FoldedTree::kLive};
   std::vector<uint32_t> first, keys;
   for (int l = 0; l < kOctreeDepth; ++l) {
     const uint32_t count = levels[l].count, below = levels[l + 1].count;
@@ -281,8 +291,7 @@ std::array<std::vector<uint8_t>, kOctreeLevels> CellFates(const std::vector<Leve
           out[c] = FoldedTree::kSealed;
           continue;
         }
-        CellBox(keys[c], l + 1, bounds, scale, &lo, &hi);
-        out[c] = seal(lo, hi) ? FoldedTree::kSealed : FoldedTree::kLive;
+        out[c] = seals(keys[c], l + 1) ? FoldedTree::kSealed : FoldedTree::kLive;
       }
     }
   }
@@ -350,16 +359,16 @@ absl::StatusOr<Octree> BuildOctree(const gpu::Context& ctx, const std::vector<Su
   if (levels[0].count != 1) {
     return absl::InternalError(absl::StrCat("octree build: ", levels[0].count, " roots"));
   }
-  FoldedTree folded;
-  folded.SetFates(CellFates(levels, bounds, seal));
-  RETURN_IF_ERROR(AggregateAndRead(ctx, k, surfel_buf, order, ReadMeta(meta, 1), levels, &folded));
   Octree tree;
   tree.bounds = bounds;
-  RETURN_IF_ERROR(folded.Finish(&tree));
   tree.surfel_order.resize(n);
   tree.surfel_keys.resize(n);
   order.Download(tree.surfel_order.data(), uint64_t{n} * 4);
   keys.Download(tree.surfel_keys.data(), uint64_t{n} * 4);
+  FoldedTree folded;
+  folded.SetFates(CellFates(levels, surfels, tree.surfel_keys, tree.surfel_order, seal));
+  RETURN_IF_ERROR(AggregateAndRead(ctx, k, surfel_buf, order, ReadMeta(meta, 1), levels, &folded));
+  RETURN_IF_ERROR(folded.Finish(&tree));
   return tree;
 }
 

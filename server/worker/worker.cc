@@ -275,10 +275,12 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
                     BlobMemo* memo) {
   const auto start = std::chrono::steady_clock::now();
   ASSIGN_OR_RETURN(std::unique_ptr<Cas> cas, Cas::Open(args.store_dir));
-  ASSIGN_OR_RETURN(std::string job_bytes, ReadFile(args.job_file, kMaxJobFileBytes));
   v1::WorkerJob job;
-  if (!job.ParseFromString(job_bytes)) {
-    return absl::InvalidArgumentError(absl::StrCat("job file '", args.job_file, "' is corrupt"));
+  {
+    ASSIGN_OR_RETURN(const std::string job_bytes, ReadFile(args.job_file, kMaxJobFileBytes));
+    if (!job.ParseFromString(job_bytes)) {
+      return absl::InvalidArgumentError(absl::StrCat("job file '", args.job_file, "' is corrupt"));
+    }
   }
   auto report = [progress_out](double fraction, absl::string_view stage, absl::string_view message,
                                int tiles_done = 0, int tiles_total = 0) {
@@ -301,6 +303,11 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
   std::string why;
   const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why, memo);
   if (!why.empty()) report(0.0, "load", absl::StrCat("full bake: ", why));
+  // The entities are input.scene now; after the bake only the base's lightmaps are read. Held
+  // through it, they and the file's bytes were 2.4 MiB of the 1 km² city's job (0.2 of the
+  // 0.06 km² city's) on top of the scene.
+  const v1::WorkerBase job_base = std::move(*job.mutable_base());
+  job = v1::WorkerJob();
   input.base = base ? &*base : nullptr;
   // Shadow maps of earlier bakes, salted with this build: a derived-data cache never decides a
   // result, so one that cannot be opened only costs renders.
@@ -389,7 +396,7 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
                         derived->misses(), " rendered"));
   }
   for (const ReusedLightmap& r : output.reused) {
-    for (const v1::WorkerLightmap& lm : job.base().result().lightmaps()) {
+    for (const v1::WorkerLightmap& lm : job_base.result().lightmaps()) {
       if (lm.model_id() != r.model_id) continue;
       if (memo) TakeFrom(&memo->lightmaps, lm.digest().hash(), next.lightmaps);
       v1::WorkerLightmap& out = lightmaps[r.model_id];

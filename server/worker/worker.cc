@@ -303,10 +303,11 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
   std::string why;
   const std::optional<BakeBase> base = LoadBakeBase(*cas, job, input.scene, &why, memo);
   if (!why.empty()) report(0.0, "load", absl::StrCat("full bake: ", why));
-  // The entities are input.scene now; after the bake only the base's lightmaps are read. Held
-  // through it, they and the file's bytes were 2.4 MiB of the 1 km² city's job (0.2 of the
-  // 0.06 km² city's) on top of the scene.
-  const v1::WorkerBase job_base = std::move(*job.mutable_base());
+  // The entities are input.scene now (and the base's, base->scene); after the bake only the
+  // base's result is read, for its reused lightmaps. Held through it, a full job's entities and
+  // the file's bytes were 2.4 MiB of the 1 km² city's job (0.2 of the 0.06 km² city's) on top of
+  // the scene.
+  const v1::WorkerResult base_result = std::move(*job.mutable_base()->mutable_result());
   job = v1::WorkerJob();
   input.base = base ? &*base : nullptr;
   // Shadow maps of earlier bakes, salted with this build: a derived-data cache never decides a
@@ -396,7 +397,7 @@ absl::Status RunJob(const WorkerArgs& args, WarmDevice* device, int served, std:
                         derived->misses(), " rendered"));
   }
   for (const ReusedLightmap& r : output.reused) {
-    for (const v1::WorkerLightmap& lm : job_base.result().lightmaps()) {
+    for (const v1::WorkerLightmap& lm : base_result.lightmaps()) {
       if (lm.model_id() != r.model_id) continue;
       if (memo) TakeFrom(&memo->lightmaps, lm.digest().hash(), next.lightmaps);
       v1::WorkerLightmap& out = lightmaps[r.model_id];

@@ -18,10 +18,6 @@ namespace {
 // from world coordinates of up to a few km, ~1e-6 relative; 1e-3 leaves room for that many times
 // over, at the cost of keeping nodes within 0.1 % of the limit.
 constexpr double kSlack = 1e-3;
-// How far over kCoherentNormal a cell's mean normal, summed in double before the build, must be
-// for the node's float sums to make it coherent too: theirs differ by a few float roundings per
-// level and per leaf surfel (under 1e-4 for the 256 of a leaf chunk and 10 levels).
-constexpr double kCoherentMargin = 1e-3;
 
 // Squared distance (m²) from p to the box; 0 inside.
 double SquaredDistanceToBox(const glm::dvec3& p, const glm::dvec3& lo, const glm::dvec3& hi) {
@@ -96,8 +92,8 @@ CellSealFn SealCellsForReceivers(const std::vector<Surfel>& surfels,
   if (receivers.empty()) return nullptr;
   // The node's box is the one its sums will have; it counts as flat only where its float sums are
   // sure to make it so, else it is held to the limit of spread normals (unless far).
-  return [box](const glm::dvec3& lo, const glm::dvec3& hi, double mean_normal) {
-    return box.SealsBox(lo, hi, mean_normal >= gather::kCoherentNormal + kCoherentMargin);
+  return [box](const glm::dvec3& lo, const glm::dvec3& hi, double least_mean_normal) {
+    return box.SealsBox(lo, hi, least_mean_normal >= gather::kCoherentNormal);
   };
 }
 

@@ -86,10 +86,10 @@ absl::Status ValidateOctreeInput(const std::vector<Surfel>& surfels, const Bound
 
 // Whether a node is one a gather never descends into (SealCellsForReceivers, gather.h), from
 // what the build knows of it before its sums: the box [lo, hi] of its surfel positions (world m,
-// the node's own lo and hi) and |Σ A n| / Σ A of its surfels in double precision (0 when
-// Σ A = 0), which the node's float mean_normal approaches to ~1e-5.
+// the node's own lo and hi) and a lower bound on the length of the mean_normal its float sums
+// will give (0 when its area is 0).
 using CellSealFn =
-    std::function<bool(const glm::dvec3& lo, const glm::dvec3& hi, double mean_normal)>;
+    std::function<bool(const glm::dvec3& lo, const glm::dvec3& hi, double least_mean_normal)>;
 
 // The GPU builder (compute shaders): Morton keys, LSD radix sort, unique/compact per level,
 // node aggregation; the nodes are read back. Deterministic: equal inputs give bit-equal output.

@@ -240,11 +240,11 @@ absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKerne
 // Each node's fate (FoldedTree::Fate) from the root down: a node under a sealed node of two or
 // more children is never held; a sealed node, and the single-child chain under it, keep their
 // sums and no children. `seal` is asked about a node's own box, the least and greatest of its
-// surfels' positions (what the aggregation takes too: min and max, exact in any order), and its
-// mean normal, so that it can apply the pruning's own test rather than bound it over the node's
-// cell, whose cube is ~2x a far-field node across and whose normals could be any. Its surfels are
-// a run of the sorted ones (`sorted_keys`, leaf keys ascending; `order`, their indices into
-// `surfels`). Reads each level's keys and `first` back, two levels at a time.
+// surfels' positions (what the aggregation takes too: min and max, exact in any order), and the
+// least its mean normal can be, so that it can apply the pruning's own test rather than bound it
+// over the node's cell, whose cube is ~2x a far-field node across and whose normals could be any.
+// Its surfels are a run of the sorted ones (`sorted_keys`, leaf keys ascending; `order`, their
+// indices into `surfels`). Reads each level's keys and `first` back, two levels at a time.
 std::array<std::vector<uint8_t>, kOctreeLevels> CellFates(const std::vector<Level>& levels,
                                                           const std::vector<Surfel>& surfels,
                                                           const std::vector<uint32_t>& sorted_keys,
@@ -270,7 +270,12 @@ std::array<std::vector<uint8_t>, kOctreeLevels> CellFates(const std::vector<Leve
       normal += double{s.area} * glm::dvec3(s.normal);
       area += s.area;
     }
-    return seal(glm::dvec3(lo), glm::dvec3(hi), area > 0.0 ? glm::length(normal) / area : 0.0);
+    // |Σ A n| / Σ A in double, less what the float sums can move it: the leaf sums its surfels in
+    // turn, each adding a rounding (2^-24 relative to Σ A) to each sum and its components, and
+    // each level above adds a few; 1e-3 more for the rest.
+    const double slack = 1e-3 + 4.0 * std::ldexp(1.0, -24) * static_cast<double>(end - begin);
+    return seal(glm::dvec3(lo), glm::dvec3(hi),
+                area > 0.0 ? std::max(0.0, glm::length(normal) / area - slack) : 0.0);
   };
   fates[0] = {seals(0, 0) ? FoldedTree::kSealed : FoldedTree::kLive};
   std::vector<uint32_t> first, keys;

@@ -242,7 +242,8 @@ absl::Status AggregateAndRead(const gpu::Context& ctx, const octree::OctreeKerne
 // sums and no children. `seal` is asked about a node's own box, the least and greatest of its
 // surfels' positions (what the aggregation takes too: min and max, exact in any order), and the
 // least its mean normal can be, so that it can apply the pruning's own test rather than bound it
-// over the node's cell, whose cube is ~2x a far-field node across and whose normals could be any.
+// over the node's cell, whose cube is wider than a sparse far-field node and whose normals could
+// be any.
 // Its surfels are a run of the sorted ones (`sorted_keys`, leaf keys ascending; `order`, their
 // indices into `surfels`). Reads each level's keys and `first` back, two levels at a time.
 std::array<std::vector<uint8_t>, kOctreeLevels> CellFates(const std::vector<Level>& levels,

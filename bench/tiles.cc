@@ -54,6 +54,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -424,6 +425,9 @@ json Summary(const json& cases) {
   const json* hi = nullptr;
   bool under_budget = true;
   int ok = 0;
+  // How far the plan's estimate lies above the measured peak, at the closest case (< 1: the
+  // plan under-estimated, and a budget between the two would be exceeded).
+  double estimate_over_peak = std::numeric_limits<double>::infinity();
   for (const json& c : cases) {
     if (c.contains("error") || !c.contains("wall_s")) {
       under_budget = false;  // unknown for a failed case: not shown to be under
@@ -432,10 +436,14 @@ json Summary(const json& cases) {
     ++ok;
     if (!(c["peak_rss_mib"].get<double>() <= c["memory_budget_mib"].get<double>()))
       under_budget = false;
+    estimate_over_peak = std::min(estimate_over_peak, c["estimated_peak_mib"].get<double>() /
+                                                          c["peak_rss_mib"].get<double>());
     if (!lo || c["area_m2"].get<double>() < (*lo)["area_m2"].get<double>()) lo = &c;
     if (!hi || c["area_m2"].get<double>() > (*hi)["area_m2"].get<double>()) hi = &c;
   }
-  json s{{"cases_used", ok}, {"rss_under_budget", ok > 0 && under_budget}};
+  json s{{"cases_used", ok},
+         {"rss_under_budget", ok > 0 && under_budget},
+         {"least_estimate_over_peak", ok > 0 ? json(estimate_over_peak) : json(nullptr)}};
   if (ok >= 2 && lo != hi) {
     const double lo_cost = (*lo)["per_texel_us"].get<double>();
     const double lo_cpu = (*lo)["per_texel_cpu_us"].get<double>();

@@ -47,6 +47,10 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
     EXPECT_LE(c["steal_share"].get<double>(), 1.0);
   }
   EXPECT_GT(c["peak_rss_mib"].get<double>(), 1.0);
+  // The plan's estimate lies above what the bake held (server/bake/memory_plan.h): a plan that
+  // fits its budget stays under it.
+  EXPECT_GT(c["estimated_peak_mib"].get<double>(), c["peak_rss_mib"].get<double>())
+      << c["estimate"].get<std::string>();
   // Each tile's own peak is at least its start, and the largest is within the whole run's peak.
   EXPECT_GT(c["tile_start_rss_mib"].get<double>(), 1.0);
   EXPECT_GE(c["tile_peak_rss_mib"].get<double>(), c["tile_start_rss_mib"].get<double>());
@@ -82,6 +86,8 @@ TEST(BenchTiles, QuickRunPrintsOneJsonDocument) {
   const nlohmann::json& s = doc["summary"];
   EXPECT_EQ(s["cases_used"].get<int>(), 1);
   EXPECT_TRUE(s["rss_under_budget"].is_boolean());
+  EXPECT_DOUBLE_EQ(s["least_estimate_over_peak"].get<double>(),
+                   c["estimated_peak_mib"].get<double>() / c["peak_rss_mib"].get<double>());
   EXPECT_TRUE(s["per_texel_cost_ratio_largest_over_smallest"].is_null());  // one case only
   EXPECT_TRUE(s["per_texel_cpu_ratio_largest_over_smallest"].is_null());
   EXPECT_TRUE(s["tile_excess_growth_mib"].is_null());

@@ -23,9 +23,13 @@ namespace {
 
 constexpr int64_t kMiB = int64_t{1} << 20;
 
-// Measured on lavapipe (bench/tiles, bench/indirect: peak RSS against surfels), rounded up.
-// The process with its Vulkan instance, device and every pass's pipelines, before any scene.
-constexpr int64_t kRuntimeBytes = 256 * kMiB;
+// The process with its Vulkan instance, device and every pass's pipelines, before any scene:
+// measured on lavapipe, whose LLVM is most of it, with Mesa's shader cache off (every pipeline
+// compiled afresh, as on a new machine: 5–16 MiB more than with a warm cache). cloudgi-worker
+// baking the bundled Cornell box peaked at 152 and 158 MiB (142 with the cache) where this
+// estimate's other terms are 36 MiB: a runtime of up to ~122 MiB; `bench_tiles --quick` at 116
+// with 18 MiB of them. 160 MiB leaves ~38 MiB over that (docs/tiles.md, "The plan").
+constexpr int64_t kRuntimeBytes = 160 * kMiB;
 // A surfel gathered at: its copies in the solve, its receiver, its node share of the octree
 // (CPU and GPU), the gather's per-receiver buffers, the interpolation grid that keeps it.
 constexpr int64_t kBytesPerReceiver = 3 * 1024;
@@ -185,8 +189,14 @@ class Planner {
     const int64_t bounces = std::max(1, input_.settings.bounces);
     int64_t fine_total = 0;
     for (const ModelCost& c : costs_) fine_total += c.fine;
+    const bool incremental = input_.base && !input_.settings.exact;
     e.records = fine_total * static_cast<int64_t>(sizeof(Surfel) + 17 + 12 * bounces) *
-                (input_.base && !input_.settings.exact ? 2 : 1);
+                (incremental ? 2 : 1);
+    // What a tiled bake's spill file keeps (bake.cc): the lightmaps, and the records of a bake
+    // whose later rounds do not read them.
+    e.lightmaps_spilled = tiled;
+    e.records_spilled = tiled && !incremental;
+    e.records_streamed = e.records_spilled && input_.record_sink != nullptr;
     if (tiled) {
       e.coarse_cloud = coarse_total_ * static_cast<int64_t>(sizeof(Surfel) + 4 + 12 * bounces);
       // The coarse solve runs in parts (IndirectLight::ComputeCoarse): the whole set held
@@ -246,12 +256,23 @@ double MedianDensity(const BakeInput& input, const std::vector<MeshFacts>& facts
 }  // namespace
 
 std::string MemoryEstimate::Describe() const {
+  std::string terms =
+      absl::StrFormat("runtime %.0f + scene %.0f + shadow maps %.0f + sun cache %.0f", Mib(runtime),
+                      Mib(scene), Mib(shadow_maps), Mib(sun_cache));
+  if (!lightmaps_spilled) absl::StrAppendFormat(&terms, " + lightmaps %.0f", Mib(lightmaps));
+  absl::StrAppendFormat(&terms, " + coarse cloud %.0f", Mib(coarse_cloud));
+  if (!records_spilled) absl::StrAppendFormat(&terms, " + bake records %.0f", Mib(records));
+  absl::StrAppendFormat(&terms,
+                        " + max(coarse solve %.0f, largest tile %.0f) + largest raster %.0f MiB",
+                        Mib(coarse_solve), Mib(tile_solve), Mib(raster));
+  if (!lightmaps_spilled && !records_spilled) {
+    return absl::StrFormat("%.0f MiB: %s", Mib(Peak()), terms);
+  }
   return absl::StrFormat(
-      "%.0f MiB: runtime %.0f + scene %.0f + shadow maps %.0f + sun cache %.0f + lightmaps %.0f + "
-      "coarse cloud %.0f + bake records %.0f + max(coarse solve %.0f, largest tile %.0f) + "
-      "largest raster %.0f MiB",
-      Mib(Peak()), Mib(runtime), Mib(scene), Mib(shadow_maps), Mib(sun_cache), Mib(lightmaps),
-      Mib(coarse_cloud), Mib(records), Mib(coarse_solve), Mib(tile_solve), Mib(raster));
+      "%.0f MiB: through the tiles %.0f MiB (%s; lightmaps%s in the spill file), at the end %.0f "
+      "MiB (runtime, scene and maps as above, lightmaps %.0f, bake records %.0f MiB)",
+      Mib(Peak()), Mib(Tiles()), terms, records_spilled ? " and bake records" : "", Mib(End()),
+      Mib(lightmaps), Mib(records_streamed ? 0 : records));
 }
 
 int64_t DefaultBakeMemoryBudget() {

@@ -23,26 +23,37 @@ namespace cloudgi {
 
 // Peak resident bytes of a bake, by what holds them.
 struct MemoryEstimate {
-  // Held for the whole bake.
-  int64_t runtime = 0;       // the process, the Vulkan driver, pipelines
-  int64_t scene = 0;         // the input's meshes and textures, or its mesh source's cache
-  int64_t shadow_maps = 0;   // point and spot maps (R32F), planned as Render plans them
-  int64_t sun_cache = 0;     // the sun shadow caches (R32F), as planned under the cache budget
-  int64_t lightmaps = 0;     // every finished lightmap (RGB half)
+  // Held for the whole bake (a warm device keeps its shadow maps and sun blocks through the
+  // seams too).
+  int64_t runtime = 0;      // the process, the Vulkan driver, pipelines
+  int64_t scene = 0;        // the input's meshes and textures, or its mesh source's cache
+  int64_t shadow_maps = 0;  // point and spot maps (R32F), planned as Render plans them
+  int64_t sun_cache = 0;    // the sun shadow caches (R32F), as planned under the cache budget
+  // Held through the tiles only.
   int64_t coarse_cloud = 0;  // the coarse whole-scene cloud and its per-bounce radiosity
-  // The bake record this bake writes (every model's final surfels) and, incremental, the
-  // earlier bake's it starts from (server/bake/bake_record.h).
+  // Held through the tiles unless they wait in a tiled bake's spill file (`*_spilled`,
+  // lightmap_spill.h), and at the end: every finished lightmap (RGB half; the seams and an
+  // output without BakeInput::lightmap_sink), and the bake record this bake writes (every
+  // model's final surfels) with, incremental, the earlier bake's it starts from
+  // (server/bake/bake_record.h), which leave one entry at a time to BakeInput::record_sink.
+  int64_t lightmaps = 0;
   int64_t records = 0;
-  // Held one at a time.
+  bool lightmaps_spilled = false;  // tiled
+  bool records_spilled = false;    // tiled and not incremental (its later rounds read them)
+  bool records_streamed = false;   // spilled, and read back into a record sink at the end
+  // Held one at a time, during the tiles.
   int64_t coarse_solve = 0;  // while the coarse cloud bounces
   int64_t tile_solve = 0;    // the largest tile's fine surfels, octree and gathers
   int64_t raster = 0;        // the largest raster in flight: a G-buffer chunk or surfel raster
 
-  int64_t Persistent() const {
-    return runtime + scene + shadow_maps + sun_cache + lightmaps + coarse_cloud + records;
+  int64_t Held() const { return runtime + scene + shadow_maps + sun_cache; }
+  int64_t Tiles() const {
+    return Held() + coarse_cloud + (lightmaps_spilled ? 0 : lightmaps) +
+           (records_spilled ? 0 : records) + std::max(coarse_solve, tile_solve) + raster;
   }
-  int64_t Peak() const { return Persistent() + std::max(coarse_solve, tile_solve) + raster; }
-  // "1234 MiB: runtime 224 + scene 12 + … MiB".
+  int64_t End() const { return Held() + lightmaps + (records_streamed ? 0 : records); }
+  int64_t Peak() const { return std::max(Tiles(), End()); }
+  // "1234 MiB: runtime 160 + scene 12 + … MiB", and with a spill what the end holds.
   std::string Describe() const;
 };
 

@@ -13,6 +13,7 @@
 #include "common/status_macros.h"
 #include "examples/city/city.h"
 #include "server/bake/bake.h"
+#include "server/bake/bake_record.h"
 #include "server/bake/indirect.h"
 #include "server/bake/sun_shadow.h"
 #include "server/bake/uv_analysis.h"
@@ -22,6 +23,7 @@ namespace cloudgi {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr int64_t kMiB = int64_t{1} << 20;
 
@@ -143,6 +145,58 @@ TEST(MemoryPlanTest, ABudgetTooSmallForOneTileIsRefusedNamingTheSetting) {
   ASSERT_EQ(plan.status().code(), absl::StatusCode::kResourceExhausted) << plan.status();
   EXPECT_THAT(plan.status().message(), HasSubstr("--tile-size"));
   EXPECT_THAT(plan.status().message(), HasSubstr("tiles of 64 m"));
+}
+
+// A tiled bake's finished lightmaps and record entries wait in its spill file through the tiles
+// (lightmap_spill.h), so the plan counts them only at the end, where the tiles' surfels, coarse
+// cloud and rasters are gone; an untiled bake holds them through its one tile.
+TEST(MemoryPlanTest, ATiledBakesLightmapsAndRecordsWaitInItsSpillFile) {
+  BakeInput in = City();
+  in.settings.memory_budget_bytes = int64_t{64} << 30;
+  absl::StatusOr<BakePlan> whole = Plan(in);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  ASSERT_FALSE(whole->tiled);
+  const MemoryEstimate& w = whole->memory;
+  EXPECT_FALSE(w.lightmaps_spilled || w.records_spilled);
+  ASSERT_GT(w.lightmaps, 0);
+  ASSERT_GT(w.records, 0);
+  EXPECT_EQ(w.Peak(), w.Held() + w.lightmaps + w.records + w.coarse_cloud +
+                          std::max(w.coarse_solve, w.tile_solve) + w.raster);
+  EXPECT_THAT(w.Describe(), Not(HasSubstr("spill")));
+
+  in.settings.tile_size = 64.0f;
+  absl::StatusOr<BakePlan> tiled = Plan(in);
+  ASSERT_TRUE(tiled.ok()) << tiled.status();
+  ASSERT_TRUE(tiled->tiled);
+  const MemoryEstimate& t = tiled->memory;
+  EXPECT_TRUE(t.lightmaps_spilled && t.records_spilled);
+  EXPECT_FALSE(t.records_streamed);  // no record sink: BakeOutput::record holds them at the end
+  EXPECT_EQ(t.Tiles(),
+            t.Held() + t.coarse_cloud + std::max(t.coarse_solve, t.tile_solve) + t.raster);
+  EXPECT_EQ(t.End(), t.Held() + t.lightmaps + t.records);
+  EXPECT_EQ(t.Peak(), std::max(t.Tiles(), t.End()));
+  EXPECT_THAT(t.Describe(), HasSubstr("lightmaps and bake records in the spill file"));
+
+  // With a record sink the entries leave the spill one at a time.
+  in.record_sink = [](const std::string&, RecordedModel) { return absl::OkStatus(); };
+  tiled = Plan(in);
+  ASSERT_TRUE(tiled.ok()) << tiled.status();
+  EXPECT_TRUE(tiled->memory.records_streamed);
+  EXPECT_EQ(tiled->memory.End(), tiled->memory.Held() + tiled->memory.lightmaps);
+
+  // An incremental bake's later rounds read the entries baked so far: they stay in memory,
+  // with the earlier bake's record (twice the bytes).
+  BakeBase base;
+  in.base = &base;
+  absl::StatusOr<BakePlan> incremental = Plan(in);
+  ASSERT_TRUE(incremental.ok()) << incremental.status();
+  const MemoryEstimate& i = incremental->memory;
+  EXPECT_TRUE(i.lightmaps_spilled);
+  EXPECT_FALSE(i.records_spilled || i.records_streamed);
+  EXPECT_EQ(i.records, 2 * t.records);
+  EXPECT_EQ(i.Tiles(), i.Held() + i.records + i.coarse_cloud +
+                           std::max(i.coarse_solve, i.tile_solve) + i.raster);
+  EXPECT_THAT(i.Describe(), HasSubstr("lightmaps in the spill file"));
 }
 
 // Over the budget, the sun maps move to temporary files at the resolution asked; when even

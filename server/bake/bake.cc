@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/check.h"
 #include "common/status_macros.h"
 #include "server/bake/bake_model.h"
 #include "server/bake/direct_light_pass.h"
@@ -63,12 +64,13 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
   RETURN_IF_ERROR(ValidateBakeInput(input));
   RETURN_IF_ERROR(RefuseOverlappingUvs(input));  // all models, before any GPU work
   // The plan and its memory estimate, also before any GPU work (memory_plan.h).
-  ASSIGN_OR_RETURN(const SceneFacts facts, ReadSceneFacts(input));
+  ASSIGN_OR_RETURN(SceneFacts facts, ReadSceneFacts(input));
   const std::vector<int>& sizes = facts.sizes;
   const std::vector<ModelExtent>& extents = facts.extents;
   const std::vector<const Model*>& models = facts.models;
   const std::vector<Bounds>& bounds = facts.bounds;
   ASSIGN_OR_RETURN(const BakePlan plan, PlanBake(input, facts));
+  std::vector<MeshFacts>().swap(facts.meshes);  // the plan's alone
   if (input.mesh_source) {
     input.mesh_source->SetCacheBytes(input.settings.mesh_cache_bytes > 0
                                          ? input.settings.mesh_cache_bytes
@@ -280,13 +282,12 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       }
     }
     SurfelCache cache;
+    const size_t first_record = out.tiles.size();
     for (size_t t = 0; t < round.size(); ++t) {
       const Tile& tile = round[t];
       const TileDigests digests = DigestTile(input, bounds, tile, plan.tile_size, plan.margin,
                                              plan.sun_cache_bytes, far_digest);
-      BakeTileRecord record{tile.cell, {}, digests.near, digests.inputs};
-      for (const size_t m : tile.owned) record.owned.push_back(models[m]->id);
-      out.tiles.push_back(std::move(record));
+      out.tiles.push_back({tile.cell, {}, digests.near, digests.inputs});
       if (progress && scoped) {
         progress(
             {"tile", static_cast<double>(baked) / static_cast<double>(to_bake),
@@ -364,10 +365,19 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
       if (scoped) ++tiles_done;
       ReturnFreeHeap(plan.tiled);
     }
+    // The records' model ids once the round is baked: made as each tile began, these copies of
+    // every owned model's id (0.15 MiB at 1 km²) stood under every later tile's peak.
+    for (size_t t = 0; t < round.size(); ++t) {
+      std::vector<std::string>& owned = out.tiles[first_record + t].owned;
+      owned.reserve(round[t].owned.size());
+      for (const size_t m : round[t].owned) owned.push_back(models[m]->id);
+    }
     recorded.clear();  // the surfels of nearby models no tile here owned
     return absl::OkStatus();
   };
-  std::vector<Drift> drift(count);  // reused models: their bound, accumulated
+  // Reused models' bounds, accumulated (IndirectChangeBound, one per model); a bake that reuses
+  // nothing leaves it empty (32 B a model held through the tiles).
+  std::vector<Drift> drift;
   if (reuse) {
     // Round 1 sees the world through the earlier surfels of the models no edit touched.
     std::vector<bool> fresh(count, false);
@@ -485,6 +495,7 @@ absl::StatusOr<BakeOutput> Bake(const BakeInput& input, const BakeProgressFn& re
     if (fixed[i]) {  // reused: the earlier record entry, its bound accumulated
       RecordedModel entry = base->record.models.at(id);
       if (entry.baked_in.empty()) entry.baked_in = base->revision;
+      CHECK(i < drift.size());  // only an incremental bake reuses
       entry.reuse_bound = drift[i].bound;
       entry.drift = std::move(drift[i].surfels);
       out.reused.push_back({id, entry.baked_in, entry.reuse_bound});

@@ -5,8 +5,10 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <utility>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 #include "cloudgi_shaders.h"
+#include "common/check.h"
 #include "common/status_macros.h"
 #include "server/bake/canon.h"
 #include "server/gpu/commands.h"
@@ -221,7 +223,9 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
     const MeshData& mesh = *held;
     CasterModel& caster = g.models[i];
     caster.model = m.model;
-    caster.key = CasterKey(*m.model, scene);
+    const std::string key = absl::HexStringToBytes(CasterKey(*m.model, scene));
+    CHECK(key.size() == caster.key.size());  // a SHA-256
+    std::copy(key.begin(), key.end(), caster.key.begin());
     // Opaque primitives first, as one draw.
     CasterDraw opaque;
     ASSIGN_OR_RETURN(opaque.set, set_for(""));
@@ -248,9 +252,11 @@ absl::StatusOr<CasterGeometry> ShadowMapPass::BuildCasters(
   return g;
 }
 
-const std::string& CasterGeometry::KeyOf(uint32_t index) const {
-  static const std::string* const kNone = new std::string();
-  return index < models.size() && models[index].model ? models[index].key : *kNone;
+std::string CasterGeometry::KeyOf(uint32_t index) const {
+  if (index >= models.size() || !models[index].model) return "";
+  const std::array<uint8_t, 32>& key = models[index].key;
+  return absl::BytesToHexString(
+      absl::string_view(reinterpret_cast<const char*>(key.data()), key.size()));
 }
 
 void CasterBatch::Clear() {
@@ -324,7 +330,7 @@ std::string MapKey(const Light& light, const ShadowPlan& plan, const CasterGeome
   for (int f = 0; f < plan.faces; ++f) c.Mat(plan.view.view_proj[f]);
   c.Int(static_cast<int64_t>(plan.casters.size()));
   for (const uint32_t index : plan.casters) {
-    const std::string& key = casters.KeyOf(index);
+    const std::string key = casters.KeyOf(index);
     if (key.empty()) return "";
     c.Str(key);
   }

@@ -7,6 +7,7 @@
 #ifndef CLOUDGI_SERVER_BAKE_SHADOW_MAPS_H_
 #define CLOUDGI_SERVER_BAKE_SHADOW_MAPS_H_
 
+#include <array>
 #include <cstdint>
 #include <glm/glm.hpp>
 #include <map>
@@ -100,7 +101,9 @@ struct CasterDraw {
 struct CasterModel {
   const Model* model = nullptr;  // null: casts no shadow
   std::vector<CasterDraw> draws;
-  std::string key;  // CasterKey (canon.h): what its shadow depends on
+  // CasterKey (canon.h), what its shadow depends on, as its 32 bytes: held for every caster
+  // through the bake, where its 64 hex characters took 112 B of heap (0.27 MiB at 1 km²).
+  std::array<uint8_t, 32> key{};
 };
 
 // The shadow casters of a bake (models with casts_shadows): their draws and keys, and where their
@@ -118,8 +121,8 @@ struct CasterGeometry {
   // server/store/derived_cache.h). Null: none. Not owned.
   const DerivedCache* derived = nullptr;
 
-  // The CasterKey of model `index` (into the extents); empty when it casts no shadow.
-  const std::string& KeyOf(uint32_t index) const;
+  // The CasterKey of model `index` (into the extents), in hex; empty when it casts no shadow.
+  std::string KeyOf(uint32_t index) const;
 };
 
 // Mirrors the vertex inputs of shaders/shadow.vert.

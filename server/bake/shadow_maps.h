@@ -102,7 +102,8 @@ struct CasterModel {
   const Model* model = nullptr;  // null: casts no shadow
   std::vector<CasterDraw> draws;
   // CasterKey (canon.h), what its shadow depends on, as its 32 bytes: held for every caster
-  // through the bake, where its 64 hex characters took 112 B of heap (0.27 MiB at 1 km²).
+  // through the bake, where its hex string took an 80 B block of heap besides (0.16 MiB at
+  // 1 km², heaptrack).
   std::array<uint8_t, 32> key{};
 };
 

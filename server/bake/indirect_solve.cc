@@ -83,6 +83,12 @@ absl::StatusOr<std::vector<glm::vec3>> GatherFrom(
   // What no receiver's cut reaches goes before the gather, most of a tile's far field: below
   // the cells that bound it, never held by the build; the rest, and the surfels, then.
   GatherOptions cut = options;
+  // The build's buffers (its surfels, levels and window nodes, each a block of its own) fit
+  // none of the holes that the surfel rasters and the far field's merge left in the heap, which
+  // glibc keeps resident. Given back first, the 1 km² city's `octree` stage peaked at 146.8 and
+  // 147.9 MiB against 148.4 and 148.6 (interleaved child runs); the small city, whose peak is
+  // its models' direct light, stayed at 142.6–142.9 MiB against 142.7–143.0.
+  ReturnFreeHeap(tiled);
   ASSIGN_OR_RETURN(Octree tree, BuildOctree(ctx, sources, bounds,
                                             SealCellsForReceivers(sources, receivers, &cut)));
   SortSurfelsLikeTree(&tree, &sources);

@@ -47,7 +47,7 @@ if(CLOUDGI_BUILD_TESTS)
 endif()
 
 # Tiled bakes of the procedural city (examples/city) at several world sizes (issue 5).
-add_executable(bench_tiles tiles.cc worker_job.cc)
+add_executable(bench_tiles tiles.cc tiles_summary.cc worker_job.cc)
 target_compile_definitions(bench_tiles PRIVATE CLOUDGI_BAKER_VERSION="${CLOUDGI_BAKER_VERSION}")
 target_link_libraries(bench_tiles PRIVATE cloudgi_city cloudgi_bake cloudgi_common cloudgi_store
                       cloudgi_worker_lib cloudgi_bench_runner cloudgi_warnings absl::strings
